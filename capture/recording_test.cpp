@@ -1,0 +1,182 @@
+#include "capture/recording.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace fs = std::filesystem;
+
+namespace yubi {
+namespace {
+
+fs::path TempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("yubi_rec_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(p);
+  return p;
+}
+
+SessionInfo TwoCameras(int w, int h) {
+  SessionInfo info;
+  info.fps = 120;
+  info.cameras = {{"left", w, h, ""}, {"right", w, h, ""}};
+  info.marker_set = "two_finger";
+  info.source["kind"] = "test";
+  return info;
+}
+
+std::vector<uint8_t> Noise(std::mt19937& rng, int w, int h) {
+  std::vector<uint8_t> img(static_cast<size_t>(w) * h);
+  for (auto& p : img) p = static_cast<uint8_t>(rng());
+  return img;
+}
+
+void RoundTrip(VideoCodec codec) {
+  const fs::path dir = TempDir(codec == VideoCodec::kFfv1 ? "ffv1" : "raw");
+  const int w = 96, h = 64, n = 30;
+  std::mt19937 rng(5);
+  std::vector<std::vector<std::vector<uint8_t>>> written(2);
+  {
+    RecordingWriterOptions opt;
+    opt.codec = codec;
+    RecordingWriter writer(dir.string(), TwoCameras(w, h), opt);
+    for (int f = 0; f < n; ++f) {
+      std::vector<RecordingWriter::CameraFrame> set(2);
+      std::vector<std::vector<uint8_t>> imgs(2);
+      for (int c = 0; c < 2; ++c) {
+        set[c].timestamp_ns = f * 8333333LL + c;
+        if (c == 1 && f % 7 == 3) {
+          set[c].dropped = true;
+          continue;
+        }
+        imgs[c] = Noise(rng, w, h);
+        set[c].image = imgs[c].data();
+        set[c].stride = w;
+        written[c].push_back(imgs[c]);
+      }
+      writer.WriteFrameSet(f, set);
+    }
+    writer.Finish();
+  }
+  const RecordingReader reader = RecordingReader::Open(dir.string());
+  EXPECT_TRUE(reader.info().complete);
+  EXPECT_EQ(reader.frame_count(), n);
+  EXPECT_EQ(reader.info().frames, n);
+  EXPECT_EQ(reader.info().marker_set, "two_finger");
+  for (int c = 0; c < 2; ++c) {
+    auto stream = reader.OpenCamera(c);
+    FrameRow row;
+    std::vector<uint8_t> img;
+    size_t k = 0;
+    int rows = 0;
+    while (stream.Next(&row, &img)) {
+      EXPECT_EQ(row.frame, rows);
+      EXPECT_EQ(row.timestamp_ns, rows * 8333333LL + c);
+      ++rows;
+      if (!row.ok) continue;
+      ASSERT_LT(k, written[c].size());
+      EXPECT_EQ(img, written[c][k]) << "camera " << c << " frame " << row.frame;
+      ++k;
+    }
+    EXPECT_EQ(rows, n);
+    EXPECT_EQ(k, written[c].size());
+  }
+  // An independent reader agrees on the codec and pixel format.
+  if (codec == VideoCodec::kFfv1 && std::system("command -v ffprobe >/dev/null 2>&1") == 0) {
+    const std::string cmd = "ffprobe -v error -select_streams v:0 -show_entries "
+                            "stream=codec_name,pix_fmt,width,height -of csv=p=0 " +
+                            (dir / "cam0.mkv").string();
+    FILE* p = popen(cmd.c_str(), "r");
+    char buf[256] = {0};
+    ASSERT_NE(fgets(buf, sizeof(buf), p), nullptr);
+    pclose(p);
+    EXPECT_EQ(std::string(buf), "ffv1,96,64,gray\n");
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Recording, Ffv1RoundTripIsFrameExact) { RoundTrip(VideoCodec::kFfv1); }
+TEST(Recording, RawRoundTripIsFrameExact) { RoundTrip(VideoCodec::kRaw); }
+
+fs::path SmallRecording(const std::string& name, bool finish = true) {
+  const fs::path dir = TempDir(name);
+  RecordingWriter writer(dir.string(), TwoCameras(16, 8), RecordingWriterOptions());
+  std::vector<uint8_t> img(16 * 8, 7);
+  for (int f = 0; f < 3; ++f)
+    writer.WriteFrameSet(f, {{f * 10, img.data(), 16, false}, {f * 10, img.data(), 16, false}});
+  if (finish) writer.Finish();
+  return dir;
+}
+
+std::string OpenError(const fs::path& dir) {
+  try {
+    RecordingReader::Open(dir.string());
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Recording, MissingVideoNamesCameraAndFile) {
+  const fs::path dir = SmallRecording("missing");
+  fs::remove(dir / "cam1.mkv");
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find("cam1.mkv"), std::string::npos) << err;
+  EXPECT_NE(err.find("'right'"), std::string::npos) << err;
+  fs::remove_all(dir);
+}
+
+TEST(Recording, FramesCsvNotMatchingVideoIsAnError) {
+  const fs::path dir = SmallRecording("mismatch");
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,left,30,ok\n";
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find("cam0.mkv: video of camera 'left' has 3 frames but frames.csv lists 4"),
+            std::string::npos)
+      << err;
+  fs::remove_all(dir);
+}
+
+TEST(Recording, BadRowsNamed) {
+  const fs::path dir = SmallRecording("badrow");
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,middle,30,ok\n";
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find("frames.csv:8: camera: 'middle' is not a camera"), std::string::npos) << err;
+  fs::remove_all(dir);
+}
+
+TEST(Recording, UnfinishedRecordingIsMarkedIncompleteButReadable) {
+  const fs::path dir = SmallRecording("unfinished", /*finish=*/false);
+  EXPECT_NE(OpenError(dir).find("incomplete"), std::string::npos);
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  const RecordingReader r = RecordingReader::Open(dir.string(), opt);
+  EXPECT_EQ(r.frame_count(), 3);
+  fs::remove_all(dir);
+}
+
+TEST(Recording, RefusesNonEmptyOrUnwritableFolder) {
+  const fs::path dir = SmallRecording("nonempty");
+  EXPECT_THROW(RecordingWriter(dir.string(), TwoCameras(16, 8), RecordingWriterOptions()),
+               InputError);
+  EXPECT_THROW(RecordingWriter("/proc/yubi-cannot-write", TwoCameras(16, 8),
+                               RecordingWriterOptions()),
+               InputError);
+  fs::remove_all(dir);
+}
+
+TEST(Recording, SessionFileRejectsUnknownFormat) {
+  const fs::path dir = SmallRecording("format");
+  std::ifstream in(dir / "session.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("yubi.recording/1"), 16, "yubi.recording/9");
+  std::ofstream(dir / "session.yaml") << text;
+  EXPECT_NE(OpenError(dir).find("session.yaml:1:9: format: unsupported recording format"),
+            std::string::npos)
+      << OpenError(dir);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace yubi

@@ -1,0 +1,39 @@
+# One folder is one library target, with its tests beside it.
+#   yubi_add_library(NAME yubi_x SRCS a.cc b.cc PUBLIC_LINK_LIBS ... PRIVATE_LINK_LIBS ...)
+#   yubi_add_test(NAME folder/name SRCS a_test.cpp LINK_LIBS ...)
+#   yubi_add_bench(SRCS a_bench.cpp LINK_LIBS ...)   collected into the one binary yubi-bench
+
+set_property(GLOBAL PROPERTY YUBI_BENCH_SRCS "")
+set_property(GLOBAL PROPERTY YUBI_BENCH_LIBS "")
+
+function(yubi_add_library)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_LINK_LIBS;PRIVATE_LINK_LIBS" ${ARGN})
+  add_library(${ARG_NAME} STATIC ${ARG_SRCS})
+  target_include_directories(${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${ARG_NAME} PUBLIC ${ARG_PUBLIC_LINK_LIBS} PRIVATE ${ARG_PRIVATE_LINK_LIBS})
+endfunction()
+
+function(yubi_add_test)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;LINK_LIBS;LABELS" ${ARGN})
+  if(NOT YUBI_BUILD_TESTS)
+    return()
+  endif()
+  string(REPLACE "/" "_" target "test_${ARG_NAME}")
+  add_executable(${target} ${ARG_SRCS})
+  target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} GTest::gtest GTest::gtest_main)
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  target_compile_definitions(${target} PRIVATE
+      YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_test(NAME ${ARG_NAME} COMMAND ${target})
+  if(ARG_LABELS)
+    set_tests_properties(${ARG_NAME} PROPERTIES LABELS "${ARG_LABELS}")
+  endif()
+endfunction()
+
+function(yubi_add_bench)
+  cmake_parse_arguments(ARG "" "" "SRCS;LINK_LIBS" ${ARGN})
+  foreach(src ${ARG_SRCS})
+    set_property(GLOBAL APPEND PROPERTY YUBI_BENCH_SRCS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY YUBI_BENCH_LIBS ${ARG_LINK_LIBS})
+endfunction()
