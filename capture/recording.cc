@@ -158,14 +158,17 @@ void RecordingWriter::WriteFrameSet(int64_t frame, const std::vector<CameraFrame
     throw InputError(dir_ + ": frame set has " + std::to_string(frames.size()) +
                      " cameras, the recording " + std::to_string(info_.cameras.size()));
   for (size_t i = 0; i < frames.size(); ++i) {
-    const bool dropped = frames[i].dropped || frames[i].image == nullptr;
+    const bool dropped = frames[i].dropped;
+    if (!dropped && !videos_.empty() && frames[i].image == nullptr)
+      throw InputError(dir_ + ": camera '" + info_.cameras[i].name + "' frame " +
+                       std::to_string(frame) + " has no image");
     frames_csv_ << frame << ',' << info_.cameras[i].name << ',' << frames[i].timestamp_ns << ','
                 << (dropped ? "dropped" : "ok") << '\n';
   }
   if (!videos_.empty()) {
     pool_->ParallelFor(static_cast<int>(frames.size()), [&](int i) {
       const CameraFrame& f = frames[i];
-      if (f.dropped || f.image == nullptr) return;
+      if (f.dropped) return;
       videos_[i]->Write(f.image, f.stride > 0 ? f.stride : info_.cameras[i].width);
     });
   }

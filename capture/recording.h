@@ -71,7 +71,8 @@ class RecordingWriter {
   RecordingWriter(const std::string& dir, SessionInfo info, const RecordingWriterOptions& options);
   ~RecordingWriter();
 
-  // One frame set: per camera (in SessionInfo order) its timestamp and image (nullptr = dropped).
+  // One frame set: per camera (in SessionInfo order) its timestamp, whether it was dropped, and
+  // (when the recording has video) the image of every frame that was not dropped.
   // Images are width×height bytes with the given stride. Videos of the cameras encode in parallel.
   struct CameraFrame {
     int64_t timestamp_ns = 0;

@@ -48,7 +48,7 @@ void RoundTrip(VideoCodec codec) {
       for (int c = 0; c < 2; ++c) {
         set[c].timestamp_ns = f * 8333333LL + c;
         if (c == 1 && f % 7 == 3) {
-          set[c].dropped = true;
+          set[c].dropped = true;  // no image
           continue;
         }
         imgs[c] = Noise(rng, w, h);

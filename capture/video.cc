@@ -82,6 +82,8 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   int ret = avformat_alloc_output_context2(&m.fmt, nullptr, kind == VideoCodec::kFfv1 ? "matroska" : "avi",
                                            path.c_str());
   if (ret < 0 || !m.fmt) m.Fail("cannot create video container", ret);
+  // Same frames, same file: no random UIDs or encoder strings that vary between runs.
+  m.fmt->flags |= AVFMT_FLAG_BITEXACT;
   const AVCodec* codec =
       avcodec_find_encoder(kind == VideoCodec::kFfv1 ? AV_CODEC_ID_FFV1 : AV_CODEC_ID_RAWVIDEO);
   if (!codec) m.Fail("this libavcodec has no encoder for the video", 0);
@@ -95,6 +97,7 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   m.enc->time_base = av_inv_q(rate);
   m.enc->framerate = rate;
   m.enc->gop_size = 1;
+  m.enc->flags |= AV_CODEC_FLAG_BITEXACT;
   if (kind == VideoCodec::kFfv1) {
     av_opt_set_int(m.enc->priv_data, "slicecrc", 1, 0);
     m.enc->level = 3;

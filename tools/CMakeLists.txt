@@ -1,1 +1,11 @@
-
+set(YUBI_TOOL_SRCS yubi/main.cpp yubi/cmd_synth.cc)
+set(YUBI_TOOL_LIBS yubi_server yubi_sim)
+if(TARGET yubi_model)
+  list(APPEND YUBI_TOOL_SRCS yubi/cmd_fit.cc yubi/cmd_render.cc)
+  list(APPEND YUBI_TOOL_LIBS yubi_model)
+else()
+  list(APPEND YUBI_TOOL_SRCS yubi/cmd_stubs.cc)
+endif()
+add_executable(yubi ${YUBI_TOOL_SRCS})
+target_link_libraries(yubi PRIVATE ${YUBI_TOOL_LIBS})
+target_include_directories(yubi PRIVATE ${PROJECT_SOURCE_DIR})

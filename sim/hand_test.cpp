@@ -1,0 +1,106 @@
+#include "sim/hand.h"
+
+#include <gtest/gtest.h>
+
+#include "sim/motion.h"
+#include "sim/world.h"
+
+namespace yubi {
+namespace {
+
+void ExpectBoneLengths(const HandParams& p, const HandState& s) {
+  // Joint order: J1 tip, J2 DIP, J3 PIP, J4 MP, J5 CM, J6 wrist, J7 MP, J8 IP, J9 tip.
+  const auto& j = s.joints;
+  EXPECT_NEAR((j[3] - j[5]).norm(), p.index_metacarpal, 1e-6);
+  EXPECT_NEAR((j[2] - j[3]).norm(), p.index_proximal, 1e-6);
+  EXPECT_NEAR((j[1] - j[2]).norm(), p.index_middle, 1e-6);
+  EXPECT_NEAR((j[0] - j[1]).norm(), p.index_distal, 1e-6);
+  EXPECT_NEAR((j[4] - j[5]).norm(), p.thumb_cm_offset.norm(), 1e-6);
+  EXPECT_NEAR((j[6] - j[4]).norm(), p.thumb_metacarpal, 1e-6);
+  EXPECT_NEAR((j[7] - j[6]).norm(), p.thumb_proximal, 1e-6);
+  EXPECT_NEAR((j[8] - j[7]).norm(), p.thumb_distal, 1e-6);
+}
+
+TEST(Hand, EveryMotionKeepsSegmentLengthsAndJointLimits) {
+  HandParams small;
+  small.index_proximal = 35;
+  small.thumb_distal = 21;
+  for (const HandParams& params : {HandParams(), small}) {
+    for (MotionKind kind : {MotionKind::kGrasp, MotionKind::kIndexRotation, MotionKind::kFree,
+                            MotionKind::kStatic}) {
+      MotionOptions o;
+      o.kind = kind;
+      o.seed = 42;
+      o.hand = params;
+      const auto motion = MakeMotion(o);
+      for (int f = 0; f < 120 * 60; f += 7) {
+        const double t = f / 120.0;
+        const HandPose pose = *motion->HandPoseAt(t);
+        ASSERT_TRUE(pose.WithinLimits()) << MotionName(kind) << " t=" << t;
+        const HandState s = ComputeHand(params, pose);
+        ExpectBoneLengths(params, s);
+        // A marker sits on the skin: outside every capsule of its own finger.
+        for (int m = 0; m < kHandMarkers; ++m) {
+          for (const Capsule& c : s.capsules) {
+            const double d = SegmentSegmentDistance(s.markers[m], s.markers[m], c.a, c.b);
+            if ((c.a - s.joints[m]).norm() < 1e-9 || (c.b - s.joints[m]).norm() < 1e-9)
+              EXPECT_GT(d, c.radius + params.marker_radius - 1e-6) << "J" << m + 1;
+          }
+        }
+        if (::testing::Test::HasFailure()) return;
+      }
+    }
+  }
+}
+
+TEST(Hand, MotionsMoveAndStaticDoesNot) {
+  for (MotionKind kind : {MotionKind::kGrasp, MotionKind::kIndexRotation, MotionKind::kFree}) {
+    MotionOptions o;
+    o.kind = kind;
+    const auto motion = MakeMotion(o);
+    const Scene a = motion->At(0.0), b = motion->At(1.0);
+    EXPECT_GT((a.markers[0].position - b.markers[0].position).norm(), 5.0) << MotionName(kind);
+  }
+  MotionOptions o;
+  o.kind = MotionKind::kStatic;
+  const auto motion = MakeMotion(o);
+  EXPECT_EQ((motion->At(0.0).markers[0].position - motion->At(3.0).markers[0].position).norm(), 0);
+}
+
+TEST(Hand, GraspMovesFingersNotWrist) {
+  MotionOptions o;
+  o.kind = MotionKind::kGrasp;
+  const auto motion = MakeMotion(o);
+  double tip_gap_min = 1e9, tip_gap_max = 0;
+  for (int f = 0; f < 600; ++f) {
+    const Scene s = motion->At(f / 120.0);
+    EXPECT_LT((s.markers[5].position - motion->At(0).markers[5].position).norm(), 1e-9);
+    const double gap = (s.markers[0].position - s.markers[8].position).norm();
+    tip_gap_min = std::min(tip_gap_min, gap);
+    tip_gap_max = std::max(tip_gap_max, gap);
+  }
+  // The tips close and open.
+  EXPECT_GT(tip_gap_max - tip_gap_min, 30.0);
+}
+
+TEST(Hand, WandKeepsItsSpacingAndTurnsEverywhere) {
+  MotionOptions o;
+  o.kind = MotionKind::kWand;
+  const auto motion = MakeMotion(o);
+  Eigen::Vector3d dir_sum = Eigen::Vector3d::Zero();
+  double max_abs[3] = {0, 0, 0};
+  for (int f = 0; f < 120 * 30; f += 3) {
+    const Scene s = motion->At(f / 120.0);
+    ASSERT_EQ(s.markers.size(), 3u);
+    EXPECT_NEAR((s.markers[1].position - s.markers[0].position).norm(), 120, 1e-9);
+    EXPECT_NEAR((s.markers[2].position - s.markers[1].position).norm(), 180, 1e-9);
+    const Eigen::Vector3d d = (s.markers[2].position - s.markers[0].position).normalized();
+    for (int k = 0; k < 3; ++k) max_abs[k] = std::max(max_abs[k], std::abs(d[k]));
+    dir_sum += d;
+  }
+  // Over 30 s the wand points along every axis at some time.
+  for (int k = 0; k < 3; ++k) EXPECT_GT(max_abs[k], 0.9) << k;
+}
+
+}  // namespace
+}  // namespace yubi

@@ -1,0 +1,249 @@
+#include "sim/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+
+namespace yubi {
+namespace {
+
+uint64_t Mix(uint64_t x) {
+  // splitmix64: a cheap, well-spread hash for per-frame random decisions.
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+uint64_t Hash3(uint64_t a, uint64_t b, uint64_t c) { return Mix(Mix(Mix(a) ^ b) ^ c); }
+
+}  // namespace
+
+double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                              const Eigen::Vector3d& q0, const Eigen::Vector3d& q1) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0, t = 0;
+  if (a <= 1e-12 && e <= 1e-12) return r.norm();
+  if (a <= 1e-12) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 1e-12) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > 1e-12 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + s * d1) - (q0 + t * d2)).norm();
+}
+
+void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
+                    double radius_px, double peak, double blur_px) {
+  const double reach = radius_px + 3.5 * blur_px + 1.0;
+  const int x0 = std::max(0, static_cast<int>(std::floor(uv.x() - reach)));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(uv.x() + reach)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(uv.y() - reach)));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(uv.y() + reach)));
+  const double inv_r2 = 1.0 / (radius_px * radius_px);
+  const double inv_blur = 1.0 / (std::sqrt(2.0) * std::max(blur_px, 1e-3));
+  for (int y = y0; y <= y1; ++y) {
+    uint8_t* row = img + static_cast<size_t>(y) * stride;
+    const double dy = y - uv.y();
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = x - uv.x();
+      const double rho2 = dx * dx + dy * dy;
+      const double rho = std::sqrt(rho2);
+      // A retro-reflective sphere shines back brightest at its centre; the optics blur its edge.
+      const double dome = 0.8 + 0.2 * std::sqrt(std::max(0.0, 1.0 - rho2 * inv_r2));
+      const double edge = 0.5 * std::erfc((rho - radius_px) * inv_blur);
+      const int add = static_cast<int>(std::lround(peak * dome * edge));
+      if (add <= 0) continue;
+      row[x] = static_cast<uint8_t>(std::min(255, row[x] + add));
+    }
+  }
+}
+
+std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) const {
+  std::vector<std::string> out;
+  for (size_t c = 0; c < views.size(); ++c)
+    if (!dropped[c] && views[c][m].visible) out.push_back(rig.cameras[c].name);
+  return out;
+}
+
+SimOptions SimOptions::FromYaml(const YamlNode& n) {
+  n.CheckKeys({"motion", "seed", "subject", "render", "occlusion", "stray_reflections",
+               "dropped_frames", "wand", "volume"});
+  SimOptions o;
+  if (n.Has("motion")) {
+    try {
+      o.motion.kind = ParseMotion(n["motion"].AsString());
+    } catch (const InputError& e) {
+      n["motion"].Fail(e.what());
+    }
+  }
+  o.motion.seed = static_cast<uint64_t>(n.GetInt("seed", 1, 0, int64_t{1} << 62));
+  if (n.Has("subject")) {
+    const YamlNode s = n["subject"];
+    if (s.IsScalar()) {
+      o.motion.hand = HandParams::FromYaml(YamlNode::LoadFile(s.ResolvePath(s.AsString())));
+    } else {
+      o.motion.hand = HandParams::FromYaml(s);
+    }
+  }
+  if (n.Has("render")) {
+    const YamlNode r = n["render"];
+    r.CheckKeys({"background", "noise_sigma", "marker_peak", "blur_px"});
+    o.render.background = r.Get("background", o.render.background, 0, 200);
+    o.render.noise_sigma = r.Get("noise_sigma", o.render.noise_sigma, 0, 50);
+    o.render.marker_peak = r.Get("marker_peak", o.render.marker_peak, 1, 255);
+    o.render.blur_px = r.Get("blur_px", o.render.blur_px, 0.05, 5);
+  }
+  o.render.occlusion = n.GetBool("occlusion", true);
+  if (n.Has("stray_reflections")) {
+    const YamlNode s = n["stray_reflections"];
+    s.CheckKeys({"static_per_camera", "moving"});
+    o.render.static_strays_per_camera = static_cast<int>(s.GetInt("static_per_camera", 0, 0, 50));
+    o.motion.moving_strays = static_cast<int>(s.GetInt("moving", 0, 0, 20));
+  }
+  o.render.drop_probability = n.Get("dropped_frames", 0.0, 0.0, 0.5);
+  if (n.Has("wand")) {
+    const YamlNode w = n["wand"];
+    w.CheckKeys({"positions_mm"});
+    const YamlNode p = w["positions_mm"];
+    p.RequireSequence(3);
+    o.motion.wand.positions_mm = p.AsDoubles(3);
+    const auto& v = o.motion.wand.positions_mm;
+    if (!(v[0] < v[1] && v[1] < v[2])) p.Fail("wand marker positions must increase");
+    if (std::abs((v[1] - v[0]) - (v[2] - v[1])) < 10)
+      p.Fail("wand spacing must be unequal (by at least 10 mm) so its ends can be told apart");
+  }
+  if (n.Has("volume")) {
+    const YamlNode v = n["volume"];
+    v.CheckKeys({"centre", "half_size"});
+    if (v.Has("centre")) {
+      const auto c = v["centre"].AsDoubles(3);
+      o.motion.volume.centre = {c[0], c[1], c[2]};
+    }
+    if (v.Has("half_size")) {
+      const auto h = v["half_size"].AsDoubles(3);
+      for (double x : h)
+        if (x <= 0) v["half_size"].Fail("sizes must be positive");
+      o.motion.volume.half_size = {h[0], h[1], h[2]};
+    }
+  }
+  return o;
+}
+
+SyntheticWorld::SyntheticWorld(Rig rig, SimOptions options, double fps)
+    : rig_(std::move(rig)), options_(std::move(options)), fps_(fps) {
+  motion_ = MakeMotion(options_.motion);
+  int max_w = 0, max_h = 0;
+  for (const auto& c : rig_.cameras) {
+    max_w = std::max(max_w, c.width);
+    max_h = std::max(max_h, c.height);
+  }
+  bank_frame_ = static_cast<size_t>(max_w) * max_h;
+  noise_bank_.resize(2 * bank_frame_ + 64);
+  const RenderOptions& r = options_.render;
+  if (r.noise_sigma > 0) {
+    std::mt19937_64 rng(options_.motion.seed * 7919 + 3);
+    std::normal_distribution<float> noise(static_cast<float>(r.background),
+                                          static_cast<float>(r.noise_sigma));
+    for (auto& p : noise_bank_)
+      p = static_cast<uint8_t>(std::clamp(std::lround(noise(rng)), 0L, 255L));
+  } else {
+    std::fill(noise_bank_.begin(), noise_bank_.end(),
+              static_cast<uint8_t>(std::lround(r.background)));
+  }
+  static_strays_.resize(rig_.cameras.size());
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    std::mt19937_64 rng(Hash3(options_.motion.seed, 0x5157, c));
+    std::uniform_real_distribution<double> ux(20, rig_.cameras[c].width - 20),
+        uy(20, rig_.cameras[c].height - 20), ur(1.5, 4.5), up(100, 230);
+    for (int i = 0; i < r.static_strays_per_camera; ++i)
+      static_strays_[c].push_back({{ux(rng), uy(rng)}, ur(rng), up(rng)});
+  }
+}
+
+FrameTruth SyntheticWorld::Truth(int64_t frame) const {
+  return TruthOf(frame, motion_->At(frame / fps_));
+}
+
+FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene) const {
+  FrameTruth t;
+  t.frame = frame;
+  t.timestamp_ns = static_cast<int64_t>(std::llround(frame * 1e9 / fps_));
+  t.scene = std::move(scene);
+  const size_t n_cam = rig_.cameras.size();
+  t.views.assign(n_cam, std::vector<MarkerView>(t.scene.markers.size()));
+  t.dropped.assign(n_cam, false);
+  for (size_t c = 0; c < n_cam; ++c) {
+    const Camera& cam = rig_.cameras[c];
+    if (options_.render.drop_probability > 0) {
+      const double u = (Hash3(options_.motion.seed, frame, c + 1000) >> 11) * 0x1.0p-53;
+      t.dropped[c] = u < options_.render.drop_probability;
+    }
+    const Eigen::Vector3d centre = cam.Center();
+    for (size_t m = 0; m < t.scene.markers.size(); ++m) {
+      const SceneMarker& mk = t.scene.markers[m];
+      MarkerView& v = t.views[c][m];
+      const Eigen::Vector3d p_cam = cam.CamFromWorld(mk.position);
+      if (p_cam.z() <= mk.radius * 2 || !cam.Project(mk.position, &v.uv)) continue;
+      const double d2 = p_cam.squaredNorm() - mk.radius * mk.radius;
+      v.radius_px = 0.5 * (cam.fx + cam.fy) * mk.radius / std::sqrt(std::max(d2, 1e-9));
+      if (!cam.InImage(v.uv, v.radius_px + 1)) continue;
+      bool hidden = false;
+      if (options_.render.occlusion) {
+        // The ray from the camera to the near side of the marker passes through a finger.
+        const Eigen::Vector3d to_cam = (centre - mk.position).normalized();
+        const Eigen::Vector3d near = mk.position + mk.radius * to_cam;
+        for (const Capsule& cap : t.scene.occluders) {
+          if (SegmentSegmentDistance(centre, near, cap.a, cap.b) < cap.radius) {
+            hidden = true;
+            break;
+          }
+        }
+      }
+      v.visible = !hidden;
+    }
+  }
+  return t;
+}
+
+void SyntheticWorld::Render(int cam_index, const FrameTruth& truth, uint8_t* out,
+                            int stride) const {
+  const Camera& cam = rig_.cameras[cam_index];
+  const RenderOptions& r = options_.render;
+  // Noise is precomputed: each frame copies the bank from a pseudo-random, cache-line aligned offset.
+  const size_t offset =
+      (Hash3(options_.motion.seed, truth.frame, cam_index) % bank_frame_) & ~size_t{63};
+  const uint8_t* src = noise_bank_.data() + offset;
+  if (stride == cam.width) {
+    std::memcpy(out, src, static_cast<size_t>(cam.width) * cam.height);
+  } else {
+    for (int y = 0; y < cam.height; ++y)
+      std::memcpy(out + static_cast<size_t>(y) * stride, src + static_cast<size_t>(y) * cam.width,
+                  cam.width);
+  }
+  for (const Spot& s : static_strays_[cam_index])
+    DrawMarkerDisc(out, cam.width, cam.height, stride, s.uv, s.radius_px, s.peak, r.blur_px);
+  const auto& views = truth.views[cam_index];
+  for (size_t m = 0; m < views.size(); ++m) {
+    if (!views[m].visible) continue;
+    DrawMarkerDisc(out, cam.width, cam.height, stride, views[m].uv, views[m].radius_px,
+                   r.marker_peak, r.blur_px);
+  }
+}
+
+}  // namespace yubi

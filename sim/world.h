@@ -1,0 +1,93 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calibration/rig.h"
+#include "sim/motion.h"
+#include "util/yaml.h"
+
+namespace yubi {
+
+// How the synthetic cameras see: a dark background with sensor noise, markers as bright
+// anti-aliased discs of the projected sphere's size, optional stray reflections and dropped frames.
+struct RenderOptions {
+  double background = 8;             // grey level of the dark background
+  double noise_sigma = 2.0;          // sensor noise, grey levels (Gaussian); 0 turns noise off
+  double marker_peak = 220;          // grey level added at a marker's centre
+  double blur_px = 0.6;              // optics blur (Gaussian sigma, px) that softens the edge
+  bool occlusion = true;             // fingers hide markers behind them
+  int static_strays_per_camera = 0;  // fixed reflections in each camera's image
+  double drop_probability = 0;       // chance that a camera drops a frame
+};
+
+struct SimOptions {
+  MotionOptions motion;
+  RenderOptions render;
+  // Reads a `synthetic:` section; every key optional. Relative subject paths resolve against the
+  // file. Throws InputError naming file, line and key.
+  static SimOptions FromYaml(const YamlNode& node);
+};
+
+// What one camera sees of one scene marker.
+struct MarkerView {
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // projection of the sphere's centre (distorted px)
+  double radius_px = 0;                         // radius of the drawn disc
+  bool visible = false;                         // drawn: in front, inside the image, not hidden
+};
+
+// The ground truth of one frame set.
+struct FrameTruth {
+  int64_t frame = 0;
+  int64_t timestamp_ns = 0;
+  Scene scene;
+  std::vector<std::vector<MarkerView>> views;  // [camera][scene marker]
+  std::vector<bool> dropped;                   // [camera]
+  // The cameras that see marker m (dropped cameras excluded).
+  std::vector<std::string> VisibleCameras(size_t m, const Rig& rig) const;
+};
+
+// A seeded, repeatable synthetic world: a motion seen by every camera of a rig. Const methods are
+// thread-safe, so each camera can render on its own thread.
+class SyntheticWorld {
+ public:
+  SyntheticWorld(Rig rig, SimOptions options, double fps);
+
+  FrameTruth Truth(int64_t frame) const;
+  // The truth of an arbitrary scene at a frame: what each camera sees of it.
+  FrameTruth TruthOf(int64_t frame, Scene scene) const;
+  // Draws camera `cam`'s image of the frame into out (height rows of `stride` bytes). A dropped
+  // frame is drawn too (the caller decides not to deliver it).
+  void Render(int cam, const FrameTruth& truth, uint8_t* out, int stride) const;
+
+  const Rig& rig() const { return rig_; }
+  const SimOptions& options() const { return options_; }
+  double fps() const { return fps_; }
+  const Motion& motion() const { return *motion_; }
+
+ private:
+  struct Spot {
+    Eigen::Vector2d uv;
+    double radius_px, peak;
+  };
+  Rig rig_;
+  SimOptions options_;
+  double fps_;
+  std::unique_ptr<Motion> motion_;
+  std::vector<uint8_t> noise_bank_;  // background + noise, twice the largest image
+  size_t bank_frame_ = 0;            // pixels of the largest image
+  std::vector<std::vector<Spot>> static_strays_;  // [camera]
+};
+
+// Distance between segments p0–p1 and q0–q1.
+double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                              const Eigen::Vector3d& q0, const Eigen::Vector3d& q1);
+
+// Adds a marker disc (centre uv, radius, peak grey level, edge blur sigma) to an 8-bit image,
+// saturating at 255. Exposed for tests and the detector's benchmarks.
+void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
+                    double radius_px, double peak, double blur_px);
+
+}  // namespace yubi

@@ -1,0 +1,14 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace yubi::tools {
+
+// Each subcommand registers itself on the `yubi` app: its options and a callback that runs it.
+// A callback reports bad input by throwing yubi::InputError (printed as "yubi <cmd>: <message>",
+// exit 2) and signals other failures by throwing std::runtime_error (exit 1).
+void AddSynthCommand(CLI::App& app);
+void AddFitCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
+
+}  // namespace yubi::tools
