@@ -4,18 +4,18 @@
 
 namespace yubi {
 
-Eigen::Vector3d Camera::RotationVector() const {
+Eigen::Vector3d PinholeCamera::RotationVector() const {
   const Eigen::AngleAxisd aa(rotation);
   return aa.angle() * aa.axis();
 }
 
-void Camera::SetRotationVector(const Eigen::Vector3d& rvec) {
+void PinholeCamera::SetRotationVector(const Eigen::Vector3d& rvec) {
   const double angle = rvec.norm();
   rotation = angle < 1e-300 ? Eigen::Matrix3d::Identity()
                             : Eigen::AngleAxisd(angle, rvec / angle).toRotationMatrix();
 }
 
-bool Camera::Project(const Eigen::Vector3d& p_world, Eigen::Vector2d* uv,
+bool PinholeCamera::Project(const Eigen::Vector3d& p_world, Eigen::Vector2d* uv,
                      Eigen::Matrix<double, 2, 3>* d_uv_d_point) const {
   const Eigen::Vector3d p = CamFromWorld(p_world);
   if (!(p.z() > 0)) return false;
@@ -45,13 +45,13 @@ bool Camera::Project(const Eigen::Vector3d& p_world, Eigen::Vector2d* uv,
   return true;
 }
 
-Eigen::Vector2d Camera::PixelFromNormalized(const Eigen::Vector2d& xy) const {
+Eigen::Vector2d PinholeCamera::PixelFromNormalized(const Eigen::Vector2d& xy) const {
   double xd, yd;
   CameraModel::Distort(dist.data(), xy.x(), xy.y(), &xd, &yd);
   return {fx * xd + cx, fy * yd + cy};
 }
 
-Eigen::Vector2d Camera::NormalizedFromPixel(const Eigen::Vector2d& uv) const {
+Eigen::Vector2d PinholeCamera::NormalizedFromPixel(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d target((uv.x() - cx) / fx, (uv.y() - cy) / fy);
   const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
   Eigen::Vector2d xy = target;  // distortion is mild: the distorted point is a good start
@@ -74,12 +74,12 @@ Eigen::Vector2d Camera::NormalizedFromPixel(const Eigen::Vector2d& uv) const {
   return xy;
 }
 
-Eigen::Vector2d Camera::UndistortPixel(const Eigen::Vector2d& uv) const {
+Eigen::Vector2d PinholeCamera::UndistortPixel(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d xy = NormalizedFromPixel(uv);
   return {fx * xy.x() + cx, fy * xy.y() + cy};
 }
 
-Ray Camera::RayThrough(const Eigen::Vector2d& uv) const {
+Ray PinholeCamera::RayThrough(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d xy = NormalizedFromPixel(uv);
   const Eigen::Vector3d dir_cam(xy.x(), xy.y(), 1.0);
   return {Center(), (rotation.transpose() * dir_cam).normalized()};

@@ -63,7 +63,7 @@ struct Ray {
 };
 
 // One calibrated camera: intrinsics, distortion and pose. Plain data; cheap to copy.
-class Camera {
+class PinholeCamera {
  public:
   std::string name;
   int width = 0;

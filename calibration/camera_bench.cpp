@@ -7,7 +7,7 @@ namespace {
 
 void BM_CameraProject(benchmark::State& state) {
   const Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
-  const Camera& cam = rig.cameras[0];
+  const PinholeCamera& cam = rig.cameras[0];
   Eigen::Vector3d p(10, 150, -20);
   Eigen::Vector2d uv;
   for (auto _ : state) {
@@ -20,7 +20,7 @@ BENCHMARK(BM_CameraProject);
 
 void BM_CameraUndistort(benchmark::State& state) {
   const Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
-  const Camera& cam = rig.cameras[0];
+  const PinholeCamera& cam = rig.cameras[0];
   Eigen::Vector2d uv(1100.3, 900.7);
   for (auto _ : state) {
     auto xy = cam.NormalizedFromPixel(uv);

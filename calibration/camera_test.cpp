@@ -10,9 +10,9 @@
 namespace yubi {
 namespace {
 
-Camera RandomCamera(std::mt19937& rng) {
+PinholeCamera RandomCamera(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-1, 1);
-  Camera c;
+  PinholeCamera c;
   c.name = "c";
   c.width = 1280;
   c.height = 1024;
@@ -31,7 +31,7 @@ TEST(Camera, ProjectionAgreesWithOpenCv) {
   std::uniform_real_distribution<double> u(-1, 1);
   double worst = 0;
   for (int trial = 0; trial < 50; ++trial) {
-    const Camera c = RandomCamera(rng);
+    const PinholeCamera c = RandomCamera(rng);
     std::vector<cv::Point3d> pts;
     std::vector<Eigen::Vector3d> world;
     while (pts.size() < 40) {
@@ -68,7 +68,7 @@ TEST(Camera, ProjectionAgreesWithOpenCv) {
 TEST(Camera, PointDerivativeMatchesFiniteDifferences) {
   std::mt19937 rng(3);
   for (int trial = 0; trial < 20; ++trial) {
-    const Camera c = RandomCamera(rng);
+    const PinholeCamera c = RandomCamera(rng);
     const Eigen::Vector3d p = c.rotation.transpose() * (Eigen::Vector3d(150, -80, 1000) - c.translation);
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> j;
@@ -88,7 +88,7 @@ TEST(Camera, PointDerivativeMatchesFiniteDifferences) {
 }
 
 TEST(Camera, BehindCameraIsRejected) {
-  Camera c;
+  PinholeCamera c;
   c.fx = c.fy = 1000;
   Eigen::Vector2d uv;
   EXPECT_FALSE(c.Project(Eigen::Vector3d(0, 0, -10), &uv));
@@ -98,7 +98,7 @@ TEST(Camera, BehindCameraIsRejected) {
 TEST(Camera, UndistortInvertsDistortOverWholeImageOfDemoRig) {
   const Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
   ASSERT_EQ(rig.cameras.size(), 6u);
-  for (const Camera& c : rig.cameras) {
+  for (const PinholeCamera& c : rig.cameras) {
     double worst = 0;
     for (int v = 0; v < c.height; v += 7) {
       for (int u = 0; u < c.width; u += 7) {
@@ -119,7 +119,7 @@ TEST(Camera, UndistortInvertsDistortOverWholeImageOfDemoRig) {
 
 TEST(Camera, CentreAndRayThroughPixel) {
   std::mt19937 rng(11);
-  const Camera c = RandomCamera(rng);
+  const PinholeCamera c = RandomCamera(rng);
   const Eigen::Vector3d centre = c.Center();
   EXPECT_LT(c.CamFromWorld(centre).norm(), 1e-9);
   const Eigen::Vector3d p = c.rotation.transpose() * (Eigen::Vector3d(-200, 120, 950) - c.translation);

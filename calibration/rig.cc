@@ -12,7 +12,7 @@ int Rig::Find(const std::string& name) const {
   return -1;
 }
 
-const Camera* Rig::Get(const std::string& name) const {
+const PinholeCamera* Rig::Get(const std::string& name) const {
   const int i = Find(name);
   return i < 0 ? nullptr : &cameras[i];
 }
@@ -29,10 +29,10 @@ std::map<std::string, double> ReadQuality(const YamlNode& q) {
   return out;
 }
 
-Camera ReadCamera(const YamlNode& c) {
+PinholeCamera ReadCamera(const YamlNode& c) {
   c.CheckKeys({"name", "width", "height", "camera_matrix", "dist_coeffs", "cam_from_world",
                "quality"});
-  Camera cam;
+  PinholeCamera cam;
   cam.name = c["name"].AsString();
   if (cam.name.empty()) c["name"].Fail("camera name must not be empty");
   cam.width = static_cast<int>(c["width"].AsInt(1, 65536));
@@ -79,7 +79,7 @@ Rig Rig::FromYaml(const YamlNode& node) {
   if (cams.size() == 0) cams.Fail("a rig needs at least one camera");
   std::set<std::string> names;
   for (size_t i = 0; i < cams.size(); ++i) {
-    Camera cam = ReadCamera(cams[i]);
+    PinholeCamera cam = ReadCamera(cams[i]);
     if (!names.insert(cam.name).second) cams[i]["name"].Fail("camera '" + cam.name + "' named twice");
     if (cams[i].Has("quality")) rig.camera_quality[cam.name] = ReadQuality(cams[i]["quality"]);
     rig.cameras.push_back(std::move(cam));
@@ -108,7 +108,7 @@ void Rig::ToYaml(YAML::Emitter& out) const {
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << "yubi.rig/1";
   out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
-  for (const Camera& c : cameras) {
+  for (const PinholeCamera& c : cameras) {
     out << YAML::BeginMap;
     out << YAML::Key << "name" << YAML::Value << c.name;
     out << YAML::Key << "width" << YAML::Value << c.width;

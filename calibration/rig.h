@@ -27,13 +27,13 @@ namespace yubi {
 //   quality: {...}                             # optional, whole rig
 class Rig {
  public:
-  std::vector<Camera> cameras;
+  std::vector<PinholeCamera> cameras;
   std::map<std::string, double> quality;                             // whole-rig figures
   std::map<std::string, std::map<std::string, double>> camera_quality;  // per camera name
 
   // Index of the camera with this name, or -1.
   int Find(const std::string& name) const;
-  const Camera* Get(const std::string& name) const;
+  const PinholeCamera* Get(const std::string& name) const;
 
   // Reads a rig from a YAML node (a rig file's root, or a `rig:` map inside another file).
   // Throws InputError naming the file, line and key of what is wrong.

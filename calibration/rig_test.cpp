@@ -47,8 +47,8 @@ TEST(Rig, RoundTripIsExact) {
   const Rig back = Rig::Load(path.string());
   ASSERT_EQ(back.cameras.size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
-    const Camera& a = rig.cameras[i];
-    const Camera& b = back.cameras[i];
+    const PinholeCamera& a = rig.cameras[i];
+    const PinholeCamera& b = back.cameras[i];
     EXPECT_EQ(a.name, b.name);
     EXPECT_EQ(a.width, b.width);
     EXPECT_EQ(a.height, b.height);

@@ -48,7 +48,7 @@ Config Config::Load(const std::string& path) {
       c.cameras.push_back(cc);
     }
   } else {
-    for (const Camera& cam : c.rig.cameras) c.cameras.push_back({cam.name, "synthetic"});
+    for (const PinholeCamera& cam : c.rig.cameras) c.cameras.push_back({cam.name, "synthetic"});
   }
   if (root.Has("synthetic")) c.synthetic = SimOptions::FromYaml(root["synthetic"]);
   return c;

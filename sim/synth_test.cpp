@@ -14,7 +14,7 @@ namespace {
 // The demo rig at a quarter of its resolution: the same geometry, small images for fast tests.
 Rig SmallDemoRig() {
   Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
-  for (Camera& c : rig.cameras) {
+  for (PinholeCamera& c : rig.cameras) {
     c.width /= 4;
     c.height /= 4;
     c.fx /= 4;

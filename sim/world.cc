@@ -176,11 +176,11 @@ SyntheticWorld::SyntheticWorld(Rig rig, SimOptions options, double fps)
   }
 }
 
-FrameTruth SyntheticWorld::Truth(int64_t frame) const {
-  return TruthOf(frame, motion_->At(frame / fps_));
+FrameTruth SyntheticWorld::Truth(int64_t frame, int only_camera) const {
+  return TruthOf(frame, motion_->At(frame / fps_), only_camera);
 }
 
-FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene) const {
+FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene, int only_camera) const {
   FrameTruth t;
   t.frame = frame;
   t.timestamp_ns = static_cast<int64_t>(std::llround(frame * 1e9 / fps_));
@@ -189,11 +189,12 @@ FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene) const {
   t.views.assign(n_cam, std::vector<MarkerView>(t.scene.markers.size()));
   t.dropped.assign(n_cam, false);
   for (size_t c = 0; c < n_cam; ++c) {
-    const Camera& cam = rig_.cameras[c];
+    const PinholeCamera& cam = rig_.cameras[c];
     if (options_.render.drop_probability > 0) {
       const double u = (Hash3(options_.motion.seed, frame, c + 1000) >> 11) * 0x1.0p-53;
       t.dropped[c] = u < options_.render.drop_probability;
     }
+    if (only_camera >= 0 && static_cast<size_t>(only_camera) != c) continue;
     const Eigen::Vector3d centre = cam.Center();
     for (size_t m = 0; m < t.scene.markers.size(); ++m) {
       const SceneMarker& mk = t.scene.markers[m];
@@ -223,7 +224,7 @@ FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene) const {
 
 void SyntheticWorld::Render(int cam_index, const FrameTruth& truth, uint8_t* out,
                             int stride) const {
-  const Camera& cam = rig_.cameras[cam_index];
+  const PinholeCamera& cam = rig_.cameras[cam_index];
   const RenderOptions& r = options_.render;
   // Noise is precomputed: each frame copies the bank from a pseudo-random, cache-line aligned offset.
   const size_t offset =

@@ -55,9 +55,10 @@ class SyntheticWorld {
  public:
   SyntheticWorld(Rig rig, SimOptions options, double fps);
 
-  FrameTruth Truth(int64_t frame) const;
+  // With only_camera >= 0 only that camera's views are computed (a camera thread's need).
+  FrameTruth Truth(int64_t frame, int only_camera = -1) const;
   // The truth of an arbitrary scene at a frame: what each camera sees of it.
-  FrameTruth TruthOf(int64_t frame, Scene scene) const;
+  FrameTruth TruthOf(int64_t frame, Scene scene, int only_camera = -1) const;
   // Draws camera `cam`'s image of the frame into out (height rows of `stride` bytes). A dropped
   // frame is drawn too (the caller decides not to deliver it).
   void Render(int cam, const FrameTruth& truth, uint8_t* out, int stride) const;

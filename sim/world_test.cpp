@@ -33,7 +33,7 @@ Eigen::Vector2d Centroid(const std::vector<uint8_t>& img, int w, const Eigen::Ve
 TEST(Render, MarkerCentroidIsItsProjectionAndItsSizeIsRight) {
   Rig rig = DemoRig();
   rig.cameras.resize(1);
-  Camera& cam = rig.cameras[0];
+  PinholeCamera& cam = rig.cameras[0];
   SyntheticWorld world(rig, Quiet(), 120);
   std::vector<uint8_t> img(static_cast<size_t>(cam.width) * cam.height);
   double worst = 0;
@@ -71,7 +71,7 @@ TEST(Render, MarkerBehindAFingerIsNotDrawnAndTruthSaysSo) {
   Rig rig = DemoRig();
   rig.cameras.resize(2);
   SyntheticWorld world(rig, Quiet(), 120);
-  const Camera& cam = rig.cameras[0];
+  const PinholeCamera& cam = rig.cameras[0];
   const Eigen::Vector3d marker(0, 150, 0);
   const Eigen::Vector3d toward = (cam.Center() - marker).normalized();
   // A finger segment across the line of sight, 100 mm in front of the marker.

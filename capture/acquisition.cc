@@ -1,0 +1,129 @@
+#include "capture/acquisition.h"
+
+#include <chrono>
+
+namespace yubi {
+
+AcquisitionThread::AcquisitionThread(std::unique_ptr<Camera> camera, FrameProcessor processor,
+                                     ResultQueue* queue, AcquisitionOptions options)
+    : camera_(std::move(camera)),
+      name_(camera_->name()),
+      processor_(std::move(processor)),
+      queue_(queue),
+      options_(std::move(options)) {}
+
+AcquisitionThread::~AcquisitionThread() { Stop(); }
+
+void AcquisitionThread::SetError(const std::string& e) {
+  std::lock_guard<std::mutex> lock(error_mu_);
+  error_ = e;
+}
+
+Status AcquisitionThread::Start() {
+  if (running_) return Status::Error(name_ + ": already running");
+  Status s = camera_->Open();
+  if (s) s = camera_->Configure(options_.settings);
+  if (s) s = camera_->Start();
+  state_ = static_cast<int>(camera_->state());
+  if (!s) {
+    SetError(s.message);
+    camera_->Close();
+    state_ = static_cast<int>(camera_->state());
+    return s;
+  }
+  stop_ = false;
+  running_ = true;
+  thread_ = std::thread([this] { Run(); });
+  return Status::Ok();
+}
+
+void AcquisitionThread::Stop() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+  if (camera_->state() == CameraState::kStreaming) camera_->Stop();
+  if (camera_->state() != CameraState::kClosed) camera_->Close();
+  state_ = static_cast<int>(camera_->state());
+  running_ = false;
+}
+
+Status AcquisitionThread::Trigger() { return camera_->Trigger(); }
+
+void AcquisitionThread::Run() {
+  Frame frame;
+  int64_t window_start = MonotonicNs();
+  uint64_t window_frames = 0;
+  while (!stop_) {
+    if (camera_->state() == CameraState::kLost) {
+      // Try to get the camera back, without spinning.
+      std::this_thread::sleep_for(std::chrono::milliseconds(options_.reopen_interval_ms));
+      if (stop_) break;
+      Status s = camera_->Reopen();
+      if (s) s = camera_->Start();
+      if (!s) SetError(s.message);
+      state_ = static_cast<int>(camera_->state());
+      continue;
+    }
+    const GrabStatus g = camera_->Grab(options_.grab_timeout_ms, &frame);
+    switch (g) {
+      case GrabStatus::kFrame: {
+        CameraResult r;
+        r.camera = camera_->index();
+        r.frame_id = frame.frame_id;
+        r.device_timestamp_ns = frame.device_timestamp_ns;
+        r.arrival_ns = frame.arrival_ns;
+        const int64_t t0 = MonotonicNs();
+        if (processor_) processor_(frame, &r);
+        r.camera = camera_->index();
+        r.processed_ns = MonotonicNs();
+        busy_ns_ += r.processed_ns - t0;
+        if (!queue_->Push(std::move(r))) ++dropped_;
+        ++frames_;
+        ++window_frames;
+        break;
+      }
+      case GrabStatus::kTimeout:
+        ++timeouts_;
+        break;
+      case GrabStatus::kIncomplete:
+        ++incomplete_;
+        break;
+      case GrabStatus::kLost:
+        ++lost_;
+        SetError(name_ + ": lost");
+        break;
+      case GrabStatus::kStopped:
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        break;
+      case GrabStatus::kEnd:
+        ended_ = true;
+        stop_ = true;
+        break;
+    }
+    state_ = static_cast<int>(camera_->state());
+    const int64_t now = MonotonicNs();
+    if (now - window_start >= 1000000000LL) {
+      fps_ = window_frames * 1e9 / static_cast<double>(now - window_start);
+      window_start = now;
+      window_frames = 0;
+    }
+  }
+  running_ = false;
+}
+
+CameraStats AcquisitionThread::stats() const {
+  CameraStats s;
+  s.name = name_;
+  s.state = static_cast<CameraState>(state_.load());
+  s.frames = frames_;
+  s.dropped = dropped_;
+  s.incomplete = incomplete_;
+  s.timeouts = timeouts_;
+  s.lost = lost_;
+  s.fps = fps_;
+  s.busy_ns = busy_ns_;
+  std::lock_guard<std::mutex> lock(error_mu_);
+  s.error = error_;
+  return s;
+}
+
+}  // namespace yubi

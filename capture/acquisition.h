@@ -1,0 +1,84 @@
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "capture/camera.h"
+#include "capture/result_queue.h"
+
+namespace yubi {
+
+// Runs on the camera's thread for every good frame: turns pixels into a small result (detection
+// plugs in here). It must not keep `frame` (its buffer is recycled) and must not block.
+using FrameProcessor = std::function<void(const Frame& frame, CameraResult* result)>;
+
+struct AcquisitionOptions {
+  CameraSettings settings;
+  int grab_timeout_ms = 200;    // a wait longer than this is a timeout (and a chance to stop)
+  int reopen_interval_ms = 500; // how often a lost camera is tried again
+};
+
+// Counters of one camera thread (a snapshot).
+struct CameraStats {
+  std::string name;
+  CameraState state = CameraState::kClosed;
+  uint64_t frames = 0;      // good frames processed
+  uint64_t dropped = 0;     // results dropped because the consumer was behind
+  uint64_t incomplete = 0;  // damaged frames the camera delivered and we discarded
+  uint64_t timeouts = 0;
+  uint64_t lost = 0;        // times the camera was lost
+  double fps = 0;           // over the last second or so
+  int64_t busy_ns = 0;      // time spent in the processor (total)
+  std::string error;        // last error
+};
+
+// One thread per camera: grab → process → hand on, never waiting for the consumer. A lost camera
+// is reopened every reopen_interval_ms until it returns.
+class AcquisitionThread {
+ public:
+  AcquisitionThread(std::unique_ptr<Camera> camera, FrameProcessor processor, ResultQueue* queue,
+                    AcquisitionOptions options);
+  ~AcquisitionThread();
+  AcquisitionThread(const AcquisitionThread&) = delete;
+  AcquisitionThread& operator=(const AcquisitionThread&) = delete;
+
+  // Opens, configures and starts the camera, then the thread. A camera that fails to open is
+  // reported (Status and stats().error) and no thread is started.
+  Status Start();
+  // Stops the thread and the camera (joins).
+  void Stop();
+  // Software trigger, forwarded to the camera.
+  Status Trigger();
+  // True while the thread runs (false after Stop, or after a finite source ended).
+  bool running() const { return running_.load(); }
+  bool ended() const { return ended_.load(); }
+  CameraStats stats() const;
+  const std::string& name() const { return name_; }
+
+ private:
+  void Run();
+  void SetError(const std::string& e);
+
+  std::unique_ptr<Camera> camera_;
+  std::string name_;
+  FrameProcessor processor_;
+  ResultQueue* queue_;
+  AcquisitionOptions options_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> running_{false};
+  std::atomic<bool> ended_{false};
+
+  std::atomic<int> state_{static_cast<int>(CameraState::kClosed)};
+  std::atomic<uint64_t> frames_{0}, dropped_{0}, incomplete_{0}, timeouts_{0}, lost_{0};
+  std::atomic<int64_t> busy_ns_{0};
+  std::atomic<double> fps_{0};
+  mutable std::mutex error_mu_;
+  std::string error_;
+};
+
+}  // namespace yubi

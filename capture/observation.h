@@ -1,0 +1,30 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace yubi {
+
+// A marker seen in one image: what detection hands from a camera thread to reconstruction.
+struct Observation {
+  float x = 0, y = 0;      // sub-pixel centroid (distorted pixels, OpenCV convention)
+  float area = 0;          // pixels above threshold
+  float peak = 0;          // brightest grey level (background subtracted)
+  float roundness = 1;     // minor / major axis of the blob's second moments, 1 = a disc
+  uint8_t flags = 0;       // kMerged, kSaturated, kClipped
+  static constexpr uint8_t kMerged = 1;     // looks like two touching markers
+  static constexpr uint8_t kSaturated = 2;  // has pixels at 255
+  static constexpr uint8_t kClipped = 4;    // touches the image border
+};
+
+// One camera's result for one frame.
+struct CameraResult {
+  int camera = 0;
+  uint64_t frame_id = 0;                 // as delivered by the camera
+  int64_t device_timestamp_ns = -1;
+  int64_t arrival_ns = 0;                // CLOCK_MONOTONIC at grab
+  int64_t processed_ns = 0;              // CLOCK_MONOTONIC when detection finished
+  std::vector<Observation> blobs;
+};
+
+}  // namespace yubi

@@ -1,0 +1,101 @@
+#include "capture/playback/playback_camera.h"
+
+#include <time.h>
+
+namespace yubi {
+
+PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording, int camera,
+                               PlaybackOptions options)
+    : Camera(recording->info().cameras.at(camera).name),
+      rec_(std::move(recording)),
+      cam_(camera),
+      options_(options) {}
+
+Status PlaybackCamera::Open() {
+  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+  const auto& c = rec_->info().cameras[cam_];
+  if (c.video.empty())
+    return Status::Error(name_ + ": the recording " + rec_->dir() + " has no video of this camera");
+  try {
+    stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+  } catch (const std::exception& e) {
+    return Status::Error(name_ + ": " + e.what());
+  }
+  state_ = CameraState::kOpen;
+  return Status::Ok();
+}
+
+Status PlaybackCamera::Configure(const CameraSettings& settings) {
+  if (Status s = Require("Configure", {CameraState::kOpen, CameraState::kStopped}); !s) return s;
+  const auto& c = rec_->info().cameras[cam_];
+  actual_ = settings;
+  actual_.width = c.width;
+  actual_.height = c.height;
+  actual_.format = PixelFormat::kMono8;
+  actual_.fps = rec_->info().fps;
+  image_.assign(static_cast<size_t>(c.width) * c.height, 0);
+  state_ = CameraState::kConfigured;
+  return Status::Ok();
+}
+
+Status PlaybackCamera::Start() {
+  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+  start_ns_ = MonotonicNs();
+  first_ts_ = -1;
+  state_ = CameraState::kStreaming;
+  return Status::Ok();
+}
+
+GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
+  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
+  FrameRow row;
+  while (true) {
+    bool got;
+    try {
+      got = stream_->Next(&row, &image_);
+    } catch (const std::exception&) {
+      // A damaged or cut video ends the replay of this camera.
+      return GrabStatus::kEnd;
+    }
+    if (!got) {
+      if (!options_.loop) return GrabStatus::kEnd;
+      ++loops_;
+      stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+      start_ns_ = MonotonicNs();
+      first_ts_ = -1;
+      continue;
+    }
+    if (row.ok) break;
+  }
+  if (first_ts_ < 0) first_ts_ = row.timestamp_ns;
+  if (options_.paced) {
+    const int64_t due = start_ns_ + (row.timestamp_ns - first_ts_);
+    if (due > MonotonicNs()) {
+      timespec ts{static_cast<time_t>(due / 1000000000), static_cast<long>(due % 1000000000)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+  }
+  const auto& c = rec_->info().cameras[cam_];
+  frame->camera = index_;
+  frame->frame_id = static_cast<uint64_t>(row.frame + loops_ * rec_->frame_count());
+  frame->device_timestamp_ns = row.timestamp_ns;
+  frame->arrival_ns = MonotonicNs();
+  frame->width = c.width;
+  frame->height = c.height;
+  frame->stride = c.width;
+  frame->pixels = image_.data();
+  return GrabStatus::kFrame;
+}
+
+Status PlaybackCamera::Stop() {
+  if (Status s = Require("Stop", {CameraState::kStreaming}); !s) return s;
+  state_ = CameraState::kStopped;
+  return Status::Ok();
+}
+
+void PlaybackCamera::Close() {
+  stream_.reset();
+  state_ = CameraState::kClosed;
+}
+
+}  // namespace yubi

@@ -1,0 +1,42 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "capture/camera.h"
+#include "capture/recording.h"
+
+namespace yubi {
+
+struct PlaybackOptions {
+  bool paced = true;   // at the recording's pace (by its timestamps); false: as fast as possible
+  bool loop = false;   // start again at the end (frame ids keep counting up)
+};
+
+// One camera of a recording, replayed: frame ids are the recording's frame numbers, device
+// timestamps the recorded ones. Dropped rows are skipped (the ids then jump, as they did live).
+// A recording without video delivers no images and ends at once.
+class PlaybackCamera : public Camera {
+ public:
+  PlaybackCamera(std::shared_ptr<const RecordingReader> recording, int camera,
+                 PlaybackOptions options);
+
+  Status Open() override;
+  Status Configure(const CameraSettings& settings) override;
+  Status Start() override;
+  GrabStatus Grab(int timeout_ms, Frame* frame) override;
+  Status Stop() override;
+  void Close() override;
+
+ private:
+  std::shared_ptr<const RecordingReader> rec_;
+  int cam_;
+  PlaybackOptions options_;
+  std::unique_ptr<RecordingReader::CameraStream> stream_;
+  std::vector<uint8_t> image_;
+  int64_t loops_ = 0;
+  int64_t start_ns_ = 0;
+  int64_t first_ts_ = -1;
+};
+
+}  // namespace yubi

@@ -1,0 +1,155 @@
+#include "sim/synthetic_camera.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <thread>
+
+namespace yubi {
+
+SyntheticCamera::SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, int rig_camera,
+                                 SyntheticCameraOptions options)
+    : Camera(world->rig().cameras.at(rig_camera).name),
+      world_(std::move(world)),
+      cam_(rig_camera),
+      options_(options) {}
+
+double SyntheticCamera::Elapsed() const {
+  return first_start_ns_ < 0 ? 0.0 : (MonotonicNs() - first_start_ns_) * 1e-9;
+}
+
+Status SyntheticCamera::Open() {
+  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+  state_ = CameraState::kOpen;
+  return Status::Ok();
+}
+
+Status SyntheticCamera::Configure(const CameraSettings& settings) {
+  if (Status s = Require("Configure", {CameraState::kOpen, CameraState::kStopped}); !s) return s;
+  const PinholeCamera& c = world_->rig().cameras[cam_];
+  if ((settings.width != 0 && settings.width != c.width) ||
+      (settings.height != 0 && settings.height != c.height))
+    return Status::Error(name_ + ": synthetic camera is " + std::to_string(c.width) + "x" +
+                         std::to_string(c.height) + ", cannot deliver " +
+                         std::to_string(settings.width) + "x" + std::to_string(settings.height));
+  if (settings.format != PixelFormat::kMono8)
+    return Status::Error(name_ + ": synthetic camera delivers Mono8 only, not " +
+                         PixelFormatName(settings.format));
+  actual_ = settings;
+  actual_.width = c.width;
+  actual_.height = c.height;
+  actual_.fps = world_->fps();
+  const size_t pixels = static_cast<size_t>(c.width) * c.height;
+  const int n = std::max(2, options_.prerender > 0 ? options_.prerender : settings.buffer_count);
+  pool_.assign(n, std::vector<uint8_t>(pixels));
+  prerendered_ids_.clear();
+  if (options_.prerender > 0) {
+    for (int i = 0; i < n; ++i) {
+      const FrameTruth t = world_->Truth(i, cam_);
+      world_->Render(cam_, t, pool_[i].data(), c.width);
+    }
+  }
+  state_ = CameraState::kConfigured;
+  return Status::Ok();
+}
+
+Status SyntheticCamera::Start() {
+  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+  const int64_t now = MonotonicNs();
+  if (first_start_ns_ < 0) first_start_ns_ = now;
+  // Frame numbers follow the fault clock, so a camera that comes back rejoins the others' frames.
+  next_frame_ = static_cast<int64_t>(std::floor((now - first_start_ns_) * 1e-9 * world_->fps()));
+  start_ns_ = first_start_ns_;
+  state_ = CameraState::kStreaming;
+  return Status::Ok();
+}
+
+GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
+  if (state_ == CameraState::kLost) return GrabStatus::kLost;
+  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
+  const SyntheticFaults& f = options_.faults;
+  const double t = Elapsed();
+  if (f.unplug_at_s >= 0 && t >= f.unplug_at_s && t < f.unplug_at_s + f.unplug_for_s) {
+    state_ = CameraState::kLost;
+    return GrabStatus::kLost;
+  }
+  if (f.stall_at_s >= 0 && t >= f.stall_at_s && t < f.stall_at_s + f.stall_for_s) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
+    return GrabStatus::kTimeout;
+  }
+  const double fps = world_->fps();
+  // Skip the frames this camera drops.
+  const FrameTruth* truth_ptr = nullptr;
+  FrameTruth truth;
+  while (true) {
+    if (options_.prerender > 0) {
+      if (world_->options().render.drop_probability > 0 &&
+          world_->Truth(next_frame_, cam_).dropped[cam_]) {
+        ++next_frame_;
+        continue;
+      }
+      break;
+    }
+    truth = world_->Truth(next_frame_, cam_);
+    if (truth.dropped[cam_]) {
+      ++next_frame_;
+      continue;
+    }
+    truth_ptr = &truth;
+    break;
+  }
+  if (options_.paced) {
+    const int64_t due = start_ns_ + static_cast<int64_t>(std::llround(next_frame_ * 1e9 / fps));
+    const int64_t now = MonotonicNs();
+    if (due - now > static_cast<int64_t>(timeout_ms) * 1000000) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
+      return GrabStatus::kTimeout;
+    }
+    if (due > now) {
+      timespec ts{static_cast<time_t>(due / 1000000000), static_cast<long>(due % 1000000000)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+  }
+  const PinholeCamera& c = world_->rig().cameras[cam_];
+  uint8_t* buf;
+  if (options_.prerender > 0) {
+    buf = pool_[next_frame_ % pool_.size()].data();
+  } else {
+    buf = pool_[next_buffer_].data();
+    next_buffer_ = (next_buffer_ + 1) % pool_.size();
+    world_->Render(cam_, *truth_ptr, buf, c.width);
+  }
+  frame->camera = index_;
+  frame->frame_id = static_cast<uint64_t>(next_frame_);
+  frame->device_timestamp_ns = static_cast<int64_t>(std::llround(next_frame_ * 1e9 / fps));
+  frame->arrival_ns = MonotonicNs();
+  frame->width = c.width;
+  frame->height = c.height;
+  frame->stride = c.width;
+  frame->pixels = buf;
+  ++next_frame_;
+  return GrabStatus::kFrame;
+}
+
+Status SyntheticCamera::Stop() {
+  if (Status s = Require("Stop", {CameraState::kStreaming, CameraState::kLost}); !s) return s;
+  state_ = CameraState::kStopped;
+  return Status::Ok();
+}
+
+void SyntheticCamera::Close() {
+  pool_.clear();
+  state_ = CameraState::kClosed;
+}
+
+Status SyntheticCamera::Reopen() {
+  if (Status s = Require("Reopen", {CameraState::kLost}); !s) return s;
+  const SyntheticFaults& f = options_.faults;
+  const double t = Elapsed();
+  if (f.unplug_at_s >= 0 && t < f.unplug_at_s + f.unplug_for_s)
+    return Status::Error(name_ + ": not there (unplugged)");
+  state_ = CameraState::kConfigured;
+  return Status::Ok();
+}
+
+}  // namespace yubi

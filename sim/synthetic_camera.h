@@ -1,0 +1,55 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "capture/camera.h"
+#include "sim/world.h"
+
+namespace yubi {
+
+// Faults a synthetic camera can be told to have, to test what the pipeline does about them.
+struct SyntheticFaults {
+  double unplug_at_s = -1;    // from this time on the camera is lost (Grab returns kLost)...
+  double unplug_for_s = 0;    // ...for this long; then Reopen() brings it back
+  double stall_at_s = -1;     // from this time on it delivers nothing (timeouts)...
+  double stall_for_s = 0;     // ...for this long
+};
+
+struct SyntheticCameraOptions {
+  bool paced = true;      // deliver at the world's frame rate (false: as fast as possible)
+  int prerender = 0;      // >0: render this many frames at Configure and cycle them (benchmarks)
+  SyntheticFaults faults;
+};
+
+// A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed
+// pool of buffers, and delivers the frames the world does not drop (frame ids then skip, as a real
+// camera's do). Frame k's device timestamp is k / fps.
+class SyntheticCamera : public Camera {
+ public:
+  SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, int rig_camera,
+                  SyntheticCameraOptions options);
+
+  Status Open() override;
+  Status Configure(const CameraSettings& settings) override;
+  Status Start() override;
+  GrabStatus Grab(int timeout_ms, Frame* frame) override;
+  Status Stop() override;
+  void Close() override;
+  Status Reopen() override;
+
+ private:
+  double Elapsed() const;  // seconds since the first Start (the fault clock)
+
+  std::shared_ptr<const SyntheticWorld> world_;
+  int cam_;
+  SyntheticCameraOptions options_;
+  std::vector<std::vector<uint8_t>> pool_;
+  size_t next_buffer_ = 0;
+  int64_t next_frame_ = 0;
+  int64_t start_ns_ = 0;        // when frame 0 is due
+  int64_t first_start_ns_ = -1;
+  std::vector<int64_t> prerendered_ids_;
+};
+
+}  // namespace yubi

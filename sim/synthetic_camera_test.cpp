@@ -1,0 +1,190 @@
+#include "sim/synthetic_camera.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "capture/acquisition.h"
+#include "capture/frame_sync.h"
+#include "capture/playback/playback_camera.h"
+#include "sim/synth.h"
+
+namespace fs = std::filesystem;
+
+namespace yubi {
+namespace {
+
+Rig SmallRig() {
+  Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
+  for (PinholeCamera& c : rig.cameras) {
+    c.width /= 4;
+    c.height /= 4;
+    c.fx /= 4;
+    c.fy /= 4;
+    c.cx = (c.cx + 0.5) / 4 - 0.5;
+    c.cy = (c.cy + 0.5) / 4 - 0.5;
+  }
+  return rig;
+}
+
+std::shared_ptr<SyntheticWorld> World(double drop = 0) {
+  SimOptions o;
+  o.motion.kind = MotionKind::kGrasp;
+  o.render.drop_probability = drop;
+  return std::make_shared<SyntheticWorld>(SmallRig(), o, 120);
+}
+
+TEST(SyntheticCamera, StatesAndPixels) {
+  auto world = World();
+  SyntheticCamera cam(world, 2, {.paced = false});
+  Frame f;
+  EXPECT_FALSE(cam.Start().ok);  // not configured
+  EXPECT_NE(cam.Start().message.find("Start not allowed while closed"), std::string::npos);
+  ASSERT_TRUE(cam.Open().ok);
+  CameraSettings bad;
+  bad.format = PixelFormat::kYuyv;
+  EXPECT_FALSE(cam.Configure(bad).ok);
+  ASSERT_TRUE(cam.Configure(CameraSettings()).ok);
+  EXPECT_EQ(cam.actual().width, 320);
+  ASSERT_TRUE(cam.Start().ok);
+  std::vector<uint8_t> expected(320 * 256);
+  for (uint64_t k = 0; k < 5; ++k) {
+    ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+    EXPECT_EQ(f.frame_id, k);
+    EXPECT_EQ(f.device_timestamp_ns, static_cast<int64_t>(std::llround(k * 1e9 / 120)));
+    world->Render(2, world->Truth(k), expected.data(), 320);
+    EXPECT_EQ(0, std::memcmp(f.pixels, expected.data(), expected.size()));
+  }
+  EXPECT_TRUE(cam.Stop().ok);
+  EXPECT_EQ(cam.Grab(10, &f), GrabStatus::kStopped);
+}
+
+TEST(SyntheticCamera, DroppedFramesSkipIds) {
+  auto world = World(0.2);
+  SyntheticCamera cam(world, 0, {.paced = false});
+  ASSERT_TRUE(cam.Open() && cam.Configure(CameraSettings()) && cam.Start());
+  Frame f;
+  uint64_t last = 0;
+  int gaps = 0;
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+    EXPECT_FALSE(world->Truth(f.frame_id).dropped[0]);
+    if (k > 0 && f.frame_id != last + 1) ++gaps;
+    last = f.frame_id;
+  }
+  EXPECT_GT(gaps, 5);
+}
+
+// Six paced cameras on their own threads, grouped into frame sets.
+TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
+  auto world = World();
+  ResultQueue queue(6, 16);
+  std::vector<std::unique_ptr<AcquisitionThread>> threads;
+  for (int c = 0; c < 6; ++c) {
+    SyntheticCameraOptions o;
+    if (c == 4) o.faults = {.unplug_at_s = 0.3, .unplug_for_s = 0.3};
+    auto cam = std::make_unique<SyntheticCamera>(world, c, o);
+    cam->set_index(c);
+    AcquisitionOptions ao;
+    ao.reopen_interval_ms = 50;
+    threads.push_back(std::make_unique<AcquisitionThread>(
+        std::move(cam),
+        [](const Frame& f, CameraResult* r) {
+          // A full-frame scan: count bright pixels.
+          int bright = 0;
+          for (int i = 0; i < f.width * f.height; ++i) bright += f.pixels[i] > 100;
+          r->blobs.resize(bright > 0 ? 1 : 0);
+        },
+        &queue, ao));
+  }
+  for (auto& t : threads) ASSERT_TRUE(t->Start().ok);
+  FrameSyncOptions so;
+  so.absent_after_ns = 100000000;
+  FrameSync sync(6, so);
+  std::vector<FrameSet> sets;
+  std::vector<CameraResult> got;
+  bool saw_lost = false;
+  const int64_t end = MonotonicNs() + 1200000000LL;
+  while (MonotonicNs() < end) {
+    got.clear();
+    queue.PopAll(10000000, &got);
+    const int64_t now = MonotonicNs();
+    for (auto& r : got) sync.Add(std::move(r), now);
+    sync.Collect(now, &sets);
+    saw_lost = saw_lost || threads[4]->stats().state == CameraState::kLost;
+  }
+  for (auto& t : threads) t->Stop();
+  EXPECT_TRUE(saw_lost);
+  EXPECT_EQ(threads[4]->stats().lost, 1u);
+  // About 1.2 s × 120 Hz frame sets, in order.
+  EXPECT_GT(sets.size(), 120u);
+  for (size_t i = 1; i < sets.size(); ++i) EXPECT_GT(sets[i].frame, sets[i - 1].frame);
+  int full = 0, five_of_six_immediately = 0, after_rejoin = 0;
+  for (const FrameSet& s : sets) {
+    full += s.present == 6;
+    five_of_six_immediately += (s.present == 5 && s.expected == 5);
+    after_rejoin += (s.frame > 120 * 0.75 && s.present == 6);
+  }
+  EXPECT_GT(five_of_six_immediately, 10);  // the others go on without waiting
+  EXPECT_GT(after_rejoin, 30);             // and camera 4 rejoins
+  EXPECT_GT(full, 80);
+  for (int c = 0; c < 6; ++c) {
+    const CameraStats st = threads[c]->stats();
+    EXPECT_EQ(st.dropped, 0u) << c;
+    EXPECT_GT(st.frames, c == 4 ? 60u : 130u) << c;
+  }
+}
+
+TEST(Acquisition, SlowConsumerCostsDroppedResultsNotCameraRate) {
+  auto world = World();
+  ResultQueue queue(1, 4);
+  auto cam = std::make_unique<SyntheticCamera>(world, 0, SyntheticCameraOptions());
+  AcquisitionThread t(std::move(cam), nullptr, &queue, AcquisitionOptions());
+  ASSERT_TRUE(t.Start().ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // nobody reads
+  t.Stop();
+  const CameraStats st = t.stats();
+  EXPECT_GT(st.frames, 50u);            // the camera kept its rate (~60 frames in 0.5 s)
+  EXPECT_GE(st.dropped, st.frames - 4);  // all but the newest four were dropped
+}
+
+TEST(Playback, ReplaysARecordingFrameExact) {
+  auto world = World(0.05);
+  const fs::path dir = fs::temp_directory_path() / ("yubi_playback_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  SynthOptions so;
+  so.seconds = 0.25;
+  WriteSyntheticRecording(*world, dir.string(), so);
+  auto rec = std::make_shared<const RecordingReader>(RecordingReader::Open(dir.string()));
+  PlaybackCamera cam(rec, 3, {.paced = false, .loop = true});
+  ASSERT_TRUE(cam.Open() && cam.Configure(CameraSettings()) && cam.Start());
+  Frame f;
+  std::vector<uint8_t> expected(320 * 256);
+  int n = 0;
+  uint64_t last = 0;
+  while (n < 45) {  // 30 frames a loop: runs into the second loop
+    ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+    const int64_t frame = static_cast<int64_t>(f.frame_id % 30);
+    const FrameTruth t = world->Truth(frame);
+    EXPECT_FALSE(t.dropped[3]);
+    EXPECT_EQ(f.device_timestamp_ns, t.timestamp_ns);
+    world->Render(3, t, expected.data(), 320);
+    EXPECT_EQ(0, std::memcmp(f.pixels, expected.data(), expected.size())) << f.frame_id;
+    if (n > 0) EXPECT_GT(f.frame_id, last);
+    last = f.frame_id;
+    ++n;
+  }
+  PlaybackCamera once(rec, 0, {.paced = false, .loop = false});
+  ASSERT_TRUE(once.Open() && once.Configure(CameraSettings()) && once.Start());
+  int frames = 0;
+  GrabStatus g;
+  while ((g = once.Grab(100, &f)) == GrabStatus::kFrame) ++frames;
+  EXPECT_EQ(g, GrabStatus::kEnd);
+  EXPECT_LE(frames, 30);
+  EXPECT_GT(frames, 20);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace yubi
