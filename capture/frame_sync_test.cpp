@@ -1,0 +1,163 @@
+#include "capture/frame_sync.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "capture/result_queue.h"
+
+namespace yubi {
+namespace {
+
+constexpr int64_t kMs = 1000000;
+
+CameraResult R(int cam, uint64_t id, int64_t arrival, int64_t device = -1) {
+  CameraResult r;
+  r.camera = cam;
+  r.frame_id = id;
+  r.arrival_ns = arrival;
+  r.device_timestamp_ns = device;
+  return r;
+}
+
+TEST(FrameSync, GroupsByFrameIdAndEmitsInOrder) {
+  FrameSync sync(3, FrameSyncOptions());
+  std::vector<FrameSet> out;
+  int64_t now = 1000 * kMs;
+  // Cameras deliver in different orders.
+  for (uint64_t id : {10, 11, 12}) sync.Add(R(0, id, now), now);
+  for (uint64_t id : {10, 11}) sync.Add(R(2, id, now), now);
+  for (uint64_t id : {10, 11, 12}) sync.Add(R(1, id, now), now);
+  sync.Collect(now, &out);
+  ASSERT_EQ(out.size(), 2u);  // 12 still waits for camera 2
+  EXPECT_EQ(out[0].frame, 10);
+  EXPECT_EQ(out[1].frame, 11);
+  EXPECT_TRUE(out[0].complete());
+  sync.Add(R(2, 12, now + kMs), now + kMs);
+  sync.Collect(now + kMs, &out);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_EQ(out[2].present, 3);
+  EXPECT_EQ(sync.incomplete_sets(), 0u);
+}
+
+TEST(FrameSync, MissingCameraDoesNotHoldOthersPastDeadline) {
+  FrameSyncOptions o;
+  o.deadline_ns = 20 * kMs;
+  FrameSync sync(3, o);
+  std::vector<FrameSet> out;
+  int64_t now = 0;
+  sync.Add(R(0, 5, now), now);
+  sync.Add(R(1, 5, now), now);
+  sync.Collect(now + 10 * kMs, &out);
+  EXPECT_TRUE(out.empty());
+  sync.Collect(now + 21 * kMs, &out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FALSE(out[0].complete());
+  EXPECT_EQ(out[0].present, 2);
+  EXPECT_FALSE(out[0].cameras[2].has_value());
+  EXPECT_EQ(sync.incomplete_sets(), 1u);
+  // Its frame arrives after all: late, dropped.
+  sync.Add(R(2, 5, now + 30 * kMs), now + 30 * kMs);
+  EXPECT_EQ(sync.late(2), 1u);
+}
+
+TEST(FrameSync, LateCameraIsOvertakenByNewerCompleteSets) {
+  FrameSync sync(2, FrameSyncOptions());
+  std::vector<FrameSet> out;
+  // Camera 1 skipped frame 1 (dropped it); frame 2 completes and pushes 1 out at once.
+  sync.Add(R(0, 1, 0), 0);
+  sync.Add(R(0, 2, 0), 0);
+  sync.Add(R(1, 2, 0), 0);
+  sync.Collect(1 * kMs, &out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].frame, 1);
+  EXPECT_FALSE(out[0].complete());
+  EXPECT_TRUE(out[1].complete());
+}
+
+TEST(FrameSync, AbsentCameraIsNotWaitedFor) {
+  FrameSyncOptions o;
+  o.deadline_ns = 20 * kMs;
+  o.absent_after_ns = 100 * kMs;
+  FrameSync sync(2, o);
+  std::vector<FrameSet> out;
+  int64_t t = 0;
+  for (int id = 0; id < 30; ++id, t += 8 * kMs) {
+    sync.Add(R(0, id, t), t);
+    if (id < 5) sync.Add(R(1, id, t), t);  // camera 1 is unplugged after frame 4
+    sync.Collect(t, &out);
+  }
+  // Once camera 1 has been silent for 100 ms, sets go out as soon as camera 0's frame is there.
+  int immediate = 0;
+  for (const FrameSet& s : out)
+    if (s.frame > 20 && s.complete() && s.expected == 1) ++immediate;
+  EXPECT_GE(immediate, 8);
+  // And it is waited for again when it comes back.
+  sync.Add(R(1, 30, t), t);
+  sync.Add(R(0, 30, t), t);
+  sync.Collect(t, &out);
+  EXPECT_EQ(out.back().frame, 30);
+  EXPECT_EQ(out.back().present, 2);
+  EXPECT_EQ(out.back().expected, 2);
+}
+
+TEST(FrameSync, FrameIdWrapAround) {
+  FrameSyncOptions o;
+  o.frame_id_bits = 16;
+  FrameSync sync(2, o);
+  std::vector<FrameSet> out;
+  for (uint64_t k = 0; k < 10; ++k) {
+    const uint64_t id = (65530 + k) & 0xFFFF;
+    sync.Add(R(0, id, 0), 0);
+    sync.Add(R(1, id, 0), 0);
+  }
+  sync.Collect(0, &out);
+  ASSERT_EQ(out.size(), 10u);
+  for (size_t i = 0; i < out.size(); ++i) {
+    EXPECT_EQ(out[i].frame, 65530 + static_cast<int64_t>(i));
+    EXPECT_TRUE(out[i].complete());
+  }
+}
+
+TEST(FrameSync, TimestampModeWithJitter) {
+  FrameSyncOptions o;
+  o.mode = FrameSyncOptions::Mode::kTimestamp;
+  o.tolerance_ns = 2 * kMs;  // frames every 8.33 ms, jitter up to ±1 ms
+  FrameSync sync(3, o);
+  std::mt19937 rng(1);
+  std::uniform_int_distribution<int64_t> jitter(-kMs, kMs);
+  std::vector<FrameSet> out;
+  const int64_t period = 8333333;
+  for (int k = 0; k < 100; ++k) {
+    const int64_t t = 1000 * kMs + k * period;
+    for (int c = 0; c < 3; ++c) {
+      if (c == 2 && k == 50) continue;  // one missing frame
+      sync.Add(R(c, 1000 + k * 7 + c * 1000, t + jitter(rng)), t + 2 * kMs);
+    }
+    sync.Collect(t + 2 * kMs, &out);
+  }
+  sync.Flush(&out);
+  ASSERT_EQ(out.size(), 100u);
+  for (int k = 0; k < 100; ++k) {
+    EXPECT_EQ(out[k].present, k == 50 ? 2 : 3) << k;
+    for (int c = 0; c < 3; ++c)
+      if (out[k].cameras[c]) EXPECT_EQ(out[k].cameras[c]->frame_id, 1000u + k * 7 + c * 1000);
+  }
+}
+
+TEST(ResultQueue, DropsOldestWhenFullAndNeverBlocks) {
+  ResultQueue q(2, 3);
+  for (uint64_t id = 0; id < 10; ++id) q.Push(R(0, id, 0));
+  q.Push(R(1, 0, 0));
+  EXPECT_EQ(q.dropped(0), 7u);
+  EXPECT_EQ(q.dropped(1), 0u);
+  std::vector<CameraResult> out;
+  EXPECT_EQ(q.PopAll(0, &out), 4u);
+  EXPECT_EQ(out[0].frame_id, 7u);  // the newest three were kept
+  EXPECT_EQ(out[2].frame_id, 9u);
+  out.clear();
+  EXPECT_EQ(q.PopAll(1 * kMs, &out), 0u);  // times out when empty
+}
+
+}  // namespace
+}  // namespace yubi
