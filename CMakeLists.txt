@@ -50,10 +50,12 @@ if(YUBI_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
 
-# Layers, bottom to top: util, calibration, capture, sim, server, tools.
+# Layers, bottom to top: util, calibration, capture, tracking, model, sim, server, tools.
 add_subdirectory(util)
 add_subdirectory(calibration)
 add_subdirectory(capture)
+add_subdirectory(tracking)
+add_subdirectory(model)
 add_subdirectory(sim)
 add_subdirectory(server)
 add_subdirectory(tools)

@@ -1,0 +1,372 @@
+#include "model/fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+#include <string>
+
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+constexpr int kJ1 = 0, kJ2 = 1, kJ3 = 2, kJ4 = 3, kJ5 = 4, kJ6 = 5, kJ7 = 6, kJ8 = 7, kJ9 = 8;
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+CoefficientMatrix RandomCoefficients(std::mt19937& rng) {
+  std::uniform_real_distribution<double> k(-1, 1), constant(-50, 50);
+  CoefficientMatrix c;
+  for (int r = 0; r < kNumOutputs; ++r) {
+    for (int i = 0; i < kNumInputs; ++i) c(r, i) = k(rng);
+    c(r, kNumInputs) = constant(rng);
+  }
+  return c;
+}
+
+// Random fingertips whose distal directions stay within a cone, so no raw angle comes near ±180°
+// unless `thumb_near_cut`, which points the thumb along −x so that θxy9 crosses the cut all the
+// time. Markers are in the model frame of the generated data (world, or the hand's own frame).
+LabelledMarkers RandomTips(std::mt19937& rng, bool thumb_near_cut = false) {
+  std::uniform_real_distribution<double> pos(-40, 40), n(-0.4, 0.4);
+  LabelledMarkers m;
+  m.Set(kJ1, Eigen::Vector3d(30 + pos(rng), 150 + pos(rng), 20 + pos(rng)));
+  m.Set(kJ9, Eigen::Vector3d(-50 + pos(rng), 90 + pos(rng), 30 + pos(rng)));
+  const Eigen::Vector3d d1(1 + n(rng), 0.5 + n(rng), 0.3 + n(rng));
+  const Eigen::Vector3d d9 = thumb_near_cut
+                                 ? Eigen::Vector3d(-1, n(rng), 0.5 + 0.5 * n(rng))
+                                 : Eigen::Vector3d(-0.3 + n(rng), 0.8 + n(rng), 0.5 + n(rng));
+  m.Set(kJ2, m.pos[kJ1] - 25 * d1.normalized());
+  m.Set(kJ8, m.pos[kJ9] - 25 * d9.normalized());
+  return m;
+}
+
+// Sets J3, J4, J5, J7 (the outputs that are not also inputs) from a planted model-frame relation.
+// J2 and J8 shape the inputs themselves, so their rows cannot be planted; they stay as generated.
+void PlantOutputs(const CoefficientMatrix& c, const InputVector& inputs,
+                  const Eigen::Isometry3d& world_from_model, LabelledMarkers* m) {
+  RegressionModel planted;
+  planted.coefficients = c;
+  const OutputVector y = planted.Predict(inputs);
+  for (int joint : {3, 4, 5, 7}) {
+    const int s = OutputSlot(joint);
+    m->Set(joint - 1, world_from_model * Eigen::Vector3d(y[OutputRow(0, s)], y[OutputRow(1, s)],
+                                                         y[OutputRow(2, s)]));
+  }
+}
+
+InputVector InputsOf(const LabelledMarkers& m, const FeatureOptions& options = {}) {
+  Features f;
+  const char* why = "";
+  EXPECT_TRUE(ComputeFeatures(options, m, &f, &why)) << why;
+  return f.inputs;
+}
+
+void ExpectPlantedRowsRecovered(const CoefficientMatrix& want, const CoefficientMatrix& got,
+                                std::initializer_list<int> joints, double tol) {
+  for (int joint : joints) {
+    for (int c = 0; c < 3; ++c) {
+      const int r = OutputRow(c, OutputSlot(joint));
+      EXPECT_NEAR((want.row(r) - got.row(r)).cwiseAbs().maxCoeff(), 0.0, tol)
+          << CoordName(c) << joint << "\nwant " << want.row(r) << "\ngot  " << got.row(r);
+    }
+  }
+}
+
+TEST(SolveLeastSquares, RecoversAPlantedRelationExactly) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> in(-100, 100);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  const int n = 200;
+  Eigen::MatrixXd x(n, kNumInputs), y(n, kNumOutputs);
+  RegressionModel planted;
+  planted.coefficients = c;
+  for (int r = 0; r < n; ++r) {
+    InputVector v;
+    for (int i = 0; i < kNumInputs; ++i) v[i] = in(rng);
+    x.row(r) = v.transpose();
+    y.row(r) = planted.Predict(v).transpose();
+  }
+  std::vector<std::string> warnings;
+  const CoefficientMatrix got = SolveLeastSquares(x, y, &warnings);
+  EXPECT_NEAR((got - c).cwiseAbs().maxCoeff(), 0.0, 1e-9);
+  EXPECT_TRUE(warnings.empty());
+}
+
+TEST(Fit, RecoversAPlantedRelationInTheWorldFrame) {
+  std::mt19937 rng(2);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 300; ++i) {
+    LabelledMarkers m = RandomTips(rng);
+    m.Set(kJ6, {0, 0, 0});
+    PlantOutputs(c, InputsOf(m), Eigen::Isometry3d::Identity(), &m);
+    frames.push_back(m);
+  }
+  const FitResult res = Fit(frames, FitOptions());
+  EXPECT_EQ(res.frames_usable, 300);
+  EXPECT_EQ(res.fit_frames.size(), 300u);
+  ExpectPlantedRowsRecovered(c, res.model.coefficients, {3, 4, 5, 7}, 1e-9);
+  for (int joint : {3, 4, 5, 7}) {
+    for (int coord = 0; coord < 3; ++coord) {
+      const CoordinateStats& st = res.fitted.stats[OutputRow(coord, OutputSlot(joint))];
+      EXPECT_NEAR(st.r, 1.0, 1e-12);
+      EXPECT_NEAR(st.r2, 1.0, 1e-12);
+      EXPECT_NEAR(st.rmse_mm, 0.0, 1e-9);
+    }
+  }
+  // No angle came near the cut, so none needed wrapping.
+  for (int a = 0; a < kNumAngles; ++a) {
+    EXPECT_EQ(res.cut_crossings[a], 0);
+    EXPECT_EQ(res.wrapped_jumps[a], 0);
+  }
+  ASSERT_TRUE(res.model.fit_info.node().IsMap());
+  EXPECT_EQ(res.model.fit_info.node()["frames_fit"].as<int>(), 300);
+}
+
+TEST(Fit, RecoversAPlantedRelationInTheWristFrame) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> wrist(-200, 200);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 200; ++i) {
+    LabelledMarkers local = RandomTips(rng);  // wrist-frame positions
+    const Eigen::Vector3d j6(wrist(rng), wrist(rng), wrist(rng));
+    Eigen::Isometry3d world_from_wrist = Eigen::Isometry3d::Identity();
+    world_from_wrist.translation() = j6;
+    PlantOutputs(c, InputsOf(local), Eigen::Isometry3d::Identity(), &local);
+    LabelledMarkers m;
+    for (int j = 0; j < kNumJoints; ++j)
+      if (local.Has(j)) m.Set(j, world_from_wrist * local.pos[j]);
+    m.Set(kJ6, j6);
+    frames.push_back(m);
+  }
+  FitOptions options;
+  options.frame = ModelFrame::kWrist;
+  const FitResult res = Fit(frames, options);
+  EXPECT_EQ(res.model.frame, ModelFrame::kWrist);
+  ExpectPlantedRowsRecovered(c, res.model.coefficients, {3, 4, 5, 7}, 1e-9);
+}
+
+TEST(Fit, RecoversAPlantedRelationInTheHandFrame) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 200; ++i) {
+    // Generated in the hand's own frame: J6 at the origin, J4 on +x, J5 in the xy plane (y > 0).
+    LabelledMarkers local = RandomTips(rng);
+    local.Set(kJ6, {0, 0, 0});
+    local.Set(kJ4, {80 + 5 * u(rng), 0, 0});
+    local.Set(kJ5, {20 + 5 * u(rng), 30 + 5 * u(rng), 0});
+    PlantOutputs(c, InputsOf(local), Eigen::Isometry3d::Identity(), &local);
+    local.Set(kJ4, {80 + 5 * u(rng), 0, 0});  // PlantOutputs set J4, J5; put the frame back
+    local.Set(kJ5, {20 + 5 * u(rng), 30 + 5 * u(rng), 0});
+    // Anywhere in the world, in any orientation.
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() =
+        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 300;
+    LabelledMarkers m;
+    for (int j = 0; j < kNumJoints; ++j)
+      if (local.Has(j)) m.Set(j, pose * local.pos[j]);
+    frames.push_back(m);
+  }
+  FitOptions options;
+  options.frame = ModelFrame::kHand;
+  const FitResult res = Fit(frames, options);
+  ExpectPlantedRowsRecovered(c, res.model.coefficients, {3, 7}, 1e-9);
+}
+
+TEST(Fit, AngleAcrossTheCutIsWrappedAroundItsCentre) {
+  // θxy9 lives around 180°; the planted relation uses its continuous value in (90, 270).
+  std::mt19937 rng(5);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 300; ++i) {
+    LabelledMarkers m = RandomTips(rng, /*thumb_near_cut=*/true);
+    m.Set(kJ6, {0, 0, 0});
+    InputVector in = InputsOf(m);
+    in[9] = WrapDegrees(in[9], 180);
+    PlantOutputs(c, in, Eigen::Isometry3d::Identity(), &m);
+    frames.push_back(m);
+  }
+  const FitResult res = Fit(frames, FitOptions());
+  EXPECT_GT(res.cut_crossings[3], 10);  // txy9 crossed the cut often ...
+  EXPECT_EQ(res.wrapped_jumps[3], 0);   // ... but not after centring
+  const double center = res.model.angle_center_deg[3];
+  EXPECT_NEAR(std::abs(center), 180, 20);
+  // A centre just below −180's side of the cut (e.g. −179.6) puts the continuous angles 360° lower
+  // than the planted ones, which only moves the constant: k13 − k10 · shift.
+  CoefficientMatrix want = c;
+  const double shift = WrapDegrees(180, center) - 180;
+  want.col(kNumInputs) -= shift * c.col(9);
+  ExpectPlantedRowsRecovered(want, res.model.coefficients, {3, 4, 5, 7}, 1e-9);
+  bool warned = false;
+  for (const auto& w : res.warnings) warned = warned || w.find("txy9 crosses") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // The saved model reproduces the fit on a frame just across the cut from its centre.
+  const JointEstimate e = res.model.Apply(frames[0]);
+  ASSERT_TRUE(e.ok);
+  EXPECT_NEAR((e.joint(3) - frames[0].pos[kJ3]).norm(), 0.0, 1e-8);
+}
+
+TEST(CompareSeries, HandComputedExample) {
+  const CoordinateStats st = CompareSeries({1, 2, 3, 4}, {1.1, 1.9, 3.2, 3.8});
+  // SS_tot = 5, SS_res = 0.1; cov = 4.7, SS_est = 4.5.
+  EXPECT_NEAR(st.r2, 1 - 0.1 / 5, 1e-12);
+  EXPECT_NEAR(st.r, 4.7 / std::sqrt(5 * 4.5), 1e-12);
+  EXPECT_NEAR(st.rmse_mm, std::sqrt(0.1 / 4), 1e-12);
+  EXPECT_TRUE(std::isnan(CompareSeries({2, 2, 2}, {1, 2, 3}).r2));  // nothing to explain
+  EXPECT_TRUE(std::isnan(CompareSeries({1}, {1}).r));
+}
+
+// R and R² of Fit and Evaluate against a direct computation on noisy data, with a hold-out.
+TEST(Fit, RAndR2EqualADirectComputation) {
+  std::mt19937 rng(6);
+  std::normal_distribution<double> noise(0, 2);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 200; ++i) {
+    LabelledMarkers m = RandomTips(rng);
+    PlantOutputs(c, InputsOf(m), Eigen::Isometry3d::Identity(), &m);
+    for (int j : {kJ3, kJ4, kJ5, kJ7})
+      m.pos[j] += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    frames.push_back(m);
+  }
+  FitOptions options;
+  options.holdout = 0.3;
+  const FitResult res = Fit(frames, options);
+  ASSERT_EQ(res.fit_frames.size(), 140u);
+  ASSERT_EQ(res.holdout_frames.size(), 60u);
+  EXPECT_EQ(res.holdout_frames.front(), 140u);  // the last 30 %, in order
+  EXPECT_EQ(res.holdout_frames.back(), 199u);
+  EXPECT_EQ(res.fitted.frames, 140);
+  EXPECT_EQ(res.held_out.frames, 60);
+
+  for (bool held : {false, true}) {
+    const auto& index = held ? res.holdout_frames : res.fit_frames;
+    const Evaluation& e = held ? res.held_out : res.fitted;
+    for (int joint : kOutputJoints) {
+      for (int coord = 0; coord < 3; ++coord) {
+        // Direct: the estimate from the coefficients and the features, in plain loops.
+        const int row = OutputRow(coord, OutputSlot(joint));
+        const size_t n = index.size();
+        Eigen::VectorXd meas(n), est(n);
+        for (size_t i = 0; i < n; ++i) {
+          const LabelledMarkers& m = frames[index[i]];
+          const InputVector in = InputsOf(m);
+          double sum = res.model.coefficients(row, 12);
+          for (int k = 0; k < 12; ++k) sum += res.model.coefficients(row, k) * in[k];
+          meas[i] = m.pos[joint - 1][coord];
+          est[i] = sum;
+        }
+        const Eigen::VectorXd dm = meas.array() - meas.mean();
+        const Eigen::VectorXd de = est.array() - est.mean();
+        const double r = dm.dot(de) / (dm.norm() * de.norm());
+        const double r2 = 1 - (meas - est).squaredNorm() / dm.squaredNorm();
+        EXPECT_NEAR(e.stats[row].r, r, 1e-9) << CoordName(coord) << joint << " held " << held;
+        EXPECT_NEAR(e.stats[row].r2, r2, 1e-9) << CoordName(coord) << joint << " held " << held;
+        // On its own frames, a least-squares fit with a constant has R² = R².
+        if (!held) {
+          EXPECT_NEAR(e.stats[row].r2, r * r, 1e-9);
+        }
+      }
+    }
+  }
+  // Evaluate gives the same for the same frames.
+  std::vector<LabelledMarkers> held_frames;
+  for (size_t i : res.holdout_frames) held_frames.push_back(frames[i]);
+  const Evaluation again = Evaluate(res.model, held_frames);
+  for (int r = 0; r < kNumOutputs; ++r) EXPECT_EQ(again.stats[r].r2, res.held_out.stats[r].r2);
+
+  const nlohmann::json j = EvaluationToJson(res.held_out);
+  EXPECT_EQ(j["frames"], 60);
+  ASSERT_EQ(j["coords"].size(), 18u);
+  EXPECT_EQ(j["coords"][0]["joint"], 2);
+  EXPECT_EQ(j["coords"][0]["coord"], "x");
+  EXPECT_EQ(j["coords"][3]["name"], "index_pip");
+}
+
+std::vector<LabelledMarkers> CompleteFrames(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  const CoefficientMatrix c = RandomCoefficients(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < n; ++i) {
+    LabelledMarkers m = RandomTips(rng);
+    m.Set(kJ6, {0, 0, 0});
+    PlantOutputs(c, InputsOf(m), Eigen::Isometry3d::Identity(), &m);
+    frames.push_back(m);
+  }
+  return frames;
+}
+
+TEST(Fit, MissingFingertipMarkersGiveAClearError) {
+  for (int j : {kJ1, kJ2, kJ8, kJ9}) {
+    auto frames = CompleteFrames(100, 7);
+    for (auto& m : frames) m.valid.reset(j);
+    const std::string err = ErrorOf([&] { Fit(frames, FitOptions()); });
+    EXPECT_NE(err.find("no frame has every marker the fit needs"), std::string::npos) << err;
+    EXPECT_NE(err.find(std::string(JointDescription(j)) + " in 100 frames"), std::string::npos)
+        << err;
+  }
+  // The wrist frame also needs J6.
+  auto frames = CompleteFrames(100, 8);
+  for (auto& m : frames) m.valid.reset(kJ6);
+  FitOptions wrist;
+  wrist.frame = ModelFrame::kWrist;
+  const std::string err = ErrorOf([&] { Fit(frames, wrist); });
+  EXPECT_NE(err.find("J6 (wrist) in 100 frames"), std::string::npos) << err;
+}
+
+TEST(Fit, TooFewFramesGiveAClearError) {
+  const auto frames = CompleteFrames(20, 9);
+  std::string err = ErrorOf([&] { Fit(frames, FitOptions()); });
+  EXPECT_NE(err.find("only 20 of 20 frames"), std::string::npos) << err;
+  EXPECT_NE(err.find("at least 39"), std::string::npos) << err;
+  // Enough frames, but not after the hold-out.
+  const auto more = CompleteFrames(50, 9);
+  FitOptions options;
+  options.holdout = 0.5;
+  err = ErrorOf([&] { Fit(more, options); });
+  EXPECT_NE(err.find("25 after holding out 50 %"), std::string::npos) << err;
+  EXPECT_NE(ErrorOf([] { Fit({}, FitOptions()); }).find("no frames"), std::string::npos);
+  options.holdout = 1.5;
+  EXPECT_NE(ErrorOf([&] { Fit(more, options); }).find("holdout must be"), std::string::npos);
+}
+
+TEST(Fit, SomeFramesMissingAreSkippedWithAWarning) {
+  auto frames = CompleteFrames(100, 10);
+  for (int i = 0; i < 100; i += 10) frames[i].valid.reset(kJ3);
+  const FitResult res = Fit(frames, FitOptions());
+  EXPECT_EQ(res.frames_usable, 90);
+  ASSERT_FALSE(res.warnings.empty());
+  EXPECT_NE(res.warnings[0].find("J3 (index PIP) in 10 frames"), std::string::npos)
+      << res.warnings[0];
+}
+
+TEST(Fit, RankDeficientDesignGivesAClearError) {
+  // The index tip never moves in depth: z1 is constant, indistinguishable from the constant term.
+  auto frames = CompleteFrames(100, 11);
+  for (auto& m : frames) {
+    const Eigen::Vector3d shift(0, 0, 5 - m.pos[kJ1].z());
+    m.pos[kJ1] += shift;
+    m.pos[kJ2] += shift;  // keep the index direction
+  }
+  const std::string err = ErrorOf([&] { Fit(frames, FitOptions()); });
+  EXPECT_NE(err.find("rank-deficient (rank 12 of 13)"), std::string::npos) << err;
+  EXPECT_TRUE(err.find("z1") != std::string::npos || err.find("the constant") != std::string::npos)
+      << err;
+}
+
+}  // namespace
+}  // namespace yubi

@@ -1,0 +1,229 @@
+#include "model/model.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+constexpr const char* kFormat = "yubi.model/1";
+constexpr const char* kOutputJointNames[kNumOutputJoints] = {"index_dip", "index_pip", "index_mp",
+                                                             "thumb_cm",  "thumb_mp",  "thumb_ip"};
+constexpr const char* kCoordKeys[3] = {"a", "b", "c"};
+
+int CoordIndex(char coord) {
+  switch (coord) {
+    case 'x':
+    case 'a':
+      return 0;
+    case 'y':
+    case 'b':
+      return 1;
+    case 'z':
+    case 'c':
+      return 2;
+  }
+  return -1;
+}
+
+int CheckedRow(char coord, int joint_number, int k) {
+  const int c = CoordIndex(coord);
+  const int slot = OutputSlot(joint_number);
+  if (c < 0 || slot < 0 || k < 1 || k > kNumCoefficients)
+    throw std::out_of_range("RegressionModel::at: no coefficient " + std::string(1, coord) +
+                            std::to_string(joint_number) + " k" + std::to_string(k));
+  return OutputRow(c, slot);
+}
+
+void EmitDoubles(YAML::Emitter& out, const double* v, int n) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (int i = 0; i < n; ++i) out << ShortestDouble(v[i]);
+  out << YAML::EndSeq;
+}
+
+}  // namespace
+
+int OutputSlot(int joint_number) {
+  for (int s = 0; s < kNumOutputJoints; ++s)
+    if (kOutputJoints[s] == joint_number) return s;
+  return -1;
+}
+
+const char* OutputJointName(int slot) {
+  return slot >= 0 && slot < kNumOutputJoints ? kOutputJointNames[slot] : "?";
+}
+
+std::string ShortestDouble(double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, res.ptr);
+}
+
+JointEstimate::JointEstimate() {
+  joints.fill(Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+}
+
+double& RegressionModel::at(char coord, int joint_number, int k) {
+  return coefficients(CheckedRow(coord, joint_number, k), k - 1);
+}
+
+double RegressionModel::at(char coord, int joint_number, int k) const {
+  return coefficients(CheckedRow(coord, joint_number, k), k - 1);
+}
+
+RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
+  node.RequireMap();
+  node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
+                  "angle_center_deg", "coefficients", "fit"});
+  const std::string format = node["format"].AsString();
+  if (format != kFormat)
+    node["format"].Fail("unsupported format '" + format + "' (expected " + kFormat + ")");
+
+  RegressionModel m;
+  m.description = node.Get("description", std::string());
+  const YamlNode frame = node["frame"];
+  if (!ParseModelFrame(frame.AsString(), &m.frame))
+    frame.Fail("unknown model frame '" + frame.AsString() +
+               "' (expected one of: " + ModelFrameNames() + ")");
+  const YamlNode conv = node["angle_convention"];
+  if (!ParseAngleConvention(conv.AsString(), &m.angle_convention))
+    conv.Fail("unknown angle convention '" + conv.AsString() +
+              "' (expected one of: " + AngleConventionNames() + ")");
+
+  if (node.Has("inputs")) {
+    // The file names its inputs so that a reader can tell the layout; only the paper's is
+    // supported.
+    const YamlNode inputs = node["inputs"];
+    inputs.RequireSequence(kNumInputs);
+    for (int i = 0; i < kNumInputs; ++i) {
+      if (inputs[i].AsString() != kInputNames[i])
+        inputs[i].Fail("expected '" + std::string(kInputNames[i]) + "' (inputs must be in the " +
+                       "paper's order x1, y1, z1, txy1, txz1, tyz1, x9, y9, z9, txy9, txz9, tyz9)");
+    }
+  }
+  if (node.Has("angle_center_deg")) {
+    const YamlNode centers = node["angle_center_deg"];
+    centers.RequireSequence(kNumAngles);
+    for (int i = 0; i < kNumAngles; ++i) m.angle_center_deg[i] = centers[i].AsDouble(-540, 540);
+  }
+
+  const YamlNode coeffs = node["coefficients"];
+  coeffs.CheckKeys({"a", "b", "c"});
+  for (int c = 0; c < 3; ++c) {
+    const YamlNode table = coeffs[kCoordKeys[c]];
+    table.CheckKeys({"2", "3", "4", "5", "7", "8"});
+    for (int s = 0; s < kNumOutputJoints; ++s) {
+      const YamlNode row = table[std::to_string(kOutputJoints[s])];
+      // AsDoubles checks the count (13: k1..k12 and the constant) and that every value is finite.
+      const std::vector<double> k = row.AsDoubles(kNumCoefficients);
+      for (int i = 0; i < kNumCoefficients; ++i) m.coefficients(OutputRow(c, s), i) = k[i];
+    }
+  }
+
+  if (node.Has("fit")) {
+    node["fit"].RequireMap();
+    m.fit_info = YamlTree(node["fit"].raw());
+  }
+  return m;
+}
+
+RegressionModel RegressionModel::Load(const std::string& path) {
+  return FromYaml(YamlNode::LoadFile(path));
+}
+
+std::string RegressionModel::ToYamlString() const {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "format" << YAML::Value << kFormat;
+  if (!description.empty()) out << YAML::Key << "description" << YAML::Value << description;
+  out << YAML::Key << "frame" << YAML::Value << ModelFrameName(frame);
+  out << YAML::Key << "angle_convention" << YAML::Value << AngleConventionName(angle_convention);
+  out << YAML::Key << "inputs" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const char* name : kInputNames) out << name;
+  out << YAML::EndSeq;
+  bool centered = false;
+  for (double c : angle_center_deg) centered = centered || c != 0.0;
+  if (centered) {
+    out << YAML::Key << "angle_center_deg" << YAML::Value;
+    EmitDoubles(out, angle_center_deg.data(), kNumAngles);
+  }
+  out << YAML::Key << "coefficients" << YAML::Value << YAML::BeginMap;
+  for (int c = 0; c < 3; ++c) {
+    out << YAML::Key << kCoordKeys[c] << YAML::Value << YAML::BeginMap;
+    for (int s = 0; s < kNumOutputJoints; ++s) {
+      double k[kNumCoefficients];
+      for (int i = 0; i < kNumCoefficients; ++i) k[i] = coefficients(OutputRow(c, s), i);
+      out << YAML::Key << kOutputJoints[s] << YAML::Value;
+      EmitDoubles(out, k, kNumCoefficients);
+    }
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+  if (!fit_info.empty()) out << YAML::Key << "fit" << YAML::Value << fit_info.node();
+  out << YAML::EndMap;
+  if (!out.good()) throw std::runtime_error("model YAML: " + out.GetLastError());
+  return "# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with "
+         "c)\n" +
+         std::string(out.c_str()) + "\n";
+}
+
+void RegressionModel::Save(const std::string& path) const {
+  const std::string text = ToYamlString();
+  // Written beside the target and renamed, so a failed write never leaves half a model.
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw InputError(path + ": cannot be written");
+    f << text;
+    if (!f) throw InputError(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw InputError(path + ": cannot be written");
+}
+
+void RegressionModel::WrapAngles(InputVector* inputs) const {
+  for (int i = 0; i < kNumAngles; ++i) {
+    double& a = (*inputs)[kAngleInputs[i]];
+    a = WrapDegrees(a, angle_center_deg[i]);
+  }
+}
+
+void RegressionModel::Apply(const LabelledMarkers& markers, JointEstimate* out) const {
+  Features f;
+  const char* why = "";
+  if (!ComputeFeatures(feature_options(), markers, &f, &why)) {
+    out->ok = false;
+    out->reason = why;
+    out->joints.fill(Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    out->inputs = f.inputs;
+    return;
+  }
+  WrapAngles(&f.inputs);
+  const OutputVector y = Predict(f.inputs);
+  if (frame == ModelFrame::kWorld) {
+    for (int s = 0; s < kNumOutputJoints; ++s)
+      out->joints[s] = Eigen::Vector3d(y[OutputRow(0, s)], y[OutputRow(1, s)], y[OutputRow(2, s)]);
+  } else {
+    const Eigen::Isometry3d world_from_model = f.model_from_world.inverse(Eigen::Isometry);
+    for (int s = 0; s < kNumOutputJoints; ++s)
+      out->joints[s] = world_from_model *
+                       Eigen::Vector3d(y[OutputRow(0, s)], y[OutputRow(1, s)], y[OutputRow(2, s)]);
+  }
+  out->inputs = f.inputs;
+  out->ok = true;
+  out->reason = "";
+}
+
+JointEstimate RegressionModel::Apply(const LabelledMarkers& markers) const {
+  JointEstimate e;
+  Apply(markers, &e);
+  return e;
+}
+
+}  // namespace yubi

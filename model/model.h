@@ -1,0 +1,131 @@
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+
+#include "model/features.h"
+#include "tracking/markers_csv.h"
+#include "util/yaml.h"
+
+namespace yubi {
+
+// The paper's linear multiple-regression model (equations 1–3, table 1): the x, y, z of joints
+// J2, J3, J4, J5, J7, J8 from the 12 fingertip features (model/features.h) and a constant:
+//   x̂_i = a_1i x1 + a_2i y1 + … + a_12i θyz9 + a_13i        (ŷ_i with b, ẑ_i with c)
+// Inputs and outputs are in the model frame (mm, degrees); estimates are returned in the world
+// frame.
+
+inline constexpr int kNumOutputJoints = 6;
+// The estimated joints in the paper's numbering.
+inline constexpr std::array<int, kNumOutputJoints> kOutputJoints = {2, 3, 4, 5, 7, 8};
+inline constexpr int kNumOutputs = 3 * kNumOutputJoints;  // 18
+inline constexpr int kNumCoefficients = kNumInputs + 1;   // k1..k12 and the constant k13
+
+// Row coord·6 + slot holds coordinate coord (0: x, table 1's a; 1: y, b; 2: z, c) of joint
+// kOutputJoints[slot], which is table 1's row order; column k − 1 holds k = 1..13.
+using CoefficientMatrix = Eigen::Matrix<double, kNumOutputs, kNumCoefficients>;
+using OutputVector = Eigen::Matrix<double, kNumOutputs, 1>;
+
+constexpr int OutputRow(int coord, int slot) { return coord * kNumOutputJoints + slot; }
+// The slot 0..5 of joint number 2, 3, 4, 5, 7 or 8; -1 for other numbers.
+int OutputSlot(int joint_number);
+// Names used in tables (as in the paper's table 2 CSV): index_dip, index_pip, index_mp, thumb_cm,
+// thumb_mp, thumb_ip.
+const char* OutputJointName(int slot);
+// 'x', 'y', 'z' for coord 0, 1, 2.
+inline char CoordName(int coord) { return static_cast<char>('x' + coord); }
+
+struct JointEstimate {
+  bool ok = false;
+  const char* reason = "not computed";  // why not ok (static text); "" when ok
+  // World frame, mm: J2, J3, J4, J5, J7, J8 (slot order). All NaN when not ok, so a caller that
+  // ignores `ok` cannot draw plausible-looking garbage.
+  std::array<Eigen::Vector3d, kNumOutputJoints> joints;
+  // The inputs as the model used them: model frame, angles wrapped around angle_center_deg.
+  InputVector inputs = InputVector::Zero();
+
+  JointEstimate();
+  // Position of joint number 2..8 (one of kOutputJoints).
+  const Eigen::Vector3d& joint(int joint_number) const { return joints[OutputSlot(joint_number)]; }
+};
+
+// A YAML tree with value semantics. yaml-cpp's Node is a reference: assigning to one writes through
+// to every copy, so a plain Node member would let one model's copy change another's. Copies here
+// are deep.
+class YamlTree {
+ public:
+  YamlTree() = default;
+  explicit YamlTree(const YAML::Node& node) : node_(YAML::Clone(node)) {}
+  YamlTree(const YamlTree& other) : node_(YAML::Clone(other.node_)) {}
+  YamlTree& operator=(const YamlTree& other) {
+    if (this != &other) node_.reset(YAML::Clone(other.node_));
+    return *this;
+  }
+  bool empty() const { return !node_.IsDefined() || node_.IsNull(); }
+  YAML::Node& node() { return node_; }
+  const YAML::Node& node() const { return node_; }
+
+ private:
+  YAML::Node node_;
+};
+
+// Model file (YAML), the paper's layout:
+//   format: yubi.model/1
+//   description: free text                  # optional
+//   frame: world                            # world | wrist | hand (model/features.h)
+//   angle_convention: atan2                 # atan2 | atan2_swapped
+//   inputs: [x1, y1, z1, txy1, txz1, tyz1, x9, y9, z9, txy9, txz9, tyz9]   # optional; checked
+//   angle_center_deg: [0, 0, 0, 0, 0, 0]    # optional, see below
+//   coefficients:
+//     a: {2: [k1, ..., k13], 3: [...], 4: [...], 5: [...], 7: [...], 8: [...]}   # x
+//     b: {...}                                                                    # y
+//     c: {...}                                                                    # z
+//   fit: {...}                              # optional: how it was fitted (free-form map)
+class RegressionModel {
+ public:
+  ModelFrame frame = ModelFrame::kWorld;
+  AngleConvention angle_convention = AngleConvention::kAtan2;
+  CoefficientMatrix coefficients = CoefficientMatrix::Zero();
+  // Each angle input (txy1, txz1, tyz1, txy9, txz9, tyz9) is wrapped into (c − 180, c + 180] before
+  // use. All 0 (the paper's model) means the plain atan2 range; a fit sets c to the circular mean
+  // of its data, so a motion around ±180° stays continuous without any per-session state.
+  std::array<double, kNumAngles> angle_center_deg{};
+  std::string description;
+  YamlTree fit_info;  // the optional `fit` map (how the model was made); empty when absent
+
+  // Coefficient k (1..13) of coordinate coord ('x', 'y', 'z') of joint number 2..8.
+  double& at(char coord, int joint_number, int k);
+  double at(char coord, int joint_number, int k) const;
+
+  // Reads a model; every problem (missing joint or coefficient, wrong count, NaN or inf, unknown
+  // frame, convention or key) throws InputError naming the file, line and key.
+  static RegressionModel FromYaml(const YamlNode& node);
+  static RegressionModel Load(const std::string& path);
+  // Writes the format above; numbers in their shortest exact form, so Load(Save(m)) == m.
+  std::string ToYamlString() const;
+  void Save(const std::string& path) const;  // throws InputError when the file cannot be written
+
+  // The estimate for one frame of labelled world-frame markers. A missing input marker (J1, J2, J8,
+  // J9, and J6 / J4 J5 J6 for the wrist / hand frames) or degenerate geometry gives ok = false with
+  // the reason. Real-time path: no allocation, stateless, about a microsecond.
+  void Apply(const LabelledMarkers& markers, JointEstimate* out) const;
+  JointEstimate Apply(const LabelledMarkers& markers) const;
+
+  // The linear map alone: model-frame outputs (row order of CoefficientMatrix) from model-frame
+  // inputs, taken as given (no wrapping).
+  OutputVector Predict(const InputVector& inputs) const {
+    return coefficients.leftCols<kNumInputs>() * inputs + coefficients.col(kNumInputs);
+  }
+
+  FeatureOptions feature_options() const { return FeatureOptions{frame, angle_convention}; }
+  // Wraps the angle inputs of `inputs` around angle_center_deg.
+  void WrapAngles(InputVector* inputs) const;
+};
+
+// Shortest decimal text that reads back as exactly `v` ("0.63", "-8.24", "1e-07").
+std::string ShortestDouble(double v);
+
+}  // namespace yubi

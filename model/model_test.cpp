@@ -1,0 +1,295 @@
+#include "model/model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <string>
+
+#include "util/csv.h"
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+constexpr int kJ1 = 0, kJ2 = 1, kJ4 = 3, kJ5 = 4, kJ6 = 5, kJ8 = 7, kJ9 = 8;
+
+const std::string kSource = YUBI_SOURCE_DIR;
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct CsvRow {
+  char coord;
+  int joint;
+  std::vector<double> k;
+};
+
+// tests/data/table1_coefficients.csv: '#' comment lines, a header, then coord,joint,k1..k13.
+std::vector<CsvRow> ReadTable1Csv() {
+  std::ifstream in(kSource + "/tests/data/table1_coefficients.csv");
+  EXPECT_TRUE(in.good());
+  std::vector<CsvRow> rows;
+  std::string line;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto f = SplitCsvLine(line);
+    if (!header) {
+      header = true;
+      EXPECT_EQ(f.size(), 15u);
+      EXPECT_EQ(f[0], "coord");
+      continue;
+    }
+    CsvRow r;
+    r.coord = f.at(0).at(0);
+    r.joint = std::stoi(f.at(1));
+    for (int k = 0; k < 13; ++k) r.k.push_back(std::stod(f.at(2 + k)));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+RegressionModel PaperModel() {
+  return RegressionModel::Load(kSource + "/configs/models/noda-table1.yaml");
+}
+
+TEST(RegressionModel, Table1FileMatchesThePaperExactly) {
+  const RegressionModel m = PaperModel();
+  EXPECT_EQ(m.frame, ModelFrame::kWorld);
+  EXPECT_EQ(m.angle_convention, AngleConvention::kAtan2);
+  for (double c : m.angle_center_deg) EXPECT_EQ(c, 0.0);
+  const auto rows = ReadTable1Csv();
+  ASSERT_EQ(rows.size(), 18u);
+  for (const CsvRow& r : rows) {
+    for (int k = 1; k <= 13; ++k)
+      EXPECT_EQ(m.at(r.coord, r.joint, k), r.k[k - 1]) << r.coord << r.joint << " k" << k;
+  }
+  // Spot checks against the paper's table as printed.
+  EXPECT_EQ(m.at('x', 2, 1), 0.63);
+  EXPECT_EQ(m.at('x', 2, 13), -8.24);
+  EXPECT_EQ(m.at('z', 4, 13), 53.64);
+  EXPECT_EQ(m.at('y', 8, 8), 0.89);
+  // Row layout: coordinate-major, joints 2, 3, 4, 5, 7, 8.
+  EXPECT_EQ(m.coefficients(OutputRow(1, OutputSlot(8)), 7), 0.89);
+}
+
+// The fixed input of the hand-computed sums below:
+//   J1 = (30, 60, 10), J2→J1 = (10, 10, 0): θ = (45, 0, 0)
+//   J9 = (−10, 40, 20), J8→J9 = (−10, 0, 10): θ = (180, 135, 90)
+LabelledMarkers FixedInput() {
+  LabelledMarkers m;
+  m.Set(kJ2, {20, 50, 10});
+  m.Set(kJ1, {30, 60, 10});
+  m.Set(kJ8, {0, 40, 10});
+  m.Set(kJ9, {-10, 40, 20});
+  return m;
+}
+
+TEST(RegressionModel, PaperModelOnAFixedInputEqualsTheHandSum) {
+  const RegressionModel m = PaperModel();
+  const JointEstimate e = m.Apply(FixedInput());
+  ASSERT_TRUE(e.ok) << e.reason;
+  // x̂2 = 0.63·30 − 0.07·60 + 0.27·10 − 0.16·45 + 0.16·0 + 0·0 − 0.05·(−10) + 0.05·40 + 0.04·20
+  //     + 0.01·180 − 0.20·135 − 0.01·90 − 8.24 = −20.84
+  EXPECT_NEAR(e.joint(2).x(), -20.84, 1e-9);
+  // ŷ4 = 0.01·30 + 0.05·60 − 0.03·10 + 0.01·45 − 0.02·0 + 0 − 0.05·(−10) + 0.05·40 − 0.01·20
+  //     + 0.02·180 − 0.05·135 + 0·90 + 22.78 = 25.38
+  EXPECT_NEAR(e.joint(4).y(), 25.38, 1e-9);
+  // ẑ8 = 0 + 0 + 0.01·10 + 0 + 0.01·0 + 0 + 0.25·(−10) − 0.12·40 + 0.75·20 − 0.04·180 + 0.24·135
+  //     + 0·90 − 7.76 = 25.24
+  EXPECT_NEAR(e.joint(8).z(), 25.24, 1e-9);
+
+  // All 18 against the CSV's coefficients and the literal inputs.
+  const double in[12] = {30, 60, 10, 45, 0, 0, -10, 40, 20, 180, 135, 90};
+  for (const CsvRow& r : ReadTable1Csv()) {
+    double sum = r.k[12];
+    for (int k = 0; k < 12; ++k) sum += r.k[k] * in[k];
+    const int c = r.coord - 'x';
+    EXPECT_NEAR(e.joint(r.joint)[c], sum, 1e-9) << r.coord << r.joint;
+  }
+}
+
+TEST(RegressionModel, MissingInputGivesNotOkAndNaN) {
+  const RegressionModel m = PaperModel();
+  for (int j : {kJ1, kJ2, kJ8, kJ9}) {
+    LabelledMarkers in = FixedInput();
+    in.valid.reset(j);
+    const JointEstimate e = m.Apply(in);
+    EXPECT_FALSE(e.ok);
+    EXPECT_NE(std::string(e.reason).find(JointLabel(j)), std::string::npos) << e.reason;
+    for (const auto& p : e.joints) EXPECT_TRUE(p.array().isNaN().all());
+  }
+  RegressionModel wrist = m;
+  wrist.frame = ModelFrame::kWrist;
+  const JointEstimate e = wrist.Apply(FixedInput());  // no J6
+  EXPECT_FALSE(e.ok);
+  EXPECT_NE(std::string(e.reason).find("J6"), std::string::npos) << e.reason;
+}
+
+// A model that copies the index tip into J2 and the thumb tip into J8 (in its own frame): the world
+// estimates must then be the tips themselves, whatever the frame and the hand's pose.
+TEST(RegressionModel, EstimatesReturnToTheWorldFrame) {
+  RegressionModel copy;
+  for (int c = 0; c < 3; ++c) {
+    copy.coefficients(OutputRow(c, OutputSlot(2)), c) = 1.0;      // x1, y1, z1
+    copy.coefficients(OutputRow(c, OutputSlot(8)), 6 + c) = 1.0;  // x9, y9, z9
+  }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (ModelFrame frame : {ModelFrame::kWorld, ModelFrame::kWrist, ModelFrame::kHand}) {
+    copy.frame = frame;
+    for (int trial = 0; trial < 20; ++trial) {
+      LabelledMarkers m = FixedInput();
+      m.Set(kJ6, {0, -80, 0});
+      m.Set(kJ4, {15, 0, 5});
+      m.Set(kJ5, {-20, -60, 10});
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      pose.linear() =
+          Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+      pose.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 400;
+      for (auto& p : m.pos) p = pose * p;
+      const JointEstimate e = copy.Apply(m);
+      ASSERT_TRUE(e.ok) << e.reason;
+      EXPECT_NEAR((e.joint(2) - m.pos[kJ1]).norm(), 0.0, 1e-9) << ModelFrameName(frame);
+      EXPECT_NEAR((e.joint(8) - m.pos[kJ9]).norm(), 0.0, 1e-9) << ModelFrameName(frame);
+    }
+  }
+}
+
+TEST(RegressionModel, AnglesAreWrappedAroundTheirCentres) {
+  // ẑ2 = θxy9: with centre 0 the thumb along −x gives 180; a thumb just past the cut gives −179.
+  // With centre 180 the same direction gives +181, continuing the motion.
+  RegressionModel m;
+  m.coefficients(OutputRow(2, 0), 9) = 1.0;
+  LabelledMarkers in = FixedInput();
+  in.pos[kJ9] = in.pos[kJ8] + Eigen::Vector3d(-10, -10 * std::tan(M_PI / 180), 0);
+  EXPECT_NEAR(m.Apply(in).joint(2).z(), -179, 1e-9);
+  m.angle_center_deg[3] = 180;
+  EXPECT_NEAR(m.Apply(in).joint(2).z(), 181, 1e-9);
+}
+
+TEST(RegressionModel, SaveLoadRoundTripIsExact) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 10);
+  RegressionModel m;
+  m.frame = ModelFrame::kHand;
+  m.angle_convention = AngleConvention::kAtan2Swapped;
+  m.description = "round trip";
+  for (int r = 0; r < kNumOutputs; ++r)
+    for (int k = 0; k < kNumCoefficients; ++k) m.coefficients(r, k) = n(rng);
+  m.coefficients(0, 0) = 1.0 / 3.0;
+  m.coefficients(0, 1) = -0.0;
+  m.coefficients(0, 2) = 1e-300;
+  m.angle_center_deg = {0, 12.5, -170.25, 179.999, 0, 90};
+  m.fit_info = YamlTree(YAML::Load("{frames_fit: 120, note: test}"));
+  const auto path = std::filesystem::temp_directory_path() / "yubi_model_roundtrip.yaml";
+  m.Save(path.string());
+  const RegressionModel back = RegressionModel::Load(path.string());
+  EXPECT_EQ(back.frame, m.frame);
+  EXPECT_EQ(back.angle_convention, m.angle_convention);
+  EXPECT_EQ(back.description, m.description);
+  EXPECT_EQ((back.coefficients - m.coefficients).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(back.angle_center_deg, m.angle_center_deg);
+  ASSERT_TRUE(back.fit_info.node().IsMap());
+  EXPECT_EQ(back.fit_info.node()["frames_fit"].as<int>(), 120);
+  // Copies are independent (yaml-cpp nodes alone would share).
+  RegressionModel copy = back;
+  copy.fit_info.node()["frames_fit"] = 7;
+  EXPECT_EQ(back.fit_info.node()["frames_fit"].as<int>(), 120);
+  copy = m;
+  EXPECT_EQ(back.fit_info.node()["frames_fit"].as<int>(), 120);
+
+  // The paper's file survives a round trip too.
+  const RegressionModel paper = PaperModel();
+  const RegressionModel again =
+      RegressionModel::FromYaml(YamlNode::LoadString(paper.ToYamlString(), "again.yaml"));
+  EXPECT_EQ((again.coefficients - paper.coefficients).cwiseAbs().maxCoeff(), 0.0);
+}
+
+// A valid model text with one line replaced.
+std::string ModelText(const std::string& from = "", const std::string& to = "") {
+  std::string text =
+      "format: yubi.model/1\n"
+      "frame: world\n"
+      "angle_convention: atan2\n"
+      "inputs: [x1, y1, z1, txy1, txz1, tyz1, x9, y9, z9, txy9, txz9, tyz9]\n"
+      "coefficients:\n";
+  for (const char* c : {"a", "b", "c"}) {
+    text += std::string("  ") + c + ":\n";
+    for (int j : kOutputJoints)
+      text += "    " + std::to_string(j) + ": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n";
+  }
+  if (!from.empty()) {
+    const size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  }
+  return text;
+}
+
+std::string LoadError(const std::string& text) {
+  return ErrorOf([&] { RegressionModel::FromYaml(YamlNode::LoadString(text, "m.yaml")); });
+}
+
+TEST(RegressionModel, ValidTextLoads) {
+  const RegressionModel m = RegressionModel::FromYaml(YamlNode::LoadString(ModelText(), "m.yaml"));
+  EXPECT_EQ(m.at('z', 8, 13), 13.0);
+}
+
+TEST(RegressionModel, BadFilesNameFileLineAndKey) {
+  // Line numbers: 1 format, 2 frame, 3 convention, 4 inputs, 5 coefficients, 6 a, 7-12 a.2..a.8,
+  // 13 b, 14-19 b.2..b.8, 20 c, 21-26 c.2..c.8.
+  struct Case {
+    std::string from, to, expect;
+  } cases[] = {
+      {"frame: world", "frame: palm", "m.yaml:2:8: frame: unknown model frame 'palm'"},
+      {"angle_convention: atan2", "angle_convention: radians",
+       "m.yaml:3:19: angle_convention: unknown angle convention 'radians'"},
+      {"format: yubi.model/1", "format: yubi.model/9", "format: unsupported format"},
+      {"format: yubi.model/1\n", "format: yubi.model/1\nbogus: 1\n",
+       "m.yaml:2:1: bogus: unknown key"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n    9: [1]\n  b:",
+       "coefficients.a.9: unknown key"},
+      // A joint with 12 coefficients (the constant forgotten).
+      {"  c:\n    2: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n"
+       "    3: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]",
+       "  c:\n    2: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n"
+       "    3: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+       "m.yaml:22:8: coefficients.c.3: expected a list of 13 values, got 12"},
+      {"  b:\n    2: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n", "  b:\n",
+       "coefficients.b: missing key '2'"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, .nan, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "m.yaml:12:18: coefficients.a.8[3]: expected a number, got '.nan'"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, nan]\n  b:",
+       "coefficients.a.8[12]: expected a finite number, got 'nan'"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, inf]\n  b:",
+       "coefficients.a.8[12]: expected a finite number"},
+      {"txy1, txz1", "txz1, txy1", "inputs[3]: expected 'txy1'"},
+      {"frame: world\n", "", "missing key 'frame'"},
+  };
+  for (const Case& c : cases) {
+    const std::string err = LoadError(ModelText(c.from, c.to));
+    EXPECT_NE(err.find(c.expect), std::string::npos) << "want: " << c.expect << "\ngot:  " << err;
+  }
+  EXPECT_NE(LoadError("coefficients: {}\n").find("missing key 'format'"), std::string::npos);
+  const std::string missing_file =
+      ErrorOf([] { RegressionModel::Load("/nonexistent/model.yaml"); });
+  EXPECT_NE(missing_file.find("/nonexistent/model.yaml: no such file"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace yubi

@@ -1,0 +1,365 @@
+#include "tracking/c3d_writer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "tests/c3d_reader.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace yubi {
+namespace {
+
+using Frames = std::vector<std::vector<C3dPoint>>;
+
+std::string TempPath(const std::string& name) {
+  const fs::path p =
+      fs::temp_directory_path() / ("yubi_c3d_" + name + "_" + std::to_string(getpid()) + ".c3d");
+  fs::remove(p);
+  return p.string();
+}
+
+std::vector<std::string> JointLabels() {
+  std::vector<std::string> labels;
+  for (int i = 1; i <= 9; ++i) labels.push_back("J" + std::to_string(i));
+  return labels;
+}
+
+std::vector<std::string> JointDescriptions() {
+  return {"index tip", "index DIP", "index PIP", "index MP", "thumb CM",
+          "wrist",     "thumb MP",  "thumb IP",  "thumb tip"};
+}
+
+// Hand-sized positions, sub-millimetre residuals, a few missing points.
+Frames RandomFrames(int n, int points, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> coord(-400.0f, 400.0f);
+  std::uniform_real_distribution<float> residual(0.02f, 2.0f);
+  std::uniform_int_distribution<int> mask(0, 255);
+  std::bernoulli_distribution missing(0.1);
+  Frames frames(n, std::vector<C3dPoint>(points));
+  for (auto& frame : frames)
+    for (C3dPoint& p : frame) {
+      p.valid = !missing(rng);
+      p.pos = {coord(rng), coord(rng), coord(rng)};  // kept for missing points: must not be written
+      p.residual_mm = residual(rng);
+      p.camera_mask = static_cast<uint8_t>(mask(rng));
+    }
+  return frames;
+}
+
+C3dWriteOptions JointOptions() {
+  C3dWriteOptions o;
+  o.frame_rate = 240;
+  o.labels = JointLabels();
+  o.descriptions = JointDescriptions();
+  return o;
+}
+
+size_t Blocks(size_t bytes) { return (bytes + 511) / 512; }
+
+TEST(C3dWriter, HeaderFollowsTheSpec) {
+  const std::string path = TempPath("header");
+  WriteC3d(path, JointOptions(), RandomFrames(100, 9, 1));
+  const test_c3d::File f = test_c3d::Read(path);
+  const test_c3d::Header& h = f.header;
+  EXPECT_EQ(h.parameter_block, 2);
+  EXPECT_EQ(h.format_key, 0x50);
+  EXPECT_EQ(f.processor_type, 84);
+  EXPECT_EQ(h.points, 9);
+  EXPECT_EQ(h.analog_per_frame, 0);
+  EXPECT_EQ(h.first_frame, 1);
+  EXPECT_EQ(h.last_frame, 100);
+  EXPECT_LT(h.scale, 0.0f);
+  EXPECT_EQ(h.scale, f.scale);
+  EXPECT_EQ(h.data_start, f.data_start);
+  EXPECT_EQ(h.data_start, 2 + f.parameter_blocks);
+  EXPECT_EQ(h.analog_samples, 0);
+  EXPECT_EQ(h.frame_rate, 240.0f);
+  EXPECT_EQ(h.label_range_key, 0);  // no label and range section
+  EXPECT_EQ(h.event_label_key, 12345);
+  EXPECT_EQ(h.events, 0);
+  // Whole blocks: header, parameters, data.
+  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512 + Blocks(100 * 9 * 16) * 512);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, ParametersDescribeThePoints) {
+  const std::string path = TempPath("params");
+  WriteC3d(path, JointOptions(), RandomFrames(100, 9, 2));
+  const test_c3d::File f = test_c3d::Read(path);
+  for (const char* g : {"POINT", "ANALOG", "TRIAL", "MANUFACTURER"})
+    EXPECT_NE(f.FindGroup(g), nullptr) << g;
+
+  EXPECT_EQ(f.Get("POINT", "USED").Ints(), std::vector<int>{9});
+  EXPECT_EQ(f.Get("POINT", "FRAMES").type, 2);
+  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{100});
+  EXPECT_EQ(f.Find("POINT", "LONG_FRAMES"), nullptr);
+  EXPECT_EQ(f.Get("POINT", "SCALE").type, 4);
+  EXPECT_LT(f.scale, 0.0f);
+  EXPECT_EQ(f.rate, 240.0f);
+  EXPECT_EQ(f.units, "mm");
+  EXPECT_EQ(f.points, 9);
+
+  const test_c3d::Parameter& labels = f.Get("POINT", "LABELS");
+  EXPECT_EQ(labels.type, -1);
+  EXPECT_EQ(labels.dims, (std::vector<int>{32, 9}));
+  EXPECT_EQ(f.labels, JointLabels());
+  EXPECT_EQ(f.Get("POINT", "DESCRIPTIONS").dims, (std::vector<int>{32, 9}));
+  EXPECT_EQ(f.descriptions, JointDescriptions());
+
+  EXPECT_EQ(f.Get("ANALOG", "USED").Ints(), std::vector<int>{0});
+  EXPECT_NE(f.Find("ANALOG", "RATE"), nullptr);
+  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_START_FIELD").UInts(), (std::vector<unsigned>{1, 0}));
+  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_END_FIELD").UInts(), (std::vector<unsigned>{100, 0}));
+  EXPECT_EQ(f.Get("MANUFACTURER", "COMPANY").String(), "yubi");
+  EXPECT_EQ(f.Get("MANUFACTURER", "SOFTWARE").String(), "yubi");
+  EXPECT_FALSE(f.Get("MANUFACTURER", "VERSION_LABEL").String().empty());
+  EXPECT_EQ(f.first_frame, 1);
+  EXPECT_EQ(f.frame_count, 100);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, VersionLabelAndMissingDescriptions) {
+  const std::string path = TempPath("version");
+  C3dWriteOptions o = JointOptions();
+  o.descriptions.clear();
+  o.version_label = "1.2.3";
+  WriteC3d(path, o, RandomFrames(3, 9, 3));
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_EQ(f.Get("MANUFACTURER", "VERSION_LABEL").String(), "1.2.3");
+  EXPECT_EQ(f.descriptions, std::vector<std::string>(9, ""));
+  fs::remove(path);
+}
+
+TEST(C3dWriter, DataReadsBackAsWritten) {
+  const std::string path = TempPath("data");
+  const Frames frames = RandomFrames(200, 9, 4);
+  WriteC3d(path, JointOptions(), frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  ASSERT_EQ(f.frames.size(), frames.size());
+  const float unit = std::fabs(f.scale);
+  int invalid = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_EQ(f.frames[i].size(), 9u);
+    for (size_t p = 0; p < 9; ++p) {
+      const C3dPoint& w = frames[i][p];
+      const test_c3d::Sample& r = f.frames[i][p];
+      ASSERT_EQ(r.valid, w.valid) << "frame " << i << " point " << p;
+      if (!w.valid) {
+        ++invalid;
+        // The spec's missing point: residual word -1, coordinates zero.
+        EXPECT_EQ(r.word4, -1.0f);
+        EXPECT_EQ(r.residual, -1.0f);
+        EXPECT_EQ(r.xyz, (std::array<float, 3>{0, 0, 0}));
+        continue;
+      }
+      EXPECT_EQ(r.xyz, (std::array<float, 3>{w.pos.x(), w.pos.y(), w.pos.z()}));
+      EXPECT_EQ(r.camera_mask, w.camera_mask & 0x7F);
+      EXPECT_GE(r.residual_byte, 1);
+      EXPECT_NEAR(r.residual, w.residual_mm, unit / 2 + 1e-6f);
+    }
+  }
+  EXPECT_GT(invalid, 0);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, ResidualWordEdgeCases) {
+  const std::string path = TempPath("residual");
+  C3dWriteOptions o;
+  o.frame_rate = 100;
+  o.labels = {"A", "B", "C", "D"};
+  Frames frames(1, std::vector<C3dPoint>(4));
+  frames[0][0] = {{10, 20, 30}, 0.0f, 0xFF, true};   // not measured; 8th camera bit dropped
+  frames[0][1] = {{-5, 0, 5}, 1e-6f, 0x01, true};    // tiny but measured
+  frames[0][2] = {{1, 2, 3}, 50.0f, 0x40, true};     // large: the scale widens to keep it
+  frames[0][3] = {{7, 8, 9}, 0.5f, 0x7F, false};     // missing
+  WriteC3d(path, o, frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  const auto& s = f.frames.at(0);
+  EXPECT_TRUE(s[0].valid);
+  EXPECT_EQ(s[0].camera_mask, 0x7F);
+  EXPECT_EQ(s[0].residual_byte, 0);
+  EXPECT_EQ(s[1].camera_mask, 0x01);
+  EXPECT_EQ(s[1].residual_byte, 1);
+  EXPECT_EQ(s[2].camera_mask, 0x40);
+  EXPECT_LE(s[2].residual_byte, 255);
+  EXPECT_NEAR(s[2].residual, 50.0f, std::fabs(f.scale) / 2 + 1e-4f);
+  EXPECT_FALSE(s[3].valid);
+  EXPECT_EQ(s[3].xyz, (std::array<float, 3>{0, 0, 0}));
+  fs::remove(path);
+}
+
+TEST(C3dWriter, ScaleFollowsTheLargestCoordinate) {
+  const std::string path = TempPath("scale");
+  C3dWriteOptions o;
+  o.frame_rate = 120;
+  o.labels = {"J1"};
+  Frames frames(2, std::vector<C3dPoint>(1));
+  frames[0][0] = {{1600, 0, 0}, 0.3f, 0x03, true};
+  frames[1][0] = {{0, -200, 10}, 0.2f, 0x03, true};
+  WriteC3d(path, o, frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_NEAR(f.scale, -1600.0f / 32000.0f, 1e-6f);
+  EXPECT_EQ(f.header.scale, f.scale);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, FrameCountsBeyondSixteenBitsUseTrialAndLongFrames) {
+  const std::string path = TempPath("long");
+  const int n = 70000;
+  Frames frames(n, std::vector<C3dPoint>(9));
+  for (int i = 0; i < n; ++i)
+    for (int p = 0; p < 9; ++p)
+      frames[i][p] = {{static_cast<float>(i % 1000), static_cast<float>(p), 1.5f}, 0.25f, 0x3F,
+                      (i + p) % 97 != 0};
+  WriteC3d(path, JointOptions(), frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_EQ(f.header.first_frame, 1);
+  EXPECT_EQ(f.header.last_frame, 65535);
+  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{65535});
+  EXPECT_EQ(f.Get("POINT", "LONG_FRAMES").Floats(), std::vector<float>{70000.0f});
+  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_END_FIELD").UInts(),
+            (std::vector<unsigned>{70000 & 0xFFFF, 70000 >> 16}));
+  ASSERT_EQ(f.frame_count, n);
+  ASSERT_EQ(f.frames.size(), static_cast<size_t>(n));
+  for (int i : {0, 65534, 65535, 65536, n - 1})
+    for (int p = 0; p < 9; ++p) {
+      const test_c3d::Sample& s = f.frames[i][p];
+      ASSERT_EQ(s.valid, frames[i][p].valid) << i << " " << p;
+      if (s.valid) {
+        EXPECT_EQ(s.xyz[0], static_cast<float>(i % 1000));
+        EXPECT_EQ(s.xyz[1], static_cast<float>(p));
+        EXPECT_EQ(s.camera_mask, 0x3F);
+      }
+    }
+  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512 + Blocks(size_t{70000} * 9 * 16) * 512);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, FrameCountsAbove32767AreUnsigned) {
+  const std::string path = TempPath("unsigned");
+  C3dWriteOptions o;
+  o.frame_rate = 500;
+  o.labels = {"J1"};
+  Frames frames(40000, std::vector<C3dPoint>(1, C3dPoint{{1, 2, 3}, 0.1f, 1, true}));
+  WriteC3d(path, o, frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_EQ(f.header.last_frame, 40000);
+  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{40000});
+  EXPECT_EQ(f.Find("POINT", "LONG_FRAMES"), nullptr);
+  EXPECT_EQ(f.frame_count, 40000);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, EmptyRecording) {
+  const std::string path = TempPath("empty");
+  WriteC3d(path, JointOptions(), {});
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_EQ(f.frame_count, 0);
+  EXPECT_EQ(f.labels, JointLabels());
+  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512u);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, MoreThan255PointsContinueInLabels2) {
+  const std::string path = TempPath("many");
+  C3dWriteOptions o;
+  o.frame_rate = 60;
+  for (int i = 0; i < 300; ++i) o.labels.push_back("M" + std::to_string(i));
+  Frames frames(2, std::vector<C3dPoint>(300));
+  for (int p = 0; p < 300; ++p) frames[1][p] = {{static_cast<float>(p), 0, 0}, 0.1f, 0, true};
+  WriteC3d(path, o, frames);
+  const test_c3d::File f = test_c3d::Read(path);
+  EXPECT_EQ(f.header.points, 300);
+  EXPECT_EQ(f.Get("POINT", "LABELS").dims, (std::vector<int>{32, 255}));
+  EXPECT_EQ(f.Get("POINT", "LABELS2").dims, (std::vector<int>{32, 45}));
+  EXPECT_EQ(f.Get("POINT", "DESCRIPTIONS2").dims, (std::vector<int>{32, 45}));
+  EXPECT_EQ(f.labels, o.labels);
+  EXPECT_FALSE(f.frames[0][299].valid);
+  EXPECT_EQ(f.frames[1][299].xyz[0], 299.0f);
+  fs::remove(path);
+}
+
+void ExpectInputError(const std::string& path, const C3dWriteOptions& o, const Frames& frames,
+                      const std::string& fragment) {
+  try {
+    WriteC3d(path, o, frames);
+    ADD_FAILURE() << "no error for: " << fragment;
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+  EXPECT_FALSE(fs::exists(path)) << "bad input must not create " << path;
+}
+
+TEST(C3dWriter, BadInputIsRejectedBeforeWriting) {
+  const std::string path = TempPath("bad");
+  const Frames ok = RandomFrames(5, 9, 5);
+  C3dWriteOptions o = JointOptions();
+
+  o.labels.clear();
+  ExpectInputError(path, o, {}, "at least one point label");
+
+  o = JointOptions();
+  Frames short_frame = ok;
+  short_frame[3].pop_back();
+  ExpectInputError(path, o, short_frame, "frame 3 has 8 points");
+
+  o = JointOptions();
+  o.labels[2] = std::string(33, 'X');
+  ExpectInputError(path, o, ok, "1 to 32 characters");
+  o.labels[2] = "";
+  ExpectInputError(path, o, ok, "1 to 32 characters");
+  o.labels[2] = "J 3";
+  ExpectInputError(path, o, ok, "without spaces");
+  o.labels[2] = "J1";
+  ExpectInputError(path, o, ok, "given twice");
+
+  o = JointOptions();
+  o.descriptions.pop_back();
+  ExpectInputError(path, o, ok, "8 descriptions for 9 labels");
+  o = JointOptions();
+  o.descriptions[0] = std::string(40, 'd');
+  ExpectInputError(path, o, ok, "longer than 32");
+
+  for (double rate : {0.0, -60.0, std::nan(""), 1e300}) {
+    o = JointOptions();
+    o.frame_rate = rate;
+    ExpectInputError(path, o, ok, "frame rate");
+  }
+
+  o = JointOptions();
+  Frames bad = ok;
+  bad[1][4] = {{0, std::nanf(""), 0}, 0.1f, 1, true};
+  ExpectInputError(path, o, bad, "frame 1 point J5: non-finite position");
+  bad = ok;
+  bad[2][0] = {{0, 0, 0}, -0.5f, 1, true};
+  ExpectInputError(path, o, bad, "residual");
+
+  // A missing point's contents are ignored, however odd.
+  bad = ok;
+  bad[1][4] = {{0, std::nanf(""), 0}, -3.0f, 1, false};
+  WriteC3d(path, o, bad);
+  EXPECT_FALSE(test_c3d::Read(path).frames[1][4].valid);
+  fs::remove(path);
+}
+
+TEST(C3dWriter, UnwritableFileIsNamed) {
+  const std::string path = "/nonexistent-yubi-dir/out.c3d";
+  try {
+    WriteC3d(path, JointOptions(), RandomFrames(2, 9, 6));
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace yubi

@@ -1,0 +1,162 @@
+#include "tracking/markers_csv.h"
+
+#include <charconv>
+#include <cmath>
+
+#include "util/csv.h"
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+constexpr const char* kLabels[kNumJoints] = {"J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8", "J9"};
+constexpr const char* kDescriptions[kNumJoints] = {
+    "J1 (index tip)", "J2 (index DIP)", "J3 (index PIP)", "J4 (index MP)", "J5 (thumb CM)",
+    "J6 (wrist)",     "J7 (thumb MP)",  "J8 (thumb IP)",  "J9 (thumb tip)"};
+
+// Shortest text that reads back as exactly the same double.
+void AppendDouble(std::string* out, double v) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  out->append(buf, res.ptr);
+}
+
+}  // namespace
+
+int JointIndex(std::string_view label) {
+  if (label.size() != 2 || label[0] != 'J' || label[1] < '1' || label[1] > '9') return -1;
+  return label[1] - '1';
+}
+
+const char* JointLabel(int index) {
+  return index >= 0 && index < kNumJoints ? kLabels[index] : "?";
+}
+
+const char* JointDescription(int index) {
+  return index >= 0 && index < kNumJoints ? kDescriptions[index] : "?";
+}
+
+LabelledMarkers ToLabelled(const MarkerFrame& frame) {
+  LabelledMarkers out;
+  for (const MarkerPoint& p : frame.points) {
+    const int j = JointIndex(p.label);
+    if (j < 0 || out.Has(j)) continue;
+    out.Set(j, p.position);
+  }
+  return out;
+}
+
+MarkersCsvWriter::MarkersCsvWriter(const std::string& path, const MarkersCsvOptions& options)
+    : path_(path), options_(options), out_(path) {
+  if (!out_) throw InputError(path + ": cannot be written");
+  out_ << "frame,timestamp_ns,label,x,y,z";
+  if (options_.quality_columns) out_ << ",residual_mm,cameras";
+  if (options_.filled_column) out_ << ",filled";
+  out_ << "\n";
+}
+
+void MarkersCsvWriter::Write(const MarkerFrame& frame) {
+  std::string line;
+  for (const MarkerPoint& p : frame.points) {
+    line.clear();
+    line += std::to_string(frame.frame);
+    line += ',';
+    line += std::to_string(frame.timestamp_ns);
+    line += ',';
+    line += p.label;
+    for (int i = 0; i < 3; ++i) {
+      line += ',';
+      AppendDouble(&line, p.position[i]);
+    }
+    if (options_.quality_columns) {
+      line += ',';
+      if (std::isfinite(p.residual_mm)) AppendDouble(&line, p.residual_mm);
+      line += ',';
+      line += std::to_string(p.cameras);
+    }
+    if (options_.filled_column) line += p.filled ? ",1" : ",0";
+    line += '\n';
+    out_ << line;
+  }
+}
+
+void MarkersCsvWriter::Close() {
+  if (closed_) return;
+  closed_ = true;
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
+  out_.close();
+  if (!ok) throw InputError(path_ + ": write failed");
+}
+
+MarkersCsvWriter::~MarkersCsvWriter() {
+  try {
+    Close();
+  } catch (const InputError&) {
+    // A destructor must not throw; Close() reports the error to callers that want it.
+  }
+}
+
+void WriteMarkersCsv(const std::string& path, const std::vector<MarkerFrame>& frames,
+                     const MarkersCsvOptions& options) {
+  MarkersCsvWriter writer(path, options);
+  for (const MarkerFrame& f : frames) writer.Write(f);
+  writer.Close();
+}
+
+std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path) {
+  CsvReader csv(path, {"frame", "timestamp_ns", "label", "x", "y", "z"});
+  const int c_residual = csv.Column("residual_mm");
+  const int c_cameras = csv.Column("cameras");
+  const int c_filled = csv.Column("filled");
+
+  std::vector<MarkerFrame> frames;
+  std::bitset<kNumJoints> seen;  // J-labels of the current frame
+  std::vector<std::string> f;
+  while (csv.Next(&f)) {
+    const int64_t frame = csv.ToInt(f[0], "frame");
+    if (frame < 0) csv.Fail("frame: must not be negative, got " + f[0]);
+    const int64_t ts = csv.ToInt(f[1], "timestamp_ns");
+    MarkerPoint p;
+    p.label = f[2];
+    if (p.label.empty()) csv.Fail("label: empty (an unnamed point is labelled 'unlabeled')");
+    p.position =
+        Eigen::Vector3d(csv.ToDouble(f[3], "x"), csv.ToDouble(f[4], "y"), csv.ToDouble(f[5], "z"));
+    if (c_residual >= 0 && !f[c_residual].empty()) {
+      p.residual_mm = csv.ToDouble(f[c_residual], "residual_mm");
+      if (p.residual_mm < 0) csv.Fail("residual_mm: must not be negative, got " + f[c_residual]);
+    }
+    if (c_cameras >= 0 && !f[c_cameras].empty()) {
+      const int64_t n = csv.ToInt(f[c_cameras], "cameras");
+      if (n < 0 || n > 100000) csv.Fail("cameras: expected a camera count, got " + f[c_cameras]);
+      p.cameras = static_cast<int>(n);
+    }
+    if (c_filled >= 0 && !f[c_filled].empty()) {
+      if (f[c_filled] != "0" && f[c_filled] != "1")
+        csv.Fail("filled: expected 0 or 1, got '" + f[c_filled] + "'");
+      p.filled = f[c_filled] == "1";
+    }
+
+    if (frames.empty() || frame != frames.back().frame) {
+      if (!frames.empty() && frame < frames.back().frame)
+        csv.Fail("frame " + std::to_string(frame) + " after frame " +
+                 std::to_string(frames.back().frame) +
+                 ": rows must be grouped by frame in ascending order");
+      frames.push_back(MarkerFrame{frame, ts, {}});
+      seen.reset();
+    } else if (ts != frames.back().timestamp_ns) {
+      csv.Fail("timestamp_ns: frame " + std::to_string(frame) + " has two timestamps (" +
+               std::to_string(frames.back().timestamp_ns) + " and " + f[1] + ")");
+    }
+    const int j = JointIndex(p.label);
+    if (j >= 0) {
+      if (seen.test(j))
+        csv.Fail("label: " + p.label + " appears twice in frame " + std::to_string(frame));
+      seen.set(j);
+    }
+    frames.back().points.push_back(std::move(p));
+  }
+  return frames;
+}
+
+}  // namespace yubi

@@ -1,0 +1,96 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <bitset>
+#include <cstdint>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace yubi {
+
+// The paper's nine markers, J1..J9 (DESIGN.md): index 0 is J1, index 8 is J9.
+inline constexpr int kNumJoints = 9;
+
+// 0..8 for "J1".."J9", -1 for any other label ("unlabeled", other marker-set names).
+int JointIndex(std::string_view label);
+// "J1".."J9" for 0..8.
+const char* JointLabel(int index);
+// A readable name for messages: "J1 (index tip)".
+const char* JointDescription(int index);
+
+// One reconstructed point of one frame, in the world frame (mm).
+struct MarkerPoint {
+  std::string label;  // J1..J9, "unlabeled", or another marker-set name
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();             // world, mm
+  double residual_mm = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
+  int cameras = 0;      // number of cameras that saw it; 0: unknown
+  bool filled = false;  // true: interpolated / predicted by tracking, not measured this frame
+};
+
+struct MarkerFrame {
+  int64_t frame = 0;
+  int64_t timestamp_ns = 0;
+  std::vector<MarkerPoint> points;
+};
+
+// The labelled markers of one frame in a fixed layout for the real-time path: pos[i] is J(i+1),
+// meaningful only where valid[i] is set. World frame, mm.
+struct LabelledMarkers {
+  std::array<Eigen::Vector3d, kNumJoints> pos;
+  std::bitset<kNumJoints> valid;
+
+  LabelledMarkers() { pos.fill(Eigen::Vector3d::Zero()); }
+  bool Has(int index) const { return valid.test(index); }
+  void Set(int index, const Eigen::Vector3d& p) {
+    pos[index] = p;
+    valid.set(index);
+  }
+};
+
+// Picks J1..J9 out of a frame; other labels are ignored. A label that appears twice (which the
+// reader rejects, but a caller may build such a frame) keeps its first point.
+LabelledMarkers ToLabelled(const MarkerFrame& frame);
+
+// Markers CSV (DESIGN.md, docs/formats.md):
+//   frame,timestamp_ns,label,x,y,z[,residual_mm,cameras][,filled]
+// One row per point per frame, rows of a frame together, frames in ascending order. x, y, z are
+// world millimetres; an empty residual_mm means unknown; filled is 0 or 1. Numbers are written in
+// their shortest exact form, so a written file reads back bit for bit.
+struct MarkersCsvOptions {
+  bool quality_columns = true;  // write residual_mm,cameras
+  bool filled_column = false;   // write filled
+};
+
+// Writes frames one by one, so `yubi track` can stream a long session to disk.
+class MarkersCsvWriter {
+ public:
+  // Creates the file and writes the header; throws InputError when it cannot be written.
+  explicit MarkersCsvWriter(const std::string& path, const MarkersCsvOptions& options = {});
+  void Write(const MarkerFrame& frame);
+  // Flushes and closes; throws InputError when writing failed. Called by the destructor too (which
+  // swallows the error: call Close() to see it).
+  void Close();
+  ~MarkersCsvWriter();
+
+ private:
+  std::string path_;
+  MarkersCsvOptions options_;
+  std::ofstream out_;
+  bool closed_ = false;
+};
+
+void WriteMarkersCsv(const std::string& path, const std::vector<MarkerFrame>& frames,
+                     const MarkersCsvOptions& options = {});
+
+// Reads a markers CSV and groups its rows by frame, in file order. Extra, unknown columns are
+// ignored (fields may be added to the format). A bad row throws InputError "file:line: problem": a
+// field that is not a number, a negative frame or camera count, filled other than 0/1, an empty
+// label, a J-label twice in one frame, one frame with two timestamps, or a frame number lower than
+// the one before.
+std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path);
+
+}  // namespace yubi
