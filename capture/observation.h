@@ -11,10 +11,11 @@ struct Observation {
   float area = 0;          // pixels above threshold
   float peak = 0;          // brightest grey level (background subtracted)
   float roundness = 1;     // minor / major axis of the blob's second moments, 1 = a disc
-  uint8_t flags = 0;       // kMerged, kSaturated, kClipped
+  uint8_t flags = 0;       // kMerged, kSaturated, kClipped, kSplit
   static constexpr uint8_t kMerged = 1;     // looks like two touching markers
   static constexpr uint8_t kSaturated = 2;  // has pixels at 255
   static constexpr uint8_t kClipped = 4;    // touches the image border
+  static constexpr uint8_t kSplit = 8;      // one of the two halves of a merged blob
 };
 
 // One camera's result for one frame.

@@ -1,0 +1,151 @@
+#include "tracking/reconstruction.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "sim/world.h"
+#include "tracking/blob_detector.h"
+#include "tracking/evaluation.h"
+#include "tracking/triangulation_baseline.h"
+
+namespace yubi {
+namespace {
+
+Rig DemoRig() { return Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml"); }
+
+TEST(Reconstruction, ExactObservationsTriangulateExactly) {
+  const Rig rig = DemoRig();
+  Reconstructor rec(rig);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-150, 150);
+  std::vector<std::vector<Observation>> obs(6);
+  std::vector<Eigen::Vector3d> truth;
+  for (int k = 0; k < 9; ++k) truth.emplace_back(u(rng), 150 + u(rng) / 2, u(rng));
+  for (int c = 0; c < 6; ++c)
+    for (const auto& p : truth) {
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(rig.cameras[c].Project(p, &uv));
+      Observation o;
+      o.x = static_cast<float>(uv.x());
+      o.y = static_cast<float>(uv.y());
+      obs[c].push_back(o);
+    }
+  std::vector<const std::vector<Observation>*> ptrs;
+  for (auto& o : obs) ptrs.push_back(&o);
+  std::vector<Point3D> points;
+  rec.Reconstruct(ptrs, &points);
+  ASSERT_EQ(points.size(), 9u);
+  for (const Point3D& p : points) {
+    EXPECT_EQ(p.cameras(), 6);
+    double best = 1e9;
+    for (const auto& t : truth) best = std::min(best, (p.position - t).norm());
+    EXPECT_LT(best, 1e-3);  // float pixels: ~1e-4 px
+    EXPECT_LT(p.residual_px, 1e-3);
+  }
+}
+
+// The synthetic demo end to end: render, detect, reconstruct, score against ground truth.
+struct Run {
+  MarkerEvaluation eval;
+  double baseline_rms_mm = 0, yubi_rms_same_views_mm = 0;
+};
+
+Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
+  SimOptions o;
+  o.motion.kind = kind;
+  o.motion.seed = seed;
+  o.motion.moving_strays = 1;
+  o.render.static_strays_per_camera = 2;
+  const Rig rig = DemoRig();
+  const SyntheticWorld world(rig, o, 120);
+  BlobDetector det;
+  Reconstructor rec(rig);
+  std::vector<std::vector<uint8_t>> img(6, std::vector<uint8_t>(1280 * 1024));
+  std::vector<std::vector<Observation>> obs(6);
+  std::vector<const std::vector<Observation>*> ptrs;
+  for (auto& ob : obs) ptrs.push_back(&ob);
+  std::vector<std::vector<TrackedPoint>> tracked(frames);
+  std::vector<std::vector<TruthRow>> truth(frames);
+  std::vector<Point3D> points;
+  double sq_base = 0, sq_yubi = 0;
+  int64_t n_cmp = 0;
+  for (int f = 0; f < frames; ++f) {
+    const FrameTruth t = world.Truth(f);
+    for (int c = 0; c < 6; ++c) {
+      world.Render(c, t, img[c].data(), 1280);
+      det.Detect(img[c].data(), 1280, 1024, 1280, &obs[c]);
+    }
+    rec.Reconstruct(ptrs, &points);
+    for (const Point3D& p : points) {
+      tracked[f].push_back({"unlabeled", p.position, p.cameras()});
+      // The baseline on the same views.
+      std::vector<int> cams;
+      std::vector<Eigen::Vector2d> px;
+      for (const auto& v : p.views) {
+        cams.push_back(v.camera);
+        px.emplace_back(obs[v.camera][v.blob].x, obs[v.camera][v.blob].y);
+      }
+      const Eigen::Vector3d b = TriangulateOpenCvBaseline(rig, cams, px);
+      double best = 1e9;
+      Eigen::Vector3d near;
+      for (const auto& m : t.scene.markers)
+        if ((m.position - p.position).norm() < best) {
+          best = (m.position - p.position).norm();
+          near = m.position;
+        }
+      if (best < 5) {
+        sq_base += (b - near).squaredNorm();
+        sq_yubi += (p.position - near).squaredNorm();
+        ++n_cmp;
+      }
+    }
+    for (size_t m = 0; m < t.scene.markers.size(); ++m)
+      truth[f].push_back({f, t.timestamp_ns, t.scene.markers[m].label, t.scene.markers[m].position,
+                          t.VisibleCameras(m, rig)});
+  }
+  Run r;
+  r.eval = EvaluateMarkers(tracked, truth);
+  r.baseline_rms_mm = std::sqrt(sq_base / std::max<int64_t>(1, n_cmp));
+  r.yubi_rms_same_views_mm = std::sqrt(sq_yubi / std::max<int64_t>(1, n_cmp));
+  return r;
+}
+
+void ExpectAccuracy(const Run& r, const char* what) {
+  const MarkerEvaluation& e = r.eval;
+  std::cout << what << ":\n" << e.ToText() << "  OpenCV baseline rms " << r.baseline_rms_mm
+            << " mm, yubi " << r.yubi_rms_same_views_mm << " mm on the same views\n";
+  EXPECT_LE(e.rms_all_views_mm, 0.1) << what;
+  EXPECT_LE(e.rms_mm, 0.2) << what;
+  EXPECT_GE(e.reconstructed_fraction(), 0.999) << what;
+  EXPECT_GE(e.ghost_free_fraction(), 0.999) << what;
+  EXPECT_LT(r.yubi_rms_same_views_mm, r.baseline_rms_mm) << what;
+}
+
+TEST(Reconstruction, GraspAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kGrasp, 360, 1), "grasp"); }
+TEST(Reconstruction, FreeAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kFree, 360, 2), "free"); }
+
+TEST(Reconstruction, MissingCameraAndEmptySets) {
+  const Rig rig = DemoRig();
+  Reconstructor rec(rig);
+  std::vector<Point3D> points;
+  rec.Reconstruct({}, &points);
+  EXPECT_TRUE(points.empty());
+  std::vector<std::vector<Observation>> obs(6);
+  const Eigen::Vector3d p(10, 160, -20);
+  for (int c = 0; c < 6; ++c) {
+    Eigen::Vector2d uv;
+    rig.cameras[c].Project(p, &uv);
+    obs[c].push_back({static_cast<float>(uv.x()), static_cast<float>(uv.y())});
+  }
+  // Cameras 1 and 4 missing from the set.
+  std::vector<const std::vector<Observation>*> ptrs = {&obs[0], nullptr, &obs[2], &obs[3], nullptr, &obs[5]};
+  rec.Reconstruct(ptrs, &points);
+  ASSERT_EQ(points.size(), 1u);
+  EXPECT_EQ(points[0].cameras(), 4);
+  EXPECT_EQ(points[0].camera_mask, 0b101101u);
+  EXPECT_LT((points[0].position - p).norm(), 1e-3);
+}
+
+}  // namespace
+}  // namespace yubi
