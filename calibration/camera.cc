@@ -67,9 +67,12 @@ Eigen::Vector2d PinholeCamera::NormalizedFromPixel(const Eigen::Vector2d& uv) co
     j(0, 1) = 2 * x * y * dradial_dr2 + 2 * p1 * x + 2 * p2 * y;
     j(1, 0) = j(0, 1);
     j(1, 1) = radial + 2 * y * y * dradial_dr2 + 6 * p1 * y + 2 * p2 * x;
-    const Eigen::Vector2d step = j.lu().solve(d);
+    // 2×2 solve in closed form (this runs for every blob of every frame).
+    const double det = j(0, 0) * j(1, 1) - j(0, 1) * j(1, 0);
+    const Eigen::Vector2d step((j(1, 1) * d.x() - j(0, 1) * d.y()) / det,
+                               (j(0, 0) * d.y() - j(1, 0) * d.x()) / det);
     xy -= step;
-    if (step.squaredNorm() < 1e-30) break;
+    if (step.squaredNorm() < 1e-26) break;
   }
   return xy;
 }

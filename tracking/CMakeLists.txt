@@ -12,3 +12,4 @@ yubi_add_test(NAME tracking/blob_detector_test SRCS blob_detector_test.cpp
 yubi_add_bench(SRCS blob_detector_bench.cpp LINK_LIBS yubi_tracking yubi_sim opencv_imgproc)
 yubi_add_test(NAME tracking/reconstruction_test SRCS reconstruction_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
+yubi_add_bench(SRCS reconstruction_bench.cpp LINK_LIBS yubi_tracking yubi_sim)

@@ -242,6 +242,16 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     return false;
   };
 
+  // The frame's typical marker size, to tell two overlapping markers from one.
+  areas_.clear();
+  for (const Acc& a : acc_)
+    if (a.area >= o_.min_area && a.area <= o_.max_area) areas_.push_back(a.area);
+  float median_area = 0;
+  if (areas_.size() >= 3) {
+    std::nth_element(areas_.begin(), areas_.begin() + areas_.size() / 2, areas_.end());
+    median_area = static_cast<float>(areas_[areas_.size() / 2]);
+  }
+
   for (size_t i = 0; i < acc_.size(); ++i) {
     const Acc& a = acc_[i];
     if (a.area < o_.min_area || a.area > o_.max_area) {
@@ -329,7 +339,11 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     if (saturated) o.flags |= Observation::kSaturated;
     if (a.x0 == 0 || a.y0 == 0 || a.x1 == width - 1 || a.y1 == height - 1)
       o.flags |= Observation::kClipped;
-    if (roundness < o_.merged_roundness && a.area >= o_.merged_min_area) {
+    const bool elongated = roundness < o_.merged_roundness && a.area >= o_.merged_min_area;
+    const bool oversized = median_area > 0 && a.area >= o_.merged_min_area &&
+                           a.area > o_.merged_area_ratio * median_area &&
+                           roundness < o_.merged_area_roundness;
+    if (elongated || oversized) {
       o.flags |= Observation::kMerged;
       if (o_.split_merged) {
         // Two equal discs a distance 2d apart along the major axis: the weighted variance along it

@@ -22,6 +22,10 @@ struct BlobDetectorOptions {
   float min_roundness = 0.2f;    // minor/major axis; lower is dropped as not a marker
   float merged_roundness = 0.7f; // below this (and not small) a blob is flagged as merged
   float merged_min_area = 12;    // smaller blobs are too few pixels to judge their shape
+  // A blob this many times the median area of the frame's blobs, and not quite round, is two
+  // markers one behind the other.
+  float merged_area_ratio = 1.7f;
+  float merged_area_roundness = 0.9f;
   int max_blobs = 128;           // more are dropped (largest kept), and counted
   int max_runs = 20000;          // bound on work for a frame full of light
   int margin = 2;                // px around a blob's box for the weighted centroid
@@ -95,6 +99,7 @@ class BlobDetector {
   };
   std::vector<Acc> acc_;
   std::vector<int> acc_of_root_;
+  std::vector<int> areas_;
   DetectionStats stats_;
 };
 

@@ -25,12 +25,19 @@ struct Point3D {
 
 struct ReconstructionOptions {
   double epipolar_px = 1.5;   // a pair's blobs: distance from each other's epipolar line
-  double reproj_px = 1.0;     // a view belongs to a point when it reprojects within this
+  // A view belongs to a point when it reprojects within this. It assumes a good calibration (a wand
+  // calibration reaches ~0.1 px); loosen it for a rig calibrated less well.
+  double reproj_px = 0.6;
+  double split_reproj_px = 2.0;  // the same for a half of a split merged blob (less precise)
   // A view is an outlier when its error exceeds both this and outlier_ratio × the RMS of the others
   // (two touching markers shift a blob's centroid by a fraction of a pixel).
   double outlier_min_px = 0.25;
   double outlier_ratio = 4.0;
-  double two_view_epipolar_px = 1.0;  // stricter for points seen by only two cameras
+  double two_view_epipolar_px = 0.5;  // RMS error limit for points seen by only two cameras
+  // A point seen by only two cameras is hidden from the others by something, and the only things
+  // there are the hand and its markers: it must lie this close to a point seen by three or more
+  // cameras (when the frame has any). Unrelated blobs that happen to match make points elsewhere.
+  double two_view_near_mm = 80;
   double min_angle_deg = 3;   // smallest angle between two rays that triangulates well
   int refine_iterations = 4;  // Gauss-Newton steps on reprojection error
   // Points must lie in this box (world mm); a ghost from unrelated blobs usually does not.
@@ -38,6 +45,11 @@ struct ReconstructionOptions {
   Eigen::Vector3d volume_max{600, 700, 600};
   bool allow_two_view = true;
   double split_weight = 0.05;  // weight of a half of a split merged blob against a clean view
+  // A blob that stays put (within static_px) for static_frames frames in a row without being part
+  // of a point seen by three or more cameras is a static reflection: it may not make a two-view
+  // point. 0 turns this off. Needs the frames in order (Reconstruct keeps this state).
+  int static_frames = 60;
+  double static_px = 0.3;
 };
 
 // Finds which blobs in different cameras are the same marker and triangulates them:
@@ -79,6 +91,7 @@ class Reconstructor {
   Eigen::Vector3d Linear(const std::vector<Point3D::View>& views) const;
   void Refine(const std::vector<Point3D::View>& views, Eigen::Vector3d* X) const;
   double ReprojError(int cam, int blob, const Eigen::Vector3d& X) const;
+  bool Free(int cam, int blob) const;
 
   Rig rig_;
   ReconstructionOptions o_;
@@ -88,6 +101,20 @@ class Reconstructor {
   std::vector<std::vector<Ray2D>> rays_;           // [camera][blob]
   std::vector<std::vector<uint8_t>> used_;
   std::vector<Candidate> candidates_;
+  std::vector<std::vector<std::vector<int>>> in_;  // [camera][blob] → candidates holding it
+  std::vector<int> heap_;
+  // Per camera, blobs seen at the same place in earlier frames.
+  struct StaticTrack {
+    Eigen::Vector2d uv;
+    int frames;
+    bool in_point;  // was part of a point of >= 3 views
+    bool seen;      // matched in the current frame
+  };
+  std::vector<std::vector<StaticTrack>> static_;
+  std::vector<std::vector<int>> track_of_;  // [camera][blob] → index into static_[camera]
+  void UpdateStatic();
+  void MarkStaticUse(const std::vector<Point3D>& points);
+  bool IsStatic(int cam, int blob) const;
 };
 
 }  // namespace yubi
