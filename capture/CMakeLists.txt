@@ -1,8 +1,25 @@
 yubi_add_library(NAME yubi_capture
-  SRCS camera.cc video.cc recording.cc result_queue.cc acquisition.cc frame_sync.cc
-       playback/playback_camera.cc
+  SRCS camera.cc convert.cc video.cc recording.cc result_queue.cc acquisition.cc frame_sync.cc
+       playback/playback_camera.cc v4l2/v4l2_device.cc v4l2/v4l2_camera.cc aravis/aravis_camera.cc
   PUBLIC_LINK_LIBS yubi_calibration yubi_util
-  PRIVATE_LINK_LIBS PkgConfig::LIBAV)
+  PRIVATE_LINK_LIBS PkgConfig::LIBAV PkgConfig::LIBV4L2 PkgConfig::ARAVIS opencv_imgcodecs opencv_core)
 
 yubi_add_test(NAME capture/recording_test SRCS recording_test.cpp LINK_LIBS yubi_capture)
 yubi_add_test(NAME capture/frame_sync_test SRCS frame_sync_test.cpp LINK_LIBS yubi_capture)
+yubi_add_test(NAME capture/convert_test SRCS convert_test.cpp
+  LINK_LIBS yubi_capture opencv_imgcodecs opencv_core)
+yubi_add_test(NAME capture/v4l2_camera_test SRCS v4l2/v4l2_camera_test.cpp
+  LINK_LIBS yubi_capture opencv_imgcodecs opencv_core)
+
+# GigE Vision tests talk GVCP/GVSP over loopback: they run only inside a private network namespace
+# of their own, so that nothing can reach a real network interface.
+if(YUBI_BUILD_TESTS)
+  add_executable(test_capture_aravis_camera_test aravis/aravis_camera_test.cpp)
+  target_link_libraries(test_capture_aravis_camera_test PRIVATE
+    yubi_capture PkgConfig::ARAVIS GTest::gtest GTest::gtest_main)
+  set_target_properties(test_capture_aravis_camera_test PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME capture/aravis_camera_test COMMAND unshare -n sh -c
+    "ip link set lo up && exec $<TARGET_FILE:test_capture_aravis_camera_test>")
+  set_tests_properties(capture/aravis_camera_test PROPERTIES TIMEOUT 180)
+endif()
