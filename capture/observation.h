@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace yubi {
@@ -26,6 +27,9 @@ struct CameraResult {
   int64_t arrival_ns = 0;                // CLOCK_MONOTONIC at grab
   int64_t processed_ns = 0;              // CLOCK_MONOTONIC when detection finished
   std::vector<Observation> blobs;
+  // A copy of the image, when the session records video (from a recycled pool; width×height bytes).
+  std::shared_ptr<const std::vector<uint8_t>> image;
+  int width = 0, height = 0;
 };
 
 }  // namespace yubi

@@ -192,10 +192,23 @@ void RecordingWriter::WriteTruth(const std::vector<TruthRow>& rows) {
   }
 }
 
+void RecordingWriter::WriteBlobs(int64_t frame, int camera, const std::vector<Observation>& blobs) {
+  if (!blobs_csv_.is_open()) {
+    blobs_csv_.open(dir_ + "/blobs.csv", std::ios::trunc);
+    if (!blobs_csv_) throw InputError(dir_ + "/blobs.csv: cannot be written");
+    blobs_csv_ << "frame,camera,x,y,area,peak,flags\n";
+    blobs_csv_ << std::setprecision(9);
+  }
+  for (const Observation& o : blobs)
+    blobs_csv_ << frame << ',' << info_.cameras.at(camera).name << ',' << o.x << ',' << o.y << ','
+               << o.area << ',' << o.peak << ',' << int(o.flags) << '\n';
+}
+
 void RecordingWriter::FlushAll() {
   frames_since_flush_ = 0;
   frames_csv_.flush();
   if (truth_csv_.is_open()) truth_csv_.flush();
+  if (blobs_csv_.is_open()) blobs_csv_.flush();
   for (auto& v : videos_) v->Flush();
   if (!frames_csv_) throw InputError(dir_ + "/frames.csv: write failed (disk full?)");
 }
@@ -206,6 +219,7 @@ void RecordingWriter::Finish() {
   for (auto& v : videos_) v->Close();
   frames_csv_.close();
   if (truth_csv_.is_open()) truth_csv_.close();
+  if (blobs_csv_.is_open()) blobs_csv_.close();
   finished_ = true;
   info_.complete = true;
   WriteSessionFile();
@@ -270,6 +284,32 @@ bool RecordingReader::has_video() const {
 }
 
 bool RecordingReader::has_truth() const { return fs::exists(dir_ + "/ground_truth.csv"); }
+bool RecordingReader::has_blobs() const { return fs::exists(dir_ + "/blobs.csv"); }
+
+std::vector<std::vector<std::vector<Observation>>> RecordingReader::ReadBlobs() const {
+  // The flags column is optional (older files).
+  CsvReader csv(dir_ + "/blobs.csv", {"frame", "camera", "x", "y", "area", "peak"});
+  const int flags_col = csv.Column("flags");
+  std::vector<std::vector<std::vector<Observation>>> out(
+      frame_count_, std::vector<std::vector<Observation>>(info_.cameras.size()));
+  std::vector<std::string> f;
+  while (csv.Next(&f)) {
+    const int64_t frame = csv.ToInt(f[0], "frame");
+    if (frame < 0) csv.Fail("frame: must not be negative");
+    const int cam = info_.FindCamera(f[1]);
+    if (cam < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
+    Observation o;
+    o.x = static_cast<float>(csv.ToDouble(f[2], "x"));
+    o.y = static_cast<float>(csv.ToDouble(f[3], "y"));
+    o.area = static_cast<float>(csv.ToDouble(f[4], "area"));
+    o.peak = static_cast<float>(csv.ToDouble(f[5], "peak"));
+    if (flags_col >= 0) o.flags = static_cast<uint8_t>(csv.ToInt(f[flags_col], "flags"));
+    if (static_cast<size_t>(frame) >= out.size())
+      out.resize(frame + 1, std::vector<std::vector<Observation>>(info_.cameras.size()));
+    out[frame][cam].push_back(o);
+  }
+  return out;
+}
 
 std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
   CsvReader csv(dir_ + "/ground_truth.csv",

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "calibration/rig.h"
+#include "capture/observation.h"
 #include "capture/video.h"
 
 namespace yubi {
@@ -82,6 +83,8 @@ class RecordingWriter {
   };
   void WriteFrameSet(int64_t frame, const std::vector<CameraFrame>& frames);
   void WriteTruth(const std::vector<TruthRow>& rows);
+  // 2-D observations of one camera's frame (blobs.csv).
+  void WriteBlobs(int64_t frame, int camera, const std::vector<Observation>& blobs);
   // Finalises videos and files and marks the session complete.
   void Finish();
 
@@ -97,6 +100,7 @@ class RecordingWriter {
   RecordingWriterOptions options_;
   std::ofstream frames_csv_;
   std::ofstream truth_csv_;
+  std::ofstream blobs_csv_;
   std::vector<std::unique_ptr<VideoWriter>> videos_;
   std::unique_ptr<ThreadPool> pool_;
   int64_t frames_since_flush_ = 0;
@@ -122,6 +126,9 @@ class RecordingReader {
   int64_t frame_count() const { return frame_count_; }
   bool has_video() const;
   bool has_truth() const;
+  bool has_blobs() const;
+  // blobs.csv: [frame][camera] → observations. Throws if the recording has none.
+  std::vector<std::vector<std::vector<Observation>>> ReadBlobs() const;
 
   // Ground truth, grouped by frame (index = frame number). Throws if the recording has none.
   std::vector<std::vector<TruthRow>> ReadTruth() const;

@@ -1,5 +1,5 @@
 yubi_add_library(NAME yubi_server
-  SRCS config.cc
-  PUBLIC_LINK_LIBS yubi_sim yubi_capture yubi_calibration yubi_util)
+  SRCS config.cc cameras.cc pipeline.cc
+  PUBLIC_LINK_LIBS yubi_model yubi_tracking yubi_sim yubi_capture yubi_calibration yubi_util)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)

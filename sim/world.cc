@@ -82,8 +82,9 @@ std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) co
 }
 
 SimOptions SimOptions::FromYaml(const YamlNode& n) {
+  // paced and prerender describe the synthetic cameras, not the world: the session config reads them.
   n.CheckKeys({"motion", "seed", "subject", "render", "occlusion", "stray_reflections",
-               "dropped_frames", "wand", "volume"});
+               "dropped_frames", "wand", "volume", "paced", "prerender"});
   SimOptions o;
   if (n.Has("motion")) {
     try {

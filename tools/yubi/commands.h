@@ -10,5 +10,8 @@ namespace yubi::tools {
 void AddSynthCommand(CLI::App& app);
 void AddFitCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
+void AddRecordCommand(CLI::App& app);
+void AddTrackCommand(CLI::App& app);
+void AddEvalCommand(CLI::App& app);
 
 }  // namespace yubi::tools

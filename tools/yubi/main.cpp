@@ -10,6 +10,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "yubi 0.1.0");
   yubi::tools::AddSynthCommand(app);
+  yubi::tools::AddRecordCommand(app);
+  yubi::tools::AddTrackCommand(app);
+  yubi::tools::AddEvalCommand(app);
   yubi::tools::AddFitCommand(app);
   yubi::tools::AddRenderCommand(app);
   try {

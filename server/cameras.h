@@ -1,0 +1,24 @@
+#pragma once
+
+#include <memory>
+
+#include "capture/camera.h"
+#include "capture/recording.h"
+#include "server/config.h"
+#include "sim/world.h"
+
+namespace yubi {
+
+// What the cameras of a session draw on besides their config.
+struct CameraSources {
+  std::shared_ptr<const SyntheticWorld> world;       // for synthetic cameras
+  std::shared_ptr<const RecordingReader> recording;  // for playback cameras
+  bool playback_paced = true;
+  bool playback_loop = false;
+};
+
+// Makes the camera a config names. Throws InputError for what cannot be made (a playback camera
+// without a recording, a name the recording lacks).
+std::unique_ptr<Camera> MakeCamera(const CameraConfig& config, const CameraSources& sources);
+
+}  // namespace yubi

@@ -1,0 +1,126 @@
+#include "server/pipeline.h"
+
+#include "tracking/blob_detector.h"
+
+namespace yubi {
+
+FrameSyncOptions SyncOptionsFor(const Config& c) {
+  if (c.sync_set) return c.sync;
+  FrameSyncOptions o = c.sync;
+  const bool ids = c.AllBackends("synthetic") || c.AllBackends("playback");
+  o.mode = ids ? FrameSyncOptions::Mode::kFrameId : FrameSyncOptions::Mode::kTimestamp;
+  o.tolerance_ns = static_cast<int64_t>(0.4e9 / c.fps);
+  // Wait for a late camera a few frame periods at most.
+  o.deadline_ns = std::max<int64_t>(static_cast<int64_t>(3e9 / c.fps), 5000000);
+  return o;
+}
+
+std::shared_ptr<std::vector<uint8_t>> CapturePipeline::ImagePool::Take(size_t bytes) {
+  std::lock_guard<std::mutex> lock(mu);
+  for (auto& b : buffers)
+    if (b.use_count() == 1) {
+      b->resize(bytes);
+      return b;
+    }
+  return nullptr;
+}
+
+CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
+                                 CapturePipelineOptions options)
+    : config_(config),
+      rig_(config.CameraRig()),
+      options_(options),
+      queue_(static_cast<int>(config.cameras.size()), options.queue_capacity),
+      sync_(static_cast<int>(config.cameras.size()), SyncOptionsFor(config)) {
+  for (size_t i = 0; i < config_.cameras.size(); ++i) {
+    const CameraConfig& cc = config_.cameras[i];
+    std::unique_ptr<Camera> cam = MakeCamera(cc, sources);
+    cam->set_index(static_cast<int>(i));
+    auto pool = std::make_unique<ImagePool>();
+    if (options_.keep_images)
+      for (int k = 0; k < options_.image_pool; ++k)
+        pool->buffers.push_back(std::make_shared<std::vector<uint8_t>>());
+    ImagePool* pool_ptr = pool.get();
+    pools_.push_back(std::move(pool));
+    auto detector = std::make_shared<BlobDetector>(config_.detection);
+    std::shared_ptr<BlobMask> mask;
+    if (!cc.mask.empty()) mask = std::make_shared<BlobMask>(BlobMask::Load(cc.mask));
+    const bool keep = options_.keep_images;
+    FrameProcessor process = [detector, mask, keep, pool_ptr](const Frame& f, CameraResult* r) {
+      detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+      r->width = f.width;
+      r->height = f.height;
+      if (keep) {
+        auto buf = pool_ptr->Take(static_cast<size_t>(f.width) * f.height);
+        if (buf) {
+          for (int y = 0; y < f.height; ++y)
+            std::copy(f.pixels + static_cast<size_t>(y) * f.stride,
+                      f.pixels + static_cast<size_t>(y) * f.stride + f.width,
+                      buf->data() + static_cast<size_t>(y) * f.width);
+          r->image = buf;
+        }
+      }
+    };
+    AcquisitionOptions ao;
+    ao.settings = cc.settings;
+    threads_.push_back(
+        std::make_unique<AcquisitionThread>(std::move(cam), std::move(process), &queue_, ao));
+  }
+  started_.assign(threads_.size(), false);
+}
+
+CapturePipeline::~CapturePipeline() { Stop(); }
+
+std::vector<std::string> CapturePipeline::Start() {
+  std::vector<std::string> failures;
+  int ok = 0;
+  for (size_t i = 0; i < threads_.size(); ++i) {
+    const Status s = threads_[i]->Start();
+    started_[i] = s.ok;
+    if (s.ok) {
+      ++ok;
+    } else {
+      failures.push_back(s.message);
+    }
+  }
+  return failures;
+}
+
+void CapturePipeline::Stop() {
+  for (auto& t : threads_) t->Stop();
+  queue_.Wake();
+}
+
+void CapturePipeline::Poll(int64_t timeout_ns, std::vector<FrameSet>* out) {
+  scratch_.clear();
+  queue_.PopAll(timeout_ns, &scratch_);
+  const int64_t now = MonotonicNs();
+  for (auto& r : scratch_) sync_.Add(std::move(r), now);
+  sync_.Collect(now, out);
+  // A finite source that has ended: hand out what is still waiting.
+  bool all_done = true;
+  for (size_t i = 0; i < threads_.size(); ++i)
+    all_done = all_done && (!started_[i] || !threads_[i]->running());
+  if (all_done && !flushed_) {
+    scratch_.clear();
+    queue_.PopAll(0, &scratch_);
+    for (auto& r : scratch_) sync_.Add(std::move(r), now);
+    sync_.Flush(out);
+    flushed_ = true;
+  }
+}
+
+bool CapturePipeline::finished() const {
+  if (!flushed_) return false;
+  for (size_t i = 0; i < threads_.size(); ++i)
+    if (started_[i] && !threads_[i]->ended()) return false;
+  return true;
+}
+
+std::vector<CameraStats> CapturePipeline::stats() const {
+  std::vector<CameraStats> s;
+  for (const auto& t : threads_) s.push_back(t->stats());
+  return s;
+}
+
+}  // namespace yubi

@@ -1,0 +1,211 @@
+// yubi track: an offline, deterministic run of the pipeline over a recording.
+// yubi eval: scores a markers file against the recording's ground truth.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "capture/recording.h"
+#include "server/config.h"
+#include "tools/yubi/commands.h"
+#include "tracking/blob_detector.h"
+#include "tracking/c3d_writer.h"
+#include "tracking/evaluation.h"
+#include "tracking/frame_tracker.h"
+#include "util/progress.h"
+#include "util/thread_pool.h"
+
+namespace yubi::tools {
+namespace {
+
+struct TrackArgs {
+  std::string recording;
+  std::string out;
+  std::string rig;
+  std::string config;
+  bool from_blobs = false;
+  int threads = 2;
+};
+
+void RunTrack(const TrackArgs& a) {
+  const RecordingReader rec = RecordingReader::Open(a.recording);
+  const SessionInfo& info = rec.info();
+  BlobDetectorOptions det_opt;
+  FrameTrackerOptions ft;
+  if (!a.config.empty()) {
+    const Config c = Config::Load(a.config);
+    det_opt = c.detection;
+    ft.reconstruction = c.reconstruction;
+    ft.marker_set_path = c.marker_set_path;
+  }
+  // The rig: given, or the recording's; it must have every camera of the recording.
+  Rig full;
+  if (!a.rig.empty()) {
+    full = Rig::Load(a.rig);
+  } else if (info.rig) {
+    full = *info.rig;
+  } else {
+    throw InputError(a.recording + "/session.yaml: the recording has no rig; give one with --rig");
+  }
+  Rig rig;
+  for (const auto& c : info.cameras) {
+    const PinholeCamera* cam = full.Get(c.name);
+    if (cam == nullptr)
+      throw InputError((a.rig.empty() ? a.recording + "/session.yaml" : a.rig) +
+                       ": the rig has no camera '" + c.name + "' of the recording");
+    if (cam->width != c.width || cam->height != c.height)
+      throw InputError((a.rig.empty() ? a.recording + "/session.yaml" : a.rig) + ": camera '" +
+                       c.name + "' is " + std::to_string(cam->width) + "x" +
+                       std::to_string(cam->height) + " in the rig but " + std::to_string(c.width) +
+                       "x" + std::to_string(c.height) + " in the recording");
+    rig.cameras.push_back(*cam);
+  }
+  const bool use_blobs = a.from_blobs || !rec.has_video();
+  if (use_blobs && !rec.has_blobs())
+    throw InputError(a.recording + ": the recording has neither video nor blobs.csv to track");
+
+  const std::string ext = std::filesystem::path(a.out).extension().string();
+  if (ext != ".csv" && ext != ".c3d")
+    throw InputError(a.out + ": the output must be a .csv (markers) or .c3d file");
+
+  const size_t n = info.cameras.size();
+  std::vector<std::vector<std::vector<Observation>>> blobs;
+  if (use_blobs) blobs = rec.ReadBlobs();
+  std::vector<RecordingReader::CameraStream> streams;
+  if (!use_blobs)
+    for (size_t c = 0; c < n; ++c) streams.push_back(rec.OpenCamera(static_cast<int>(c)));
+  std::vector<FrameRow> pending(n);
+  std::vector<bool> have(n, false), done(n, false);
+  std::vector<std::vector<uint8_t>> images(n);
+  std::vector<BlobDetector> detectors(n, BlobDetector(det_opt));
+  std::vector<std::vector<Observation>> obs(n);
+  std::vector<const std::vector<Observation>*> ptrs(n);
+  std::vector<int64_t> ts(rec.frame_count(), 0);
+  for (const FrameRow& r : rec.rows()) ts[r.frame] = r.timestamp_ns;
+
+  FrameTracker tracker(rig, ft);
+  ThreadPool pool(std::max(1, a.threads));
+  std::unique_ptr<MarkersCsvWriter> csv;
+  if (ext == ".csv") csv = std::make_unique<MarkersCsvWriter>(a.out);
+  std::vector<MarkerFrame> frames_out;
+  Progress progress("track " + a.recording, rec.frame_count());
+  MarkerFrame mf;
+  for (int64_t f = 0; f < rec.frame_count(); ++f) {
+    pool.ParallelFor(static_cast<int>(n), [&](int c) {
+      ptrs[c] = nullptr;
+      if (use_blobs) {
+        if (static_cast<size_t>(f) < blobs.size()) {
+          obs[c] = blobs[f][c];
+          ptrs[c] = &obs[c];
+        }
+        return;
+      }
+      // Advance this camera's stream to frame f.
+      while (!done[c] && (!have[c] || pending[c].frame < f)) {
+        have[c] = streams[c].Next(&pending[c], &images[c]);
+        if (!have[c]) done[c] = true;
+      }
+      if (have[c] && pending[c].frame == f) {
+        if (pending[c].ok) {
+          const auto& cam = info.cameras[c];
+          detectors[c].Detect(images[c].data(), cam.width, cam.height, cam.width, &obs[c]);
+          ptrs[c] = &obs[c];
+        }
+        have[c] = false;
+      }
+    });
+    tracker.Process(f, ts[f], ptrs, &mf);
+    if (csv) {
+      csv->Write(mf);
+    } else {
+      frames_out.push_back(mf);
+    }
+    progress.Update(f + 1);
+  }
+  progress.Finish();
+  if (csv) {
+    csv->Close();
+  } else {
+    C3dWriteOptions o;
+    o.frame_rate = info.fps;
+    for (int i = 0; i < kNumJoints; ++i) {
+      o.labels.push_back(JointLabel(i));
+      o.descriptions.push_back(JointDescription(i));
+    }
+    std::vector<std::vector<C3dPoint>> data;
+    for (const MarkerFrame& m : frames_out) {
+      std::vector<C3dPoint> row(kNumJoints, C3dPoint{Eigen::Vector3f::Zero(), -1, 0, false});
+      for (const MarkerPoint& p : m.points) {
+        const int j = JointIndex(p.label);
+        if (j < 0 || p.filled) continue;
+        row[j].pos = p.position.cast<float>();
+        row[j].residual_mm = std::isnan(p.residual_mm) ? 0.f : static_cast<float>(p.residual_mm);
+        row[j].camera_mask = 0;
+        row[j].valid = true;
+      }
+      data.push_back(std::move(row));
+    }
+    WriteC3d(a.out, o, data);
+  }
+  std::printf("wrote %s: %lld frames%s\n", a.out.c_str(), static_cast<long long>(rec.frame_count()),
+              tracker.labelling() ? "" : " (points unlabelled: no marker set given)");
+}
+
+struct EvalArgs {
+  std::string recording;
+  std::string markers;
+  bool json = false;
+  double match_mm = 5;
+};
+
+void RunEval(const EvalArgs& a) {
+  RecordingReader::Options ro;
+  ro.check_videos = false;
+  const RecordingReader rec = RecordingReader::Open(a.recording, ro);
+  if (!rec.has_truth())
+    throw InputError(a.recording + ": the recording has no ground_truth.csv to score against");
+  const auto truth = rec.ReadTruth();
+  const std::vector<MarkerFrame> frames = ReadMarkersCsv(a.markers);
+  std::vector<std::vector<TrackedPoint>> points(truth.size());
+  for (const MarkerFrame& f : frames) {
+    if (f.frame < 0 || static_cast<size_t>(f.frame) >= points.size())
+      throw InputError(a.markers + ": frame " + std::to_string(f.frame) +
+                       " is not a frame of the recording (0.." + std::to_string(truth.size() - 1) +
+                       ")");
+    for (const MarkerPoint& p : f.points)
+      points[f.frame].push_back({p.label, p.position, p.cameras, p.filled});
+  }
+  EvaluationOptions eo;
+  eo.match_mm = a.match_mm;
+  const MarkerEvaluation e = EvaluateMarkers(points, truth, eo);
+  std::printf("%s\n", a.json ? e.ToJson().c_str() : e.ToText().c_str());
+}
+
+}  // namespace
+
+void AddTrackCommand(CLI::App& app) {
+  auto args = std::make_shared<TrackArgs>();
+  CLI::App* cmd = app.add_subcommand("track", "Run detection, reconstruction and labelling over a recording");
+  cmd->add_option("--recording", args->recording, "Recording folder")->required();
+  cmd->add_option("--out", args->out, "Markers CSV (.csv) or C3D (.c3d) to write")->required();
+  cmd->add_option("--rig", args->rig, "Rig file (default: the recording's)")->check(CLI::ExistingFile);
+  cmd->add_option("--config", args->config, "Session config for detection, reconstruction and marker set")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
+  cmd->add_option("--threads", args->threads, "Decoding and detection threads")->check(CLI::Range(1, 64));
+  cmd->callback([args] { RunTrack(*args); });
+}
+
+void AddEvalCommand(CLI::App& app) {
+  auto args = std::make_shared<EvalArgs>();
+  CLI::App* cmd = app.add_subcommand("eval", "Score markers against a recording's ground truth");
+  cmd->add_option("--recording", args->recording, "Recording folder with ground_truth.csv")->required();
+  cmd->add_option("--markers", args->markers, "Markers CSV (yubi track's output)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--json", args->json, "Print JSON");
+  cmd->add_option("--match-mm", args->match_mm, "A point this close to a true marker is that marker")
+      ->check(CLI::Range(0.01, 1000.0));
+  cmd->callback([args] { RunEval(*args); });
+}
+
+}  // namespace yubi::tools
