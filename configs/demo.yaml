@@ -3,6 +3,7 @@
 format: yubi.config/1
 rig: demo_rig.yaml
 marker_set: markersets/two_finger.yaml
+model: models/noda-table1.yaml
 fps: 120
 cameras:
   - {name: cam0, backend: synthetic}

@@ -1,5 +1,6 @@
 yubi_add_library(NAME yubi_server
-  SRCS config.cc cameras.cc pipeline.cc
-  PUBLIC_LINK_LIBS yubi_model yubi_tracking yubi_sim yubi_capture yubi_calibration yubi_util)
+  SRCS config.cc cameras.cc pipeline.cc recorder.cc service.cc
+  PUBLIC_LINK_LIBS yubi_model yubi_tracking yubi_sim yubi_capture yubi_calibration yubi_util
+  PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)

@@ -15,6 +15,9 @@ struct CameraSources {
   std::shared_ptr<const RecordingReader> recording;  // for playback cameras
   bool playback_paced = true;
   bool playback_loop = false;
+  int64_t synthetic_epoch_ns = -1;  // frame 0 of every synthetic camera (see SyntheticCameraOptions)
+  bool synthetic_paced = true;
+  int synthetic_prerender = 0;
 };
 
 // Makes the camera a config names. Throws InputError for what cannot be made (a playback camera

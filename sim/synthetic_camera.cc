@@ -56,9 +56,10 @@ Status SyntheticCamera::Configure(const CameraSettings& settings) {
 Status SyntheticCamera::Start() {
   if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
   const int64_t now = MonotonicNs();
-  if (first_start_ns_ < 0) first_start_ns_ = now;
+  if (first_start_ns_ < 0) first_start_ns_ = options_.epoch_ns >= 0 ? options_.epoch_ns : now;
   // Frame numbers follow the fault clock, so a camera that comes back rejoins the others' frames.
-  next_frame_ = static_cast<int64_t>(std::floor((now - first_start_ns_) * 1e-9 * world_->fps()));
+  next_frame_ = std::max<int64_t>(
+      0, static_cast<int64_t>(std::ceil((now - first_start_ns_) * 1e-9 * world_->fps())));
   start_ns_ = first_start_ns_;
   state_ = CameraState::kStreaming;
   return Status::Ok();

@@ -20,6 +20,9 @@ struct SyntheticCameraOptions {
   bool paced = true;      // deliver at the world's frame rate (false: as fast as possible)
   int prerender = 0;      // >0: render this many frames at Configure and cycle them (benchmarks)
   SyntheticFaults faults;
+  // CLOCK_MONOTONIC time of frame 0, shared by the cameras of one world so that they expose frame k
+  // together (a synchronised rig). <0: the first Start().
+  int64_t epoch_ns = -1;
 };
 
 // A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed

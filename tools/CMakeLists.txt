@@ -1,5 +1,7 @@
-add_executable(yubi yubi/main.cpp yubi/cmd_synth.cc yubi/cmd_fit.cc yubi/cmd_render.cc
-  yubi/cmd_record.cc yubi/cmd_track.cc)
-target_link_libraries(yubi PRIVATE yubi_server yubi_sim yubi_model
+add_executable(yubi yubi/main.cpp yubi/cmd_serve.cc yubi/cmd_synth.cc yubi/cmd_fit.cc
+  yubi/cmd_render.cc yubi/cmd_record.cc yubi/cmd_track.cc)
+target_link_libraries(yubi PRIVATE yubi_server yubi_sim yubi_model yubi_client
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 target_include_directories(yubi PRIVATE ${PROJECT_SOURCE_DIR})
+# `yubi serve` without --config runs the demo: the config installed beside the sources.
+target_compile_definitions(yubi PRIVATE YUBI_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/configs/demo.yaml")

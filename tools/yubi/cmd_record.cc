@@ -27,7 +27,11 @@ void RunRecord(const RecordArgs& a) {
   bool any_synthetic = false;
   for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
   if (any_synthetic)
+  {
     sources.world = std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
+    sources.synthetic_paced = config.synthetic_paced;
+    sources.synthetic_epoch_ns = MonotonicNs() + 300000000LL;
+  }
   CapturePipelineOptions po;
   po.keep_images = a.video != "none";
   CapturePipeline pipeline(config, sources, po);

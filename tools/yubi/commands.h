@@ -13,5 +13,8 @@ void AddRenderCommand(CLI::App& app);
 void AddRecordCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
+void AddServeCommand(CLI::App& app);
+void AddSubCommand(CLI::App& app);
+void AddCtlCommand(CLI::App& app);
 
 }  // namespace yubi::tools

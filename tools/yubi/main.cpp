@@ -9,6 +9,9 @@ int main(int argc, char** argv) {
   CLI::App app{"yubi: real-time optical marker motion capture for the hand"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "yubi 0.1.0");
+  yubi::tools::AddServeCommand(app);
+  yubi::tools::AddSubCommand(app);
+  yubi::tools::AddCtlCommand(app);
   yubi::tools::AddSynthCommand(app);
   yubi::tools::AddRecordCommand(app);
   yubi::tools::AddTrackCommand(app);

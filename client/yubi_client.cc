@@ -1,0 +1,144 @@
+#include "client/yubi_client.h"
+
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <zmq.hpp>
+
+namespace yubi::client {
+namespace {
+
+void ApplyCurve(zmq::socket_t& s, const CurveKeys& k) {
+  if (!k.enabled()) return;
+  s.set(zmq::sockopt::curve_serverkey, k.server_public);
+  s.set(zmq::sockopt::curve_publickey, k.client_public);
+  s.set(zmq::sockopt::curve_secretkey, k.client_secret);
+}
+
+std::vector<Point> Points(const nlohmann::json& a) {
+  std::vector<Point> out;
+  if (!a.is_array()) return out;
+  for (const auto& p : a) {
+    Point q;
+    q.label = p.value("label", "");
+    const auto& pos = p.at("pos");
+    for (int i = 0; i < 3; ++i) q.pos[i] = pos.at(i).get<double>();
+    if (p.contains("residual_mm") && p["residual_mm"].is_number()) q.residual_mm = p["residual_mm"];
+    q.cameras = p.value("cameras", 0);
+    out.push_back(q);
+  }
+  return out;
+}
+
+}  // namespace
+
+const Point* FrameMessage::marker(const std::string& label) const {
+  for (const auto& p : markers)
+    if (p.label == label) return &p;
+  return nullptr;
+}
+const Point* FrameMessage::joint(const std::string& label) const {
+  for (const auto& p : joints)
+    if (p.label == label) return &p;
+  return nullptr;
+}
+
+struct Subscriber::Impl {
+  zmq::context_t ctx{1};
+  zmq::socket_t sock{ctx, zmq::socket_type::sub};
+};
+
+Subscriber::Subscriber(const std::string& endpoint, const std::string& topic, const CurveKeys& keys)
+    : impl_(std::make_unique<Impl>()) {
+  ApplyCurve(impl_->sock, keys);
+  impl_->sock.set(zmq::sockopt::linger, 0);
+  impl_->sock.set(zmq::sockopt::subscribe, topic);
+  impl_->sock.connect(endpoint);
+}
+
+Subscriber::~Subscriber() = default;
+
+bool Subscriber::Receive(int timeout_ms, std::string* topic, std::string* json) {
+  zmq::pollitem_t item{impl_->sock.handle(), 0, ZMQ_POLLIN, 0};
+  if (zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms)) <= 0) return false;
+  zmq::message_t t, body;
+  if (!impl_->sock.recv(t)) return false;
+  *topic = t.to_string();
+  json->clear();
+  if (t.more() && impl_->sock.recv(body)) *json = body.to_string();
+  while (body.more()) {  // ignore unexpected extra frames
+    zmq::message_t extra;
+    if (!impl_->sock.recv(extra)) break;
+    body = std::move(extra);
+  }
+  return true;
+}
+
+std::optional<FrameMessage> Subscriber::ReceiveFrame(int timeout_ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  std::string topic, json;
+  while (true) {
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                          end - std::chrono::steady_clock::now())
+                                          .count());
+    if (left < 0 || !Receive(std::max(left, 0), &topic, &json)) return std::nullopt;
+    if (topic == "frame") return ParseFrame(json);
+  }
+}
+
+FrameMessage Subscriber::ParseFrame(const std::string& text) {
+  FrameMessage f;
+  try {
+    const auto j = nlohmann::json::parse(text);
+    if (j.value("schema", "") != "yubi.frame/1")
+      throw std::runtime_error("not a yubi.frame/1 message");
+    f.frame = j.at("frame");
+    f.timestamp_ns = j.at("timestamp_ns");
+    f.latency_us = j.at("latency_us");
+    f.cameras_expected = j.at("cameras").at("expected");
+    f.cameras_present = j.at("cameras").at("present");
+    f.markers = Points(j.at("markers"));
+    f.unlabeled = Points(j.at("unlabeled"));
+    f.joints = Points(j.at("joints"));
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(std::string("bad frame message: ") + e.what());
+  }
+  f.json = text;
+  return f;
+}
+
+struct Controller::Impl {
+  std::string endpoint;
+  CurveKeys keys;
+  zmq::context_t ctx{1};
+  std::unique_ptr<zmq::socket_t> sock;
+  void Connect() {
+    sock = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::req);
+    ApplyCurve(*sock, keys);
+    sock->set(zmq::sockopt::linger, 0);
+    sock->connect(endpoint);
+  }
+};
+
+Controller::Controller(const std::string& endpoint, const CurveKeys& keys)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->endpoint = endpoint;
+  impl_->keys = keys;
+  impl_->Connect();
+}
+
+Controller::~Controller() = default;
+
+std::string Controller::Request(const std::string& json, int timeout_ms) {
+  impl_->sock->send(zmq::buffer(json), zmq::send_flags::none);
+  zmq::pollitem_t item{impl_->sock->handle(), 0, ZMQ_POLLIN, 0};
+  if (zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms)) <= 0) {
+    impl_->Connect();  // a REQ socket that got no answer cannot send again
+    throw std::runtime_error(impl_->endpoint + ": no reply within " + std::to_string(timeout_ms) +
+                             " ms (is yubi serve running?)");
+  }
+  zmq::message_t reply;
+  if (!impl_->sock->recv(reply)) throw std::runtime_error(impl_->endpoint + ": receive failed");
+  return reply.to_string();
+}
+
+}  // namespace yubi::client

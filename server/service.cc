@@ -1,0 +1,558 @@
+#include "server/service.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <csignal>
+#include <cstdio>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <zmq.hpp>
+
+#include "model/features.h"
+#include "model/model.h"
+#include "server/pipeline.h"
+#include "server/recorder.h"
+#include "tracking/frame_tracker.h"
+
+namespace yubi {
+namespace {
+
+constexpr size_t kMaxControlBytes = 64 * 1024;
+constexpr int kPubHighWaterMark = 256;  // messages per subscriber before PUB drops for it
+
+std::string Fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", v);
+  return buf;
+}
+
+// The last latencies, for percentiles.
+class LatencyWindow {
+ public:
+  void Add(int64_t us) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (v_.size() < 4096) {
+      v_.push_back(us);
+    } else {
+      v_[next_++ % v_.size()] = us;
+    }
+  }
+  // p50, p99, max
+  std::array<int64_t, 3> Percentiles() const {
+    std::vector<int64_t> v;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      v = v_;
+    }
+    if (v.empty()) return {0, 0, 0};
+    std::sort(v.begin(), v.end());
+    return {v[v.size() / 2], v[std::min(v.size() - 1, v.size() * 99 / 100)], v.back()};
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::vector<int64_t> v_;
+  size_t next_ = 0;
+};
+
+std::string BindError(const std::string& endpoint, const zmq::error_t& e) {
+  std::string msg = endpoint + ": cannot bind: " + e.what();
+  if (e.num() == EADDRINUSE) msg += " (is another yubi serve running on it?)";
+  return msg;
+}
+
+}  // namespace
+
+struct Service::Impl {
+  Config config;
+  ServiceOptions options;
+  std::atomic<bool> stop{false};
+
+  zmq::context_t ctx{1};
+  std::unique_ptr<zmq::socket_t> pub;
+  std::thread control_thread, zap_thread;
+  std::atomic<bool> control_stop{false};
+  bool curve = false;
+
+  // Shared with the control thread.
+  std::mutex mu;
+  std::unique_ptr<LiveRecorder> recorder;
+  std::string status_json = "{}";
+  LatencyWindow latency;
+  std::atomic<int64_t> published{0};
+
+  std::shared_ptr<const RecordingReader> source;
+  std::unique_ptr<CapturePipeline> pipeline;
+  std::unique_ptr<FrameTracker> tracker;
+  std::unique_ptr<RegressionModel> model;
+  FeatureOptions features;
+  Rig rig;
+
+  void Setup();
+  void ControlLoop(zmq::socket_t* rep);
+  void ZapLoop(zmq::socket_t* zap);
+  std::string HandleControl(const std::string& request);
+  std::string StatusJson();
+  std::string FrameJson(const FrameSet& set, const MarkerFrame& markers, int64_t latency_us);
+  void MainLoop();
+};
+
+void Service::Impl::Setup() {
+  if (!options.pub.empty()) config.server.pub = options.pub;
+  if (!options.ctl.empty()) config.server.ctl = options.ctl;
+  if (config.server.pub == config.server.ctl)
+    throw InputError("the stream and control endpoints must differ (" + config.server.pub + ")");
+  curve = !config.server.curve_secret_key.empty();
+  if (NeedsCurve(config.server) && !curve)
+    throw InputError(config.path + ": server: binding " + config.server.pub + " / " +
+                     config.server.ctl +
+                     " beyond loopback needs CURVE keys (server.curve_secret_key and "
+                     "server.curve_client_keys)");
+  if (curve && config.server.curve_client_keys.empty())
+    throw InputError(config.path + ": server: curve_client_keys is empty: no client could connect");
+
+  CameraSources sources;
+  if (!options.source.empty()) {
+    source = std::make_shared<const RecordingReader>(RecordingReader::Open(options.source));
+    if (!source->info().rig)
+      throw InputError(options.source + "/session.yaml: the recording has no rig to replay it with");
+    // The recording's cameras and rig replace the config's.
+    config.rig = *source->info().rig;
+    config.cameras.clear();
+    for (const auto& c : source->info().cameras) {
+      CameraConfig cc;
+      cc.name = c.name;
+      cc.backend = "playback";
+      config.cameras.push_back(cc);
+    }
+    config.fps = source->info().fps;
+    config.sync_set = false;
+    sources.recording = source;
+    sources.playback_paced = options.source_paced;
+  } else {
+    bool any_synthetic = false;
+    for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
+    if (any_synthetic) {
+      auto world = std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
+      sources.world = world;
+      sources.synthetic_paced = config.synthetic_paced;
+      sources.synthetic_prerender = config.synthetic_prerender;
+      // Frame 0 a little after the cameras have started, so that they all expose it together.
+      sources.synthetic_epoch_ns = MonotonicNs() + 300000000LL;
+    }
+  }
+  rig = config.CameraRig();
+  CapturePipelineOptions po;
+  po.keep_images = options.record_video;
+  pipeline = std::make_unique<CapturePipeline>(config, sources, po);
+  FrameTrackerOptions ft;
+  ft.reconstruction = config.reconstruction;
+  ft.marker_set_path = config.marker_set_path;
+  tracker = std::make_unique<FrameTracker>(rig, ft);
+  if (!config.model_path.empty()) {
+    model = std::make_unique<RegressionModel>(RegressionModel::Load(config.model_path));
+    features.frame = model->frame;
+    features.angles = model->angle_convention;
+  }
+
+  // Sockets: ZAP first (libzmq asks it about every CURVE connection), then PUB and REP.
+  if (curve) {
+    auto zap = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::rep);
+    zap->bind("inproc://zeromq.zap.01");
+    zap->set(zmq::sockopt::rcvtimeo, 200);
+    zap_thread = std::thread([this, z = zap.release()] {
+      ZapLoop(z);
+      delete z;
+    });
+  }
+  pub = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::pub);
+  pub->set(zmq::sockopt::sndhwm, kPubHighWaterMark);
+  pub->set(zmq::sockopt::linger, 0);
+  if (curve) {
+    pub->set(zmq::sockopt::curve_server, 1);
+    pub->set(zmq::sockopt::curve_secretkey, config.server.curve_secret_key);
+    pub->set(zmq::sockopt::zap_domain, "yubi");
+  }
+  try {
+    pub->bind(config.server.pub);
+  } catch (const zmq::error_t& e) {
+    throw InputError(BindError(config.server.pub, e));
+  }
+  auto rep = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::rep);
+  rep->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(kMaxControlBytes));
+  rep->set(zmq::sockopt::rcvtimeo, 100);
+  rep->set(zmq::sockopt::linger, 0);
+  if (curve) {
+    rep->set(zmq::sockopt::curve_server, 1);
+    rep->set(zmq::sockopt::curve_secretkey, config.server.curve_secret_key);
+    rep->set(zmq::sockopt::zap_domain, "yubi");
+  }
+  try {
+    rep->bind(config.server.ctl);
+  } catch (const zmq::error_t& e) {
+    throw InputError(BindError(config.server.ctl, e));
+  }
+  control_thread = std::thread([this, r = rep.release()] {
+    ControlLoop(r);
+    delete r;
+  });
+}
+
+void Service::Impl::ZapLoop(zmq::socket_t* zap) {
+  // ZAP (RFC 27): version, request id, domain, address, identity, mechanism, credentials.
+  std::vector<std::string> allowed;
+  for (const auto& k : config.server.curve_client_keys) {
+    uint8_t raw[32];
+    if (zmq_z85_decode(raw, k.c_str()) != nullptr) allowed.emplace_back(reinterpret_cast<char*>(raw), 32);
+  }
+  while (!control_stop) {
+    std::vector<zmq::message_t> parts;
+    zmq::message_t m;
+    if (!zap->recv(m)) continue;
+    parts.push_back(std::move(m));
+    while (parts.back().more()) {
+      zmq::message_t next;
+      if (!zap->recv(next)) break;
+      parts.push_back(std::move(next));
+    }
+    const std::string version = parts.size() > 0 ? parts[0].to_string() : "";
+    const std::string id = parts.size() > 1 ? parts[1].to_string() : "";
+    const std::string mechanism = parts.size() > 5 ? parts[5].to_string() : "";
+    bool ok = false;
+    if (mechanism == "CURVE" && parts.size() > 6 && parts[6].size() == 32) {
+      const std::string key = parts[6].to_string();
+      ok = std::find(allowed.begin(), allowed.end(), key) != allowed.end();
+    }
+    zap->send(zmq::buffer(std::string("1.0")), zmq::send_flags::sndmore);
+    zap->send(zmq::buffer(id), zmq::send_flags::sndmore);
+    zap->send(zmq::buffer(std::string(ok ? "200" : "400")), zmq::send_flags::sndmore);
+    zap->send(zmq::buffer(std::string(ok ? "OK" : "unknown client key")), zmq::send_flags::sndmore);
+    zap->send(zmq::buffer(std::string(ok ? "client" : "")), zmq::send_flags::sndmore);
+    zap->send(zmq::buffer(std::string()), zmq::send_flags::none);
+    (void)version;
+  }
+}
+
+std::string Service::Impl::HandleControl(const std::string& request) {
+  using nlohmann::json;
+  auto error = [](const std::string& e) { return json{{"ok", false}, {"error", e}}.dump(); };
+  json req;
+  try {
+    req = json::parse(request);
+  } catch (const json::exception& e) {
+    return error(std::string("malformed request (not JSON): ") + e.what());
+  }
+  if (!req.is_object() || !req.contains("cmd") || !req["cmd"].is_string())
+    return error("malformed request: expected {\"cmd\": \"...\"}");
+  const std::string cmd = req["cmd"];
+  if (cmd == "status") {
+    std::lock_guard<std::mutex> lock(mu);
+    json s = json::parse(status_json);
+    s["ok"] = true;
+    return s.dump();
+  }
+  if (cmd == "record-start") {
+    if (!req.contains("dir") || !req["dir"].is_string() || req["dir"].get<std::string>().empty())
+      return error("record-start needs \"dir\": the folder to record into");
+    const bool video = req.value("video", false);
+    if (video && !options.record_video)
+      return error("video recording needs the service started with --record-video");
+    std::lock_guard<std::mutex> lock(mu);
+    if (recorder) return error("already recording into " + recorder->dir());
+    try {
+      recorder = std::make_unique<LiveRecorder>(req["dir"].get<std::string>(), rig, config.fps,
+                                                config.marker_set_name, video, config.path);
+    } catch (const std::exception& e) {
+      return error(e.what());
+    }
+    return json{{"ok", true}, {"dir", recorder->dir()}, {"video", video}}.dump();
+  }
+  if (cmd == "record-stop") {
+    std::unique_ptr<LiveRecorder> r;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      r = std::move(recorder);
+    }
+    if (!r) return error("not recording");
+    try {
+      r->Finish();
+    } catch (const std::exception& e) {
+      return error(std::string("recording could not be finished: ") + e.what());
+    }
+    return json{{"ok", true},
+                {"dir", r->dir()},
+                {"frames", r->frames()},
+                {"dropped_sets", r->dropped_sets()},
+                {"dropped_images", r->dropped_images()}}
+        .dump();
+  }
+  if (cmd == "shutdown") {
+    stop = true;
+    return json{{"ok", true}}.dump();
+  }
+  return error("unknown command '" + cmd + "' (expected status, record-start, record-stop, shutdown)");
+}
+
+void Service::Impl::ControlLoop(zmq::socket_t* rep) {
+  while (!control_stop) {
+    zmq::message_t req;
+    zmq::recv_result_t got;
+    try {
+      got = rep->recv(req);
+    } catch (const zmq::error_t&) {
+      continue;
+    }
+    if (!got) continue;
+    // A request in several frames is answered as malformed (REP must still answer once).
+    std::string text = req.to_string();
+    bool multipart = false;
+    while (req.more()) {
+      multipart = true;
+      zmq::message_t rest;
+      if (!rep->recv(rest)) break;
+      req = std::move(rest);
+    }
+    const std::string reply =
+        multipart ? nlohmann::json{{"ok", false}, {"error", "malformed request: one frame expected"}}.dump()
+                  : HandleControl(text);
+    try {
+      rep->send(zmq::buffer(reply), zmq::send_flags::none);
+    } catch (const zmq::error_t&) {
+    }
+  }
+}
+
+std::string Service::Impl::StatusJson() {
+  using nlohmann::json;
+  json cams = json::object();
+  int streaming = 0;
+  for (const CameraStats& s : pipeline->stats()) {
+    streaming += s.state == CameraState::kStreaming;
+    cams[s.name] = {{"state", CameraStateName(s.state)},
+                    {"fps", std::round(s.fps * 10) / 10},
+                    {"frames", s.frames},
+                    {"dropped", s.dropped},
+                    {"incomplete", s.incomplete},
+                    {"lost", s.lost},
+                    {"error", s.error}};
+  }
+  const auto p = latency.Percentiles();
+  json j = {{"schema", "yubi.status/1"},
+            {"cameras", cams},
+            {"cameras_streaming", streaming},
+            {"pipeline",
+             {{"frames", published.load()},
+              {"incomplete_sets", pipeline->sync().incomplete_sets()},
+              {"late", pipeline->sync().late_total()},
+              {"latency_us", {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}}}}},
+            {"endpoints", {{"pub", config.server.pub}, {"ctl", config.server.ctl}}}};
+  if (recorder) j["recording"] = {{"dir", recorder->dir()}, {"frames", recorder->frames()}};
+  return j.dump();
+}
+
+std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m, int64_t latency_us) {
+  // Built by hand: this runs for every frame set, and an allocation-light writer keeps latency low.
+  std::string out;
+  out.reserve(2048);
+  out += "{\"schema\":\"yubi.frame/1\",\"frame\":" + std::to_string(set.frame) +
+         ",\"timestamp_ns\":" + std::to_string(set.timestamp_ns) +
+         ",\"latency_us\":" + std::to_string(latency_us) +
+         ",\"cameras\":{\"expected\":" + std::to_string(set.cameras.size()) +
+         ",\"present\":" + std::to_string(set.present) + "}";
+  auto vec = [&](const Eigen::Vector3d& p) {
+    out += "[" + Fmt(p.x()) + "," + Fmt(p.y()) + "," + Fmt(p.z()) + "]";
+  };
+  auto residual = [&](const MarkerPoint& p) {
+    out += ",\"residual_mm\":" + (std::isnan(p.residual_mm) ? std::string("null") : Fmt(p.residual_mm));
+    out += ",\"cameras\":" + std::to_string(p.cameras);
+  };
+  out += ",\"markers\":[";
+  bool first = true;
+  for (const MarkerPoint& p : m.points) {
+    if (p.label == "unlabeled") continue;
+    out += first ? "" : ",";
+    first = false;
+    out += "{\"label\":\"" + p.label + "\",\"pos\":";
+    vec(p.position);
+    residual(p);
+    if (p.filled) out += ",\"filled\":true";
+    out += "}";
+  }
+  out += "],\"unlabeled\":[";
+  first = true;
+  for (const MarkerPoint& p : m.points) {
+    if (p.label != "unlabeled") continue;
+    out += first ? "" : ",";
+    first = false;
+    out += "{\"pos\":";
+    vec(p.position);
+    residual(p);
+    out += "}";
+  }
+  out += "]";
+  const LabelledMarkers lm = ToLabelled(m);
+  out += ",\"fingertips\":{";
+  first = true;
+  for (const auto& [tip, base] : {std::pair<int, int>{0, 1}, std::pair<int, int>{8, 7}}) {
+    if (!lm.Has(tip)) continue;
+    out += first ? "" : ",";
+    first = false;
+    out += std::string("\"") + JointLabel(tip) + "\":{\"pos\":";
+    vec(lm.pos[tip]);
+    if (lm.Has(base)) {
+      out += ",\"angles_deg\":";
+      vec(PlaneAngles(lm.pos[tip] - lm.pos[base], features.angles));
+    }
+    out += "}";
+  }
+  out += "},\"joints\":[";
+  if (model) {
+    const JointEstimate est = model->Apply(lm);
+    if (est.ok) {
+      for (size_t k = 0; k < est.joints.size(); ++k) {
+        out += k ? "," : "";
+        out += std::string("{\"label\":\"J") + std::to_string(kOutputJoints[k]) + "\",\"pos\":";
+        vec(est.joints[k]);
+        out += "}";
+      }
+    }
+    out += "]";
+    if (!est.ok) out += std::string(",\"joints_missing\":\"") + est.reason + "\"";
+  } else {
+    out += "]";
+  }
+  out += "}";
+  return out;
+}
+
+void Service::Impl::MainLoop() {
+  std::vector<FrameSet> sets;
+  std::vector<const std::vector<Observation>*> ptrs(rig.cameras.size());
+  MarkerFrame markers;
+  int64_t next_status = MonotonicNs();
+  int64_t next_line = next_status;
+  const bool tty = options.status_line && isatty(STDERR_FILENO);
+  int64_t window_start = MonotonicNs(), window_frames = 0;
+  double fps = 0;
+  size_t last_markers = 0;
+  while (!stop) {
+    sets.clear();
+    pipeline->Poll(20000000, &sets);
+    for (FrameSet& set : sets) {
+      for (size_t c = 0; c < ptrs.size(); ++c) ptrs[c] = set.cameras[c] ? &set.cameras[c]->blobs : nullptr;
+      tracker->Process(set.frame, set.timestamp_ns, ptrs, &markers);
+      const int64_t latency_us = (MonotonicNs() - set.last_arrival_ns) / 1000;
+      const std::string json = FrameJson(set, markers, latency_us);
+      pub->send(zmq::buffer(std::string("frame")), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+      pub->send(zmq::buffer(json), zmq::send_flags::dontwait);
+      latency.Add(latency_us);
+      ++window_frames;
+      last_markers = markers.points.size();
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (recorder) recorder->Add(std::move(set), markers);
+      }
+      if (options.frames > 0 && published.fetch_add(1) + 1 >= options.frames) {
+        stop = true;
+        break;
+      } else if (options.frames <= 0) {
+        ++published;
+      }
+    }
+    const int64_t now = MonotonicNs();
+    if (now - window_start >= 1000000000LL) {
+      fps = window_frames * 1e9 / (now - window_start);
+      window_start = now;
+      window_frames = 0;
+    }
+    if (now >= next_status) {
+      next_status = now + static_cast<int64_t>(config.server.status_interval_s * 1e9);
+      std::string status;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        status_json = StatusJson();
+        auto j = nlohmann::json::parse(status_json);
+        j["pipeline"]["fps"] = std::round(fps * 10) / 10;
+        status_json = j.dump();
+        status = status_json;
+      }
+      pub->send(zmq::buffer(std::string("status")), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+      pub->send(zmq::buffer(status), zmq::send_flags::dontwait);
+    }
+    if (tty && now >= next_line) {
+      next_line = now + 500000000LL;
+      int streaming = 0;
+      for (const auto& s : pipeline->stats()) streaming += s.state == CameraState::kStreaming;
+      const auto p = latency.Percentiles();
+      std::fprintf(stderr, "\rcameras %d/%zu | %.1f fps | points %zu | latency p50 %.2f ms p99 %.2f ms | %s  ",
+                   streaming, rig.cameras.size(), fps, last_markers, p[0] / 1000.0, p[1] / 1000.0,
+                   config.server.pub.c_str());
+      std::fflush(stderr);
+    }
+    if (pipeline->finished()) break;
+  }
+  if (tty) std::fprintf(stderr, "\n");
+}
+
+Service::Service(Config config, ServiceOptions options) : impl_(std::make_unique<Impl>()) {
+  impl_->config = std::move(config);
+  impl_->options = std::move(options);
+}
+
+Service::~Service() {
+  impl_->control_stop = true;
+  if (impl_->control_thread.joinable()) impl_->control_thread.join();
+  if (impl_->zap_thread.joinable()) impl_->zap_thread.join();
+}
+
+void Service::RequestStop() { impl_->stop = true; }
+
+int Service::Run() {
+  Impl& m = *impl_;
+  m.Setup();
+  const auto failures = m.pipeline->Start();
+  for (const auto& f : failures) std::fprintf(stderr, "yubi serve: camera failed: %s\n", f.c_str());
+  if (static_cast<int>(failures.size()) == m.pipeline->cameras()) {
+    m.control_stop = true;
+    throw InputError("no camera could be started");
+  }
+  if (!m.options.record_dir.empty()) {
+    std::lock_guard<std::mutex> lock(m.mu);
+    m.recorder = std::make_unique<LiveRecorder>(m.options.record_dir, m.rig, m.config.fps,
+                                                m.config.marker_set_name, m.options.record_video,
+                                                m.config.path);
+  }
+  m.MainLoop();
+  m.pipeline->Stop();
+  {
+    std::unique_ptr<LiveRecorder> r;
+    {
+      std::lock_guard<std::mutex> lock(m.mu);
+      r = std::move(m.recorder);
+    }
+    if (r) r->Finish();
+  }
+  // A last status, then the sockets close.
+  m.control_stop = true;
+  if (m.control_thread.joinable()) m.control_thread.join();
+  if (m.zap_thread.joinable()) m.zap_thread.join();
+  m.pub.reset();
+  return 0;
+}
+
+namespace {
+Service* g_service = nullptr;
+void OnSignal(int) {
+  if (g_service) g_service->RequestStop();
+}
+}  // namespace
+
+void StopServiceOnSignals(Service* service) {
+  g_service = service;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+}
+
+}  // namespace yubi

@@ -1,0 +1,45 @@
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "server/config.h"
+
+namespace yubi {
+
+struct ServiceOptions {
+  std::string source;        // a recording to replay instead of the config's cameras
+  bool source_paced = true;  // replay at the recording's pace
+  int64_t frames = 0;        // stop after this many frame sets (0: run until shutdown)
+  std::string pub, ctl;      // override the config's endpoints
+  bool status_line = true;   // a live status line on a terminal
+  std::string record_dir;    // start recording at once into this folder
+  bool record_video = false;
+};
+
+// The live service: cameras → detection → sync → reconstruction → labelling → model → ZeroMQ.
+// Topics `frame` and `status` on the PUB endpoint, control requests on the REP endpoint
+// (docs/protocol.md). Run() blocks until `shutdown`, SIGINT/SIGTERM, the frame limit, or the end
+// of a replayed recording; it finalises any recording in progress.
+class Service {
+ public:
+  Service(Config config, ServiceOptions options);
+  ~Service();
+
+  // Throws InputError for a bad setup (an endpoint in use, a non-loopback bind without CURVE keys,
+  // no camera that starts). Returns the process exit code.
+  int Run();
+  // Asks a running service to stop (thread- and signal-safe).
+  void RequestStop();
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Installs SIGINT/SIGTERM handlers that stop the service.
+void StopServiceOnSignals(Service* service);
+
+}  // namespace yubi

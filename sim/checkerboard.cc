@@ -1,0 +1,201 @@
+#include "sim/checkerboard.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace yubi {
+
+PlanarTarget MakeCheckerboardTarget(int cols, int rows, double square_mm, int margin_squares) {
+  // One texel per square keeps every edge on a texel boundary, so nearest lookup is exact.
+  PlanarTarget t;
+  t.width = cols + 1 + 2 * margin_squares;
+  t.height = rows + 1 + 2 * margin_squares;
+  t.mm_per_texel = square_mm;
+  // Inner corner (0, 0) is the far corner of the first black square.
+  t.origin_mm = Eigen::Vector2d(margin_squares + 1, margin_squares + 1) * square_mm;
+  t.texels.assign(static_cast<size_t>(t.width) * t.height, 255);
+  for (int r = 0; r <= rows; ++r)
+    for (int c = 0; c <= cols; ++c)
+      if ((r + c) % 2 == 0)
+        t.texels[static_cast<size_t>(r + margin_squares) * t.width + c + margin_squares] = 0;
+  return t;
+}
+
+PlanarTarget MakeImageTarget(std::vector<uint8_t> texels, int width, int height,
+                             double mm_per_texel, const Eigen::Vector2d& origin_px) {
+  PlanarTarget t;
+  t.width = width;
+  t.height = height;
+  t.mm_per_texel = mm_per_texel;
+  t.origin_mm = origin_px * mm_per_texel;
+  t.texels = std::move(texels);
+  return t;
+}
+
+TargetRenderer::TargetRenderer(const PinholeCamera& cam, TargetRenderOptions options)
+    : cam_(cam), o_(options) {
+  const int w = cam_.width, h = cam_.height;
+  grid_.resize(static_cast<size_t>(w + 1) * (h + 1));
+  for (int y = 0; y <= h; ++y)
+    for (int x = 0; x <= w; ++x)
+      grid_[static_cast<size_t>(y) * (w + 1) + x] =
+          cam_.NormalizedFromPixel(Eigen::Vector2d(x - 0.5, y - 0.5)).cast<float>();
+}
+
+namespace {
+
+// Separable Gaussian blur in place (edges clamp).
+void GaussianBlur(std::vector<float>* img, int w, int h, double sigma) {
+  const int r = std::max(1, static_cast<int>(std::ceil(3.5 * sigma)));
+  std::vector<float> k(2 * r + 1);
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (float& v : k) v = static_cast<float>(v / sum);
+  std::vector<float> tmp(img->size());
+  for (int y = 0; y < h; ++y) {
+    const float* row = img->data() + static_cast<size_t>(y) * w;
+    float* out = tmp.data() + static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      float s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * row[std::clamp(x + i, 0, w - 1)];
+      out[x] = s;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    float* out = img->data() + static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      float s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * tmp[static_cast<size_t>(std::clamp(y + i, 0, h - 1)) * w + x];
+      out[x] = s;
+    }
+  }
+}
+
+}  // namespace
+
+void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d& cam_from_target,
+                            uint64_t seed, std::vector<uint8_t>* image) const {
+  const int w = cam_.width, h = cam_.height;
+  // A point (u, v, 0) of the target is at u r1 + v r2 + t in the camera: the homography
+  // [r1 r2 t] maps target mm to normalised image coordinates, its inverse maps back.
+  Eigen::Matrix3d hom;
+  hom.col(0) = cam_from_target.linear().col(0);
+  hom.col(1) = cam_from_target.linear().col(1);
+  hom.col(2) = cam_from_target.translation();
+  const Eigen::Matrix3d inv = hom.inverse();
+  const int s = std::max(1, o_.supersample);
+  const double inv_texel = 1.0 / target.mm_per_texel;
+  const double ox = target.origin_mm.x(), oy = target.origin_mm.y();
+  const double ink = (o_.white - o_.black) / 255.0;
+  std::vector<float> img(static_cast<size_t>(w) * h);
+  const double cxi = 0.5 * (w - 1), cyi = 0.5 * (h - 1);
+  const double rmax2 = cxi * cxi + cyi * cyi;
+  for (int y = 0; y < h; ++y) {
+    const Eigen::Vector2f* g0 = grid_.data() + static_cast<size_t>(y) * (w + 1);
+    const Eigen::Vector2f* g1 = g0 + (w + 1);
+    for (int x = 0; x < w; ++x) {
+      const Eigen::Vector2d a = g0[x].cast<double>(), b = g0[x + 1].cast<double>();
+      const Eigen::Vector2d c = g1[x].cast<double>(), d = g1[x + 1].cast<double>();
+      double acc = 0;
+      for (int j = 0; j < s; ++j) {
+        const double fy = (j + 0.5) / s;
+        const Eigen::Vector2d left = a + fy * (c - a), right = b + fy * (d - b);
+        for (int i = 0; i < s; ++i) {
+          const double fx = (i + 0.5) / s;
+          const Eigen::Vector2d n = left + fx * (right - left);
+          const double U = inv(0, 0) * n.x() + inv(0, 1) * n.y() + inv(0, 2);
+          const double V = inv(1, 0) * n.x() + inv(1, 1) * n.y() + inv(1, 2);
+          const double W = inv(2, 0) * n.x() + inv(2, 1) * n.y() + inv(2, 2);
+          // (U, V, W) = λ (u, v, 1) with λ = 1 / depth: only W > 0 is in front of the camera.
+          double grey = o_.background;
+          if (W > 0) {
+            const double u = U / W, v = V / W;
+            const int tx = static_cast<int>(std::floor((u + ox) * inv_texel));
+            const int ty = static_cast<int>(std::floor((v + oy) * inv_texel));
+            if (tx >= 0 && ty >= 0 && tx < target.width && ty < target.height)
+              grey = o_.black + ink * target.texels[static_cast<size_t>(ty) * target.width + tx];
+          }
+          acc += grey;
+        }
+      }
+      const double dx = x - cxi, dy = y - cyi;
+      const double light = 1.0 - o_.shading * (dx * dx + dy * dy) / rmax2;
+      img[static_cast<size_t>(y) * w + x] = static_cast<float>(light * acc / (s * s));
+    }
+  }
+  if (o_.blur_px > 0) GaussianBlur(&img, w, h, o_.blur_px);
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 101);
+  std::normal_distribution<float> noise(0.0f, static_cast<float>(o_.noise_sigma));
+  image->resize(img.size());
+  for (size_t i = 0; i < img.size(); ++i) {
+    const float v = img[i] + (o_.noise_sigma > 0 ? noise(rng) : 0.0f);
+    (*image)[i] = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+  }
+}
+
+std::vector<Eigen::Isometry3d> MakeTargetPoses(const PinholeCamera& cam,
+                                               const std::vector<Eigen::Vector3d>& keep_visible,
+                                               int n, uint64_t seed, double margin_px) {
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 7);
+  std::uniform_real_distribution<double> u01(0, 1);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : keep_visible) centre += p;
+  centre /= std::max<size_t>(1, keep_visible.size());
+  double extent = 0;  // the target's largest size
+  for (const auto& p : keep_visible)
+    for (const auto& q : keep_visible) extent = std::max(extent, (p - q).norm());
+  std::vector<Eigen::Isometry3d> poses;
+  PinholeCamera ideal = cam;
+  ideal.rotation.setIdentity();
+  ideal.translation.setZero();
+  int attempts = 0;
+  while (static_cast<int>(poses.size()) < n && attempts < 200000) {
+    ++attempts;
+    // Where the target's centre lands: anywhere, with the image's corners as likely as its middle
+    // (a calibration needs the corners to pin down distortion).
+    const Eigen::Vector2d px(u01(rng) * cam.width, u01(rng) * cam.height);
+    const double span = 0.35 + 0.35 * u01(rng);  // fraction of the image width
+    const double depth = cam.fx * extent / (span * cam.width);
+    const double tilt = (u01(rng) < 0.15 ? 10.0 : 20.0 + 30.0 * u01(rng)) * M_PI / 180.0;
+    const double axis_angle = 2 * M_PI * u01(rng);
+    const double roll = (u01(rng) - 0.5) * 60.0 * M_PI / 180.0;
+    const Eigen::Matrix3d rot =
+        Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(axis_angle), std::sin(axis_angle), 0))
+            .toRotationMatrix() *
+        Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = rot;
+    // Slide the target until it is inside the image: centres drawn near an edge end up touching
+    // it, which covers the image's borders and corners, where distortion is largest.
+    Eigen::Vector2d at = px;
+    bool ok = false;
+    for (int iter = 0; iter < 6 && !ok; ++iter) {
+      const Eigen::Vector2d xy = cam.NormalizedFromPixel(at);
+      pose.translation() = depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0) - rot * centre;
+      Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+      bool in_front = true;
+      for (const auto& p : keep_visible) {
+        Eigen::Vector2d uv;
+        const Eigen::Vector3d pc = pose * p;
+        if (pc.z() < 50 || !ideal.Project(pc, &uv)) {
+          in_front = false;
+          break;
+        }
+        lo = lo.cwiseMin(uv);
+        hi = hi.cwiseMax(uv);
+      }
+      if (!in_front) break;
+      const Eigen::Vector2d min_ok(margin_px - 0.5, margin_px - 0.5);
+      const Eigen::Vector2d max_ok(cam.width - 0.5 - margin_px, cam.height - 0.5 - margin_px);
+      if ((hi - lo).x() > (max_ok - min_ok).x() || (hi - lo).y() > (max_ok - min_ok).y()) break;
+      const Eigen::Vector2d shift = (min_ok - lo).cwiseMax(0.0) - (hi - max_ok).cwiseMax(0.0);
+      ok = shift.norm() == 0.0;
+      at += 1.05 * shift;
+    }
+    if (ok) poses.push_back(pose);
+  }
+  return poses;
+}
+
+}  // namespace yubi

@@ -1,0 +1,146 @@
+// yubi serve: the live service. yubi sub / yubi ctl: its command-line clients.
+#include <cstdio>
+#include <memory>
+
+#include "client/yubi_client.h"
+#include "server/service.h"
+#include "tools/yubi/commands.h"
+
+namespace yubi::tools {
+namespace {
+
+struct ServeArgs {
+  std::string config;
+  std::string source;
+  int64_t frames = 0;
+  std::string pub, ctl;
+  bool fast = false;
+  std::string record;
+  bool record_video = false;
+  bool quiet = false;
+};
+
+void RunServe(const ServeArgs& a) {
+  Config config = Config::Load(a.config);
+  ServiceOptions o;
+  o.source = a.source;
+  o.source_paced = !a.fast;
+  o.frames = a.frames;
+  o.pub = a.pub;
+  o.ctl = a.ctl;
+  o.record_dir = a.record;
+  o.record_video = a.record_video;
+  o.status_line = !a.quiet;
+  Service service(std::move(config), o);
+  StopServiceOnSignals(&service);
+  service.Run();
+}
+
+struct ClientArgs {
+  std::string endpoint;
+  std::string topic = "frame";
+  int64_t count = 0;
+  double timeout_s = 0;
+  std::string server_key, public_key, secret_key;
+  std::vector<std::string> command;
+};
+
+client::CurveKeys Keys(const ClientArgs& a) {
+  return {a.server_key, a.public_key, a.secret_key};
+}
+
+void RunSub(const ClientArgs& a) {
+  client::Subscriber sub(a.endpoint, a.topic == "all" ? "" : a.topic, Keys(a));
+  std::string topic, json;
+  int64_t n = 0;
+  const auto start = std::chrono::steady_clock::now();
+  while (a.count <= 0 || n < a.count) {
+    if (sub.Receive(200, &topic, &json)) {
+      std::printf("%s\n", json.c_str());
+      std::fflush(stdout);
+      ++n;
+    }
+    if (a.timeout_s > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(a.timeout_s)) {
+      if (n == 0)
+        throw std::runtime_error(a.endpoint + ": no message within " + std::to_string(a.timeout_s) +
+                                 " s (is yubi serve running?)");
+      break;
+    }
+  }
+}
+
+void RunCtl(const ClientArgs& a) {
+  if (a.command.empty()) throw InputError("ctl: give a command: status, record-start DIR, record-stop, shutdown");
+  const std::string& cmd = a.command[0];
+  std::string request;
+  if (cmd == "record-start") {
+    if (a.command.size() < 2) throw InputError("ctl: record-start needs the folder to record into");
+    // The folder goes in as a JSON string.
+    std::string dir;
+    for (char c : a.command[1]) {
+      if (c == '"' || c == '\\') dir += '\\';
+      dir += c;
+    }
+    const bool video = a.command.size() > 2 && a.command[2] == "video";
+    request = "{\"cmd\":\"record-start\",\"dir\":\"" + dir + "\"" + (video ? ",\"video\":true" : "") + "}";
+  } else if (cmd == "status" || cmd == "record-stop" || cmd == "shutdown") {
+    request = "{\"cmd\":\"" + cmd + "\"}";
+  } else {
+    throw InputError("ctl: unknown command '" + cmd + "' (expected status, record-start DIR, record-stop, shutdown)");
+  }
+  client::Controller ctl(a.endpoint, Keys(a));
+  const std::string reply = ctl.Request(request, a.timeout_s > 0 ? static_cast<int>(a.timeout_s * 1000) : 3000);
+  std::printf("%s\n", reply.c_str());
+  if (reply.find("\"ok\":false") != std::string::npos) throw std::runtime_error("the service refused: " + reply);
+}
+
+void AddKeys(CLI::App* cmd, ClientArgs* a) {
+  cmd->add_option("--server-key", a->server_key, "The service's CURVE public key (Z85)");
+  cmd->add_option("--public-key", a->public_key, "This client's CURVE public key (Z85)");
+  cmd->add_option("--secret-key", a->secret_key, "This client's CURVE secret key (Z85)");
+}
+
+}  // namespace
+
+void AddServeCommand(CLI::App& app) {
+  auto args = std::make_shared<ServeArgs>();
+  CLI::App* cmd = app.add_subcommand("serve", "The live service: cameras to labelled markers and joints over ZeroMQ");
+  cmd->add_option("--config", args->config, "Session config")
+      ->check(CLI::ExistingFile)
+      ->default_val(std::string(YUBI_DEFAULT_CONFIG));
+  cmd->add_option("--source", args->source, "Replay this recording instead of the cameras");
+  cmd->add_option("--frames", args->frames, "Stop after this many frame sets")->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
+  cmd->add_option("--pub", args->pub, "Stream endpoint (default tcp://127.0.0.1:7720)");
+  cmd->add_option("--ctl", args->ctl, "Control endpoint (default tcp://127.0.0.1:7721)");
+  cmd->add_flag("--fast", args->fast, "Replay as fast as possible, not at the recording's pace");
+  cmd->add_option("--record", args->record, "Start recording into this folder at once");
+  cmd->add_flag("--record-video", args->record_video, "Keep images so recordings can include video");
+  cmd->add_flag("--quiet", args->quiet, "No status line");
+  cmd->callback([args] { RunServe(*args); });
+}
+
+void AddSubCommand(CLI::App& app) {
+  auto args = std::make_shared<ClientArgs>();
+  args->endpoint = "tcp://127.0.0.1:7720";
+  CLI::App* cmd = app.add_subcommand("sub", "Print the stream, one JSON object a line");
+  cmd->add_option("--endpoint", args->endpoint, "Stream endpoint")->capture_default_str();
+  cmd->add_option("--topic", args->topic, "frame, status or all")->check(CLI::IsMember({"frame", "status", "all"}));
+  cmd->add_option("--count", args->count, "Stop after this many messages")->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
+  cmd->add_option("--timeout", args->timeout_s, "Give up after this many seconds")->check(CLI::Range(0.0, 1e6));
+  AddKeys(cmd, args.get());
+  cmd->callback([args] { RunSub(*args); });
+}
+
+void AddCtlCommand(CLI::App& app) {
+  auto args = std::make_shared<ClientArgs>();
+  args->endpoint = "tcp://127.0.0.1:7721";
+  CLI::App* cmd = app.add_subcommand("ctl", "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown");
+  cmd->add_option("--endpoint", args->endpoint, "Control endpoint")->capture_default_str();
+  cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for the reply")->check(CLI::Range(0.0, 1e6));
+  AddKeys(cmd, args.get());
+  cmd->add_option("command", args->command, "The command and its argument");
+  cmd->callback([args] { RunCtl(*args); });
+}
+
+}  // namespace yubi::tools
