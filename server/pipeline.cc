@@ -12,6 +12,12 @@ FrameSyncOptions SyncOptionsFor(const Config& c) {
   o.tolerance_ns = static_cast<int64_t>(0.4e9 / c.fps);
   // Wait for a late camera a few frame periods at most.
   o.deadline_ns = std::max<int64_t>(static_cast<int64_t>(3e9 / c.fps), 5000000);
+  if (c.AllBackends("playback")) {
+    // A replay is not live: a camera whose video decodes more slowly is waited for, so that every
+    // recorded frame set comes out whole.
+    o.deadline_ns = 2000000000LL;
+    o.absent_after_ns = 5000000000LL;
+  }
   return o;
 }
 

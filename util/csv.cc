@@ -40,6 +40,9 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
   while (std::getline(in_, line)) {
     ++line_;
     if (line.empty() || line == "\r") continue;
+    // Every writer ends its lines: a last line without its newline was cut short (the writer was
+    // killed mid-line) and is not data.
+    if (in_.eof()) return false;
     *fields = SplitCsvLine(line);
     if (fields->size() < header_.size())
       Fail("expected " + std::to_string(header_.size()) + " fields, got " +
