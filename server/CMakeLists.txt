@@ -4,3 +4,4 @@ yubi_add_library(NAME yubi_server
   PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)
+yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)

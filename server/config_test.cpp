@@ -37,6 +37,25 @@ TEST(Config, DemoConfigLoads) {
   EXPECT_EQ(c.synthetic.motion.hand.index_proximal, 40.0);
 }
 
+TEST(Config, ExampleRigsOfRealCamerasLoad) {
+  const Config v = Config::Load(kConfigs + "/v4l2_six.yaml");
+  ASSERT_EQ(v.cameras.size(), 6u);
+  for (const auto& c : v.cameras) {
+    EXPECT_EQ(c.backend, "v4l2");
+    EXPECT_EQ(c.device.rfind("/dev/video", 0), 0u);
+    EXPECT_EQ(c.settings.width, 1280);
+  }
+  EXPECT_EQ(v.sync.mode, FrameSyncOptions::Mode::kTimestamp);
+  const Config g = Config::Load(kConfigs + "/gige_six.yaml");
+  ASSERT_EQ(g.cameras.size(), 6u);
+  for (const auto& c : g.cameras) {
+    EXPECT_EQ(c.backend, "aravis");
+    EXPECT_EQ(c.settings.trigger, TriggerMode::kHardware);
+    EXPECT_EQ(c.settings.packet_size, 1500);
+  }
+  EXPECT_EQ(g.sync.frame_id_bits, 16);
+}
+
 TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(LoadError("rig: demo_rig.yaml\nfps: fast\n").find(":2:6: fps: expected a number"),
             std::string::npos);
@@ -60,6 +79,22 @@ TEST(Config, ErrorsNameFileLineAndKey) {
                 .find("unequal"),
             std::string::npos);
   EXPECT_NE(LoadError("rig: [unclosed\n").find("not valid YAML"), std::string::npos);
+  EXPECT_NE(LoadError("rig: demo_rig.yaml\ncameras: [{name: cam0, backend: v4l2}]\n")
+                .find("missing key 'device'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("rig: demo_rig.yaml\ncameras: [{name: cam0, backend: aravis, id: 10.0.0.1},"
+                      " {name: cam1, backend: aravis, id: 10.0.0.1}]\n")
+                .find("used by two cameras"),
+            std::string::npos);
+  EXPECT_NE(LoadError("rig: demo_rig.yaml\ncameras: [{name: cam0, backend: firewire}]\n")
+                .find("unknown backend 'firewire'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("rig: demo_rig.yaml\ncameras: [{name: cam0, format: RGB24}]\n")
+                .find("unknown pixel format 'RGB24'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("rig: demo_rig.yaml\nserver: {pub: 'tcp://127.0.0.1:1', ctl: 'tcp://127.0.0.1:1'}\n")
+                .find("must differ"),
+            std::string::npos);
 }
 
 }  // namespace

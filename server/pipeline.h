@@ -16,7 +16,7 @@ namespace yubi {
 
 struct CapturePipelineOptions {
   bool keep_images = false;    // copy every frame's image into its CameraResult (video recording)
-  size_t queue_capacity = 16;  // results per camera waiting for the consumer
+  size_t queue_capacity = 64;  // results per camera waiting for the consumer (~0.25 s at 240 Hz)
   int image_pool = 32;         // image buffers per camera when keep_images
 };
 

@@ -84,6 +84,7 @@ struct Service::Impl {
   std::atomic<int64_t> published{0};
 
   std::shared_ptr<const RecordingReader> source;
+  mutable std::mutex pipeline_mu;  // guards the pointer (not the pipeline) for stats()
   std::unique_ptr<CapturePipeline> pipeline;
   std::unique_ptr<FrameTracker> tracker;
   std::unique_ptr<RegressionModel> model;
@@ -146,7 +147,11 @@ void Service::Impl::Setup() {
   rig = config.CameraRig();
   CapturePipelineOptions po;
   po.keep_images = options.record_video;
-  pipeline = std::make_unique<CapturePipeline>(config, sources, po);
+  {
+    auto p = std::make_unique<CapturePipeline>(config, sources, po);
+    std::lock_guard<std::mutex> lock(pipeline_mu);
+    pipeline = std::move(p);
+  }
   FrameTrackerOptions ft;
   ft.reconstruction = config.reconstruction;
   ft.marker_set_path = config.marker_set_path;
@@ -508,6 +513,26 @@ Service::~Service() {
 }
 
 void Service::RequestStop() { impl_->stop = true; }
+
+ServiceStats Service::stats() const {
+  const Impl& m = *impl_;
+  ServiceStats s;
+  s.published = m.published.load();
+  const auto p = m.latency.Percentiles();
+  s.latency_p50_us = p[0];
+  s.latency_p99_us = p[1];
+  s.latency_max_us = p[2];
+  std::lock_guard<std::mutex> lock(m.pipeline_mu);
+  if (m.pipeline) {
+    s.incomplete_sets = m.pipeline->sync().incomplete_sets();
+    s.late = m.pipeline->sync().late_total();
+    for (const CameraStats& c : m.pipeline->stats()) {
+      s.dropped_results += c.dropped;
+      s.camera_frames += c.frames;
+    }
+  }
+  return s;
+}
 
 int Service::Run() {
   Impl& m = *impl_;

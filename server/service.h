@@ -8,6 +8,16 @@
 
 namespace yubi {
 
+// What a service has done so far (thread-safe snapshot).
+struct ServiceStats {
+  int64_t published = 0;        // frame sets published
+  uint64_t incomplete_sets = 0;  // published with a camera missing
+  uint64_t late = 0;            // camera results that came after their set had gone
+  int64_t latency_p50_us = 0, latency_p99_us = 0, latency_max_us = 0;  // over the last 4096 sets
+  uint64_t dropped_results = 0;  // camera results dropped because the pipeline was behind
+  uint64_t camera_frames = 0;
+};
+
 struct ServiceOptions {
   std::string source;        // a recording to replay instead of the config's cameras
   bool source_paced = true;  // replay at the recording's pace
@@ -32,6 +42,7 @@ class Service {
   int Run();
   // Asks a running service to stop (thread- and signal-safe).
   void RequestStop();
+  ServiceStats stats() const;
 
   struct Impl;
 
