@@ -84,44 +84,68 @@ void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d&
   hom.col(1) = cam_from_target.linear().col(1);
   hom.col(2) = cam_from_target.translation();
   const Eigen::Matrix3d inv = hom.inverse();
-  const int s = std::max(1, o_.supersample);
+  // Texel coordinates of every pixel-grid point; within one pixel the mapping is smooth enough
+  // to interpolate bilinearly.
   const double inv_texel = 1.0 / target.mm_per_texel;
   const double ox = target.origin_mm.x(), oy = target.origin_mm.y();
+  std::vector<Eigen::Vector2d> tex(grid_.size());
+  std::vector<uint8_t> front(grid_.size());
+  for (size_t i = 0; i < grid_.size(); ++i) {
+    const Eigen::Vector3d n(grid_[i].x(), grid_[i].y(), 1.0);
+    const Eigen::Vector3d q = inv * n;
+    // q = (u, v, 1) / depth: only q.z > 0 is in front of the camera.
+    front[i] = q.z() > 1e-12;
+    if (front[i]) tex[i] = Eigen::Vector2d((q.x() / q.z() + ox) * inv_texel, (q.y() / q.z() + oy) * inv_texel);
+  }
   const double ink = (o_.white - o_.black) / 255.0;
+  auto grey_at = [&](int tx, int ty) {
+    if (tx < 0 || ty < 0 || tx >= target.width || ty >= target.height) return o_.background;
+    return o_.black + ink * target.texels[static_cast<size_t>(ty) * target.width + tx];
+  };
+  const int s_max = std::max(1, o_.supersample);
   std::vector<float> img(static_cast<size_t>(w) * h);
   const double cxi = 0.5 * (w - 1), cyi = 0.5 * (h - 1);
   const double rmax2 = cxi * cxi + cyi * cyi;
   for (int y = 0; y < h; ++y) {
-    const Eigen::Vector2f* g0 = grid_.data() + static_cast<size_t>(y) * (w + 1);
-    const Eigen::Vector2f* g1 = g0 + (w + 1);
     for (int x = 0; x < w; ++x) {
-      const Eigen::Vector2d a = g0[x].cast<double>(), b = g0[x + 1].cast<double>();
-      const Eigen::Vector2d c = g1[x].cast<double>(), d = g1[x + 1].cast<double>();
-      double acc = 0;
-      for (int j = 0; j < s; ++j) {
-        const double fy = (j + 0.5) / s;
-        const Eigen::Vector2d left = a + fy * (c - a), right = b + fy * (d - b);
-        for (int i = 0; i < s; ++i) {
-          const double fx = (i + 0.5) / s;
-          const Eigen::Vector2d n = left + fx * (right - left);
-          const double U = inv(0, 0) * n.x() + inv(0, 1) * n.y() + inv(0, 2);
-          const double V = inv(1, 0) * n.x() + inv(1, 1) * n.y() + inv(1, 2);
-          const double W = inv(2, 0) * n.x() + inv(2, 1) * n.y() + inv(2, 2);
-          // (U, V, W) = λ (u, v, 1) with λ = 1 / depth: only W > 0 is in front of the camera.
-          double grey = o_.background;
-          if (W > 0) {
-            const double u = U / W, v = V / W;
-            const int tx = static_cast<int>(std::floor((u + ox) * inv_texel));
-            const int ty = static_cast<int>(std::floor((v + oy) * inv_texel));
-            if (tx >= 0 && ty >= 0 && tx < target.width && ty < target.height)
-              grey = o_.black + ink * target.texels[static_cast<size_t>(ty) * target.width + tx];
+      const size_t i00 = static_cast<size_t>(y) * (w + 1) + x, i01 = i00 + 1;
+      const size_t i10 = i00 + (w + 1), i11 = i10 + 1;
+      double value;
+      if (!(front[i00] && front[i01] && front[i10] && front[i11])) {
+        value = o_.background;  // the target's plane passes behind the camera here
+      } else {
+        const Eigen::Vector2d a = tex[i00], b = tex[i01], c = tex[i10], d = tex[i11];
+        const Eigen::Vector2d lo = a.cwiseMin(b).cwiseMin(c).cwiseMin(d);
+        const Eigen::Vector2d hi = a.cwiseMax(b).cwiseMax(c).cwiseMax(d);
+        const int tx0 = static_cast<int>(std::floor(lo.x())), ty0 = static_cast<int>(std::floor(lo.y()));
+        const int tx1 = static_cast<int>(std::floor(hi.x())), ty1 = static_cast<int>(std::floor(hi.y()));
+        bool uniform = tx0 == tx1 && ty0 == ty1;
+        if (!uniform && tx1 - tx0 <= 1 && ty1 - ty0 <= 1) {
+          // Straddles texel boundaries but between texels of the same grey: still uniform.
+          const double g = grey_at(tx0, ty0);
+          uniform = grey_at(tx1, ty0) == g && grey_at(tx0, ty1) == g && grey_at(tx1, ty1) == g;
+        }
+        if (uniform) {
+          value = grey_at(tx0, ty0);
+        } else {
+          // An edge crosses the pixel: integrate its area by dense sampling, so edge positions
+          // are exact to ~1/(2 s) px and their aliasing averages out along the edge.
+          const int s = s_max;
+          double acc = 0;
+          for (int j = 0; j < s; ++j) {
+            const double fy = (j + 0.5) / s;
+            const Eigen::Vector2d left = a + fy * (c - a), right = b + fy * (d - b);
+            for (int k = 0; k < s; ++k) {
+              const Eigen::Vector2d t = left + ((k + 0.5) / s) * (right - left);
+              acc += grey_at(static_cast<int>(std::floor(t.x())), static_cast<int>(std::floor(t.y())));
+            }
           }
-          acc += grey;
+          value = acc / (s * s);
         }
       }
       const double dx = x - cxi, dy = y - cyi;
       const double light = 1.0 - o_.shading * (dx * dx + dy * dy) / rmax2;
-      img[static_cast<size_t>(y) * w + x] = static_cast<float>(light * acc / (s * s));
+      img[static_cast<size_t>(y) * w + x] = static_cast<float>(light * value);
     }
   }
   if (o_.blur_px > 0) GaussianBlur(&img, w, h, o_.blur_px);

@@ -13,7 +13,7 @@ namespace yubi {
 // Texel (row i, column j) covers x ∈ [j, j+1)·mm_per_texel − origin.x, y ∈ [i, i+1)·mm_per_texel −
 // origin.y (mm). Lookups are nearest-texel, so a pattern whose edges fall on texel boundaries (a
 // checkerboard with whole texels per square) renders with exact edges: the anti-aliasing comes
-// from supersampling the pixel, not from blurring the texture.
+// from sampling every pixel an edge crosses densely, not from blurring the texture.
 struct PlanarTarget {
   int width = 0, height = 0;  // texels
   double mm_per_texel = 1;
@@ -37,7 +37,7 @@ PlanarTarget MakeImageTarget(std::vector<uint8_t> texels, int width, int height,
                              double mm_per_texel, const Eigen::Vector2d& origin_px);
 
 struct TargetRenderOptions {
-  int supersample = 4;        // samples per pixel along each axis (anti-aliasing)
+  int supersample = 16;       // samples along each axis of a pixel an edge crosses (anti-aliasing)
   double black = 25;          // grey level of black ink
   double white = 215;         // grey level of white paper
   double background = 70;     // grey level around the target
