@@ -4,3 +4,15 @@ yubi_add_test(NAME tests/serve_test SRCS serve_test.cpp
   LINK_LIBS yubi_client yubi_tracking yubi_capture PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 set_tests_properties(tests/serve_test PROPERTIES TIMEOUT 300)
 yubi_add_test(NAME tests/record_cli_test SRCS record_cli_test.cpp LINK_LIBS yubi_capture)
+# GigE Vision over loopback: only ever inside a private network namespace of its own.
+if(YUBI_BUILD_TESTS)
+  add_executable(test_tests_gige_serve_test gige_serve_test.cpp)
+  target_link_libraries(test_tests_gige_serve_test PRIVATE yubi_client yubi_calibration
+    nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_tests_gige_serve_test PRIVATE
+    YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set_target_properties(test_tests_gige_serve_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME tests/gige_serve_test COMMAND unshare -n sh -c
+    "ip link set lo up && exec $<TARGET_FILE:test_tests_gige_serve_test>")
+  set_tests_properties(tests/gige_serve_test PROPERTIES TIMEOUT 180)
+endif()

@@ -1,0 +1,134 @@
+// The live service with a GigE Vision camera (Aravis' fake camera over real GVCP/GVSP on
+// loopback) next to synthetic ones: the camera is killed, the status shows it lost while frames
+// go on from the others, and it rejoins when it comes back. Runs only inside a private network
+// namespace (ctest wraps it in `unshare -n`).
+#include <gtest/gtest.h>
+#include <net/if.h>
+
+#include <cstring>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "client/yubi_client.h"
+#include "tests/serve_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace yubi {
+namespace {
+
+bool OnlyLoopback() {
+  struct if_nameindex* list = if_nameindex();
+  if (list == nullptr) return false;
+  bool only = true;
+  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i)
+    only = only && std::strcmp(i->if_name, "lo") == 0;
+  if_freenameindex(list);
+  return only;
+}
+
+pid_t StartFakeCamera() {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    freopen("/dev/null", "w", stdout);
+    freopen("/dev/null", "w", stderr);
+    execl("/usr/bin/arv-fake-gv-camera-0.8", "arv-fake-gv-camera-0.8", "-i", "127.0.0.1", "-s",
+          "YUBI01", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+void Stop(pid_t pid) {
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+}
+
+json Status(const std::string& ctl) {
+  client::Controller c(ctl);
+  return json::parse(c.Command("status", 3000));
+}
+
+TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
+  if (!OnlyLoopback()) GTEST_SKIP() << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
+  const fs::path dir = fs::temp_directory_path() / ("yubi_gige_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  // The half-size demo rig plus the GigE camera (320×240) where cam5 is.
+  testing::HalfDemoRig(dir);
+  Rig rig = Rig::Load((dir / "rig.yaml").string());
+  PinholeCamera g = rig.cameras[5];
+  g.name = "gige";
+  g.width = 320;
+  g.height = 240;
+  g.fx /= 2;
+  g.fy /= 2;
+  g.cx = 159.5;
+  g.cy = 119.5;
+  rig.cameras.push_back(g);
+  rig.Save((dir / "rig.yaml").string());
+  const std::string cfg = (dir / "config.yaml").string();
+  std::ofstream(cfg) << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
+                     << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n  - {name: cam2}\n"
+                     << "  - {name: cam3}\n  - {name: cam4}\n"
+                     << "  - {name: gige, backend: aravis, id: 127.0.0.1, width: 320, height: 240, fps: 25}\n"
+                     << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
+
+  pid_t fake = StartFakeCamera();
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  testing::ServeProcess serve({"--config", cfg}, 17500);
+  json s;
+  for (int i = 0; i < 50 && !(s.contains("cameras") && s["cameras"]["gige"]["frames"].get<int>() > 10); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    try {
+      s = Status(serve.ctl());
+    } catch (const std::exception&) {
+    }
+  }
+  ASSERT_TRUE(s.contains("cameras")) << serve.Log();
+  EXPECT_EQ(s["cameras"]["gige"]["state"], "streaming") << s.dump();
+  EXPECT_GT(s["cameras"]["gige"]["frames"].get<int>(), 10);
+
+  // Unplugged: the camera process dies.
+  Stop(fake);
+  const auto t_kill = std::chrono::steady_clock::now();
+  bool lost = false;
+  int64_t frames_at_loss = 0;
+  while (!lost && std::chrono::steady_clock::now() - t_kill < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    s = Status(serve.ctl());
+    lost = s["cameras"]["gige"]["state"] == "lost";
+    frames_at_loss = s["pipeline"]["frames"];
+  }
+  ASSERT_TRUE(lost) << s.dump();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  s = Status(serve.ctl());
+  EXPECT_GT(s["pipeline"]["frames"].get<int64_t>(), frames_at_loss + 15);  // the others go on
+  EXPECT_EQ(s["cameras"]["cam0"]["state"], "streaming");
+
+  // Plugged back in.
+  fake = StartFakeCamera();
+  bool back = false;
+  const auto t_back = std::chrono::steady_clock::now();
+  int gige_frames = 0;
+  while (!back && std::chrono::steady_clock::now() - t_back < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    s = Status(serve.ctl());
+    gige_frames = s["cameras"]["gige"]["frames"];
+    back = s["cameras"]["gige"]["state"] == "streaming";
+  }
+  EXPECT_TRUE(back) << s.dump();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  s = Status(serve.ctl());
+  EXPECT_GT(s["cameras"]["gige"]["frames"].get<int>(), gige_frames + 10) << s.dump();
+  EXPECT_GE(s["cameras"]["gige"]["lost"].get<int>(), 1);
+  client::Controller(serve.ctl()).Command("shutdown");
+  EXPECT_EQ(serve.Wait(30), 0) << serve.Log();
+  Stop(fake);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace yubi
