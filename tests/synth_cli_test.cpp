@@ -106,3 +106,32 @@ TEST_F(SynthCli, BadArguments) {
 
 }  // namespace
 }  // namespace yubi
+
+namespace yubi {
+namespace {
+
+// A small recorded session kept in tests/data (60 frames, six half-size cameras, noise-free so it
+// stays small), replayed through yubi track and scored against its ground truth.
+TEST(ReplayData, KeptRecordingTracksToItsGroundTruth) {
+  const std::string rec = std::string(YUBI_SOURCE_DIR) + "/tests/data/replay_grasp";
+  const std::string out = (std::filesystem::temp_directory_path() /
+                           ("yubi_replay_" + std::to_string(getpid()) + ".csv"))
+                              .string();
+  auto r = testing::RunCommand(testing::Yubi() + " track --recording " + rec + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = testing::RunCommand(testing::Yubi() + " eval --json --recording " + rec + " --markers " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"frames\": 60"), std::string::npos) << r.output;
+  const auto num = [&](const std::string& key) {
+    const size_t at = r.output.find("\"" + key + "\": ");
+    return at == std::string::npos ? -1.0 : std::stod(r.output.substr(at + key.size() + 4));
+  };
+  EXPECT_GE(num("rms"), 0.0);
+  EXPECT_LT(num("rms"), 0.1);
+  EXPECT_EQ(num("missed"), 0.0);
+  EXPECT_EQ(num("frames_with_ghost"), 0.0);
+  std::filesystem::remove(out);
+}
+
+}  // namespace
+}  // namespace yubi
