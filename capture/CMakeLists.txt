@@ -21,6 +21,6 @@ if(YUBI_BUILD_TESTS)
     RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME capture/aravis_camera_test COMMAND unshare -n sh -c
     "ip link set lo up && exec $<TARGET_FILE:test_capture_aravis_camera_test>")
-  set_tests_properties(capture/aravis_camera_test PROPERTIES TIMEOUT 180)
+  set_tests_properties(capture/aravis_camera_test PROPERTIES TIMEOUT 180 LABELS e2e)
 endif()
 yubi_add_bench(SRCS aravis/aravis_bench.cpp LINK_LIBS yubi_capture PkgConfig::ARAVIS)

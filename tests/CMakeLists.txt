@@ -16,3 +16,6 @@ if(YUBI_BUILD_TESTS)
     "ip link set lo up && exec $<TARGET_FILE:test_tests_gige_serve_test>")
   set_tests_properties(tests/gige_serve_test PROPERTIES TIMEOUT 180)
 endif()
+# The end-to-end tests run processes and sockets; the sanitizer job runs the unit tests.
+set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_test tests/synth_cli_test
+  PROPERTIES LABELS e2e)

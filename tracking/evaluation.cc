@@ -107,9 +107,21 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
         if (f > 0 && r >= 0) e.recovery_frames.push_back(r);
         gone_since.erase(g.label);
       }
-      if (!vis_now) gone_since.erase(g.label);
+      if (!vis_now && gone_since.count(g.label)) {
+        // Seen again but never labelled right before it went: a recovery that did not happen
+        // counts with the frames it was visible, so that it shows in the maximum.
+        e.recovery_frames.push_back(static_cast<int64_t>(f) - gone_since[g.label]);
+        ++e.unrecovered;
+        gone_since.erase(g.label);
+      }
       was_visible[g.label] = vis_now;
     }
+  }
+  // Markers still waiting for their label when the data ends.
+  for (const auto& [label, since] : gone_since) {
+    if (static_cast<int64_t>(frames) - since <= 0) continue;
+    e.recovery_frames.push_back(static_cast<int64_t>(frames) - since);
+    ++e.unrecovered;
   }
   e.matched = static_cast<int64_t>(errors.size());
   if (!errors.empty()) {
@@ -146,6 +158,7 @@ std::string MarkerEvaluation::ToJson() const {
                    {"swaps", swaps},
                    {"longest_wrong_run_frames", longest_wrong_run},
                    {"recoveries", recovery_frames.size()},
+                   {"unrecovered", unrecovered},
                    {"recovery_max_frames", recovery_max}};
   }
   return j.dump(2);
@@ -171,7 +184,7 @@ std::string MarkerEvaluation::ToText() const {
        << "swaps                  " << swaps << ", longest wrong run " << longest_wrong_run
        << " frames\n"
        << "recovery               " << recovery_frames.size() << " reappearances, max "
-       << recovery_max << " frames to label\n";
+       << recovery_max << " frames to label, " << unrecovered << " never labelled\n";
   }
   return os.str();
 }

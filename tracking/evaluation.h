@@ -40,7 +40,11 @@ struct MarkerEvaluation {
   int64_t labelled_right = 0, labelled_wrong = 0, unlabelled = 0;
   int64_t longest_wrong_run = 0;  // frames in a row a marker carried a wrong label
   int64_t swaps = 0;              // times a marker's label changed to a wrong one
-  std::vector<int64_t> recovery_frames;  // frames from reappearing to being labelled again
+  // Frames from a marker reappearing (measured again) to carrying its right label again. A marker
+  // that vanishes again (or the data ends) before that counts with the frames it was visible, and
+  // in `unrecovered`.
+  std::vector<int64_t> recovery_frames;
+  int64_t unrecovered = 0;
   double recovery_max = 0;
   bool has_labels = false;
 

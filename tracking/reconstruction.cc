@@ -342,6 +342,9 @@ void Reconstructor::Reconstruct(const std::vector<const std::vector<Observation>
       if (Evaluate(&c, true)) queue.push(id);
       continue;
     }
+    bool duplicate = false;
+    for (const Point3D& q : *out) duplicate = duplicate || (q.position - c.X).norm() < o_.min_separation_mm;
+    if (duplicate) continue;
     if (c.views.size() == 2 && multi_view_seen) {
       bool near = false;
       for (const Point3D& q : *out)

@@ -45,6 +45,9 @@ struct ReconstructionOptions {
   Eigen::Vector3d volume_max{600, 700, 600};
   bool allow_two_view = true;
   double split_weight = 0.05;  // weight of a half of a split merged blob against a clean view
+  // Two markers' centres are at least a marker diameter apart: a point closer than this to a better
+  // one is the same marker seen through other blobs, not a second marker.
+  double min_separation_mm = 4.0;
   // A blob that stays put (within static_px) for static_frames frames in a row without being part
   // of a point seen by three or more cameras is a static reflection: it may not make a two-view
   // point. 0 turns this off. Needs the frames in order (Reconstruct keeps this state).

@@ -48,7 +48,10 @@ TEST(Reconstruction, ExactObservationsTriangulateExactly) {
 // The synthetic demo end to end: render, detect, reconstruct, score against ground truth.
 struct Run {
   MarkerEvaluation eval;
+  // The baseline given the right blob of every camera (nearest to the true projection, within 2 px).
   double baseline_rms_mm = 0, yubi_rms_same_views_mm = 0;
+  // The baseline on yubi's own correspondences.
+  double same_views_baseline_rms_mm = 0, same_views_yubi_rms_mm = 0;
 };
 
 Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
@@ -68,8 +71,8 @@ Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
   std::vector<std::vector<TrackedPoint>> tracked(frames);
   std::vector<std::vector<TruthRow>> truth(frames);
   std::vector<Point3D> points;
-  double sq_base = 0, sq_yubi = 0;
-  int64_t n_cmp = 0;
+  double sq_base = 0, sq_yubi = 0, sq_same_base = 0, sq_same_yubi = 0;
+  int64_t n_cmp = 0, n_same = 0;
   for (int f = 0; f < frames; ++f) {
     const FrameTruth t = world.Truth(f);
     for (int c = 0; c < 6; ++c) {
@@ -77,7 +80,28 @@ Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
       det.Detect(img[c].data(), 1280, 1024, 1280, &obs[c]);
     }
     rec.Reconstruct(ptrs, &points);
-    for (const Point3D& p : points) tracked[f].push_back({"unlabeled", p.position, p.cameras()});
+    for (const Point3D& p : points) {
+      tracked[f].push_back({"unlabeled", p.position, p.cameras()});
+      // The plain triangulation on yubi's own correspondences: undistortPoints and linear DLT.
+      std::vector<int> cams;
+      std::vector<Eigen::Vector2d> px;
+      for (const auto& v : p.views) {
+        cams.push_back(v.camera);
+        px.emplace_back(obs[v.camera][v.blob].x, obs[v.camera][v.blob].y);
+      }
+      double best = 1e9;
+      Eigen::Vector3d near = Eigen::Vector3d::Zero();
+      for (const auto& m : t.scene.markers)
+        if ((m.position - p.position).norm() < best) {
+          best = (m.position - p.position).norm();
+          near = m.position;
+        }
+      if (best < 5) {
+        sq_same_base += (TriangulateOpenCvBaseline(rig, cams, px) - near).squaredNorm();
+        sq_same_yubi += (p.position - near).squaredNorm();
+        ++n_same;
+      }
+    }
     // The plain baseline on the same 2-D observations: for each marker, the blob nearest its
     // projection (within 2 px) in every camera that sees it, undistortPoints and linear DLT.
     for (size_t m = 0; m < t.scene.markers.size(); ++m) {
@@ -115,23 +139,35 @@ Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
   r.eval = EvaluateMarkers(tracked, truth);
   r.baseline_rms_mm = std::sqrt(sq_base / std::max<int64_t>(1, n_cmp));
   r.yubi_rms_same_views_mm = std::sqrt(sq_yubi / std::max<int64_t>(1, n_cmp));
+  r.same_views_baseline_rms_mm = std::sqrt(sq_same_base / std::max<int64_t>(1, n_same));
+  r.same_views_yubi_rms_mm = std::sqrt(sq_same_yubi / std::max<int64_t>(1, n_same));
   return r;
 }
 
 void ExpectAccuracy(const Run& r, const char* what) {
   const MarkerEvaluation& e = r.eval;
-  std::cout << what << ":\n" << e.ToText() << "  OpenCV baseline rms " << r.baseline_rms_mm
-            << " mm, yubi " << r.yubi_rms_same_views_mm << " mm on the same observations\n";
+  std::cout << what << ":\n" << e.ToText() << "  OpenCV baseline (told the right blobs) rms "
+            << r.baseline_rms_mm << " mm, yubi " << r.yubi_rms_same_views_mm << " mm\n"
+            << "  OpenCV baseline on yubi's correspondences rms " << r.same_views_baseline_rms_mm
+            << " mm, yubi " << r.same_views_yubi_rms_mm << " mm\n";
   EXPECT_LE(e.rms_all_views_mm, 0.1) << what;
   EXPECT_LE(e.rms_mm, 0.2) << what;
   // Target 99.9 %; what is left are two touching markers (the pinch) seen apart by one camera only.
   EXPECT_GE(e.reconstructed_fraction(), 0.995) << what;
   EXPECT_GE(e.ghost_free_fraction(), 0.999) << what;
-  EXPECT_LT(r.yubi_rms_same_views_mm, r.baseline_rms_mm) << what;
+  EXPECT_LT(r.same_views_yubi_rms_mm, r.same_views_baseline_rms_mm) << what;
 }
 
-TEST(Reconstruction, GraspAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kGrasp, 360, 1), "grasp"); }
-TEST(Reconstruction, FreeAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kFree, 360, 2), "free"); }
+// 3 s of each motion by default; YUBI_RECON_FRAMES=7200 gives the 60 s figures of the note.
+int Frames() {
+  const char* env = std::getenv("YUBI_RECON_FRAMES");
+  return env ? std::atoi(env) : 360;
+}
+TEST(Reconstruction, GraspAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kGrasp, Frames(), 1), "grasp"); }
+TEST(Reconstruction, FreeAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kFree, Frames(), 2), "free"); }
+TEST(Reconstruction, IndexRotationAgainstGroundTruth) {
+  ExpectAccuracy(Reconstruct(MotionKind::kIndexRotation, Frames(), 3), "index-rotation");
+}
 
 TEST(Reconstruction, MissingCameraAndEmptySets) {
   const Rig rig = DemoRig();

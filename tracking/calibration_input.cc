@@ -1,0 +1,227 @@
+#include "tracking/calibration_input.h"
+
+#include <random>
+
+#include "util/error.h"
+#include "util/progress.h"
+#include "util/thread_pool.h"
+
+namespace yubi {
+
+const char* ObservationSourceName(ObservationSource s) {
+  switch (s) {
+    case ObservationSource::kAuto: return "auto";
+    case ObservationSource::kBlobs: return "blobs.csv";
+    case ObservationSource::kVideo: return "video";
+    case ObservationSource::kTruth: return "ground truth";
+  }
+  return "?";
+}
+
+Rig RigForRecording(const Rig& full, const SessionInfo& info, const std::string& rig_source) {
+  Rig rig;
+  rig.quality = full.quality;
+  for (const auto& c : info.cameras) {
+    const PinholeCamera* cam = full.Get(c.name);
+    if (cam == nullptr)
+      throw InputError(rig_source + ": the rig has no camera '" + c.name + "' of the recording");
+    if (cam->width != c.width || cam->height != c.height)
+      throw InputError(rig_source + ": camera '" + c.name + "' is " + std::to_string(cam->width) +
+                       "x" + std::to_string(cam->height) + " in the rig but " +
+                       std::to_string(c.width) + "x" + std::to_string(c.height) +
+                       " in the recording");
+    rig.cameras.push_back(*cam);
+    auto q = full.camera_quality.find(c.name);
+    if (q != full.camera_quality.end()) rig.camera_quality[c.name] = q->second;
+  }
+  return rig;
+}
+
+ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& rig,
+                                        const RecordingObservationOptions& o,
+                                        const RecordingFrameFn& fn) {
+  const SessionInfo& info = rec.info();
+  const size_t n = rig.cameras.size();
+  // rig camera → recording camera
+  std::vector<int> rec_cam(n);
+  for (size_t c = 0; c < n; ++c) {
+    rec_cam[c] = info.FindCamera(rig.cameras[c].name);
+    if (rec_cam[c] < 0)
+      throw InputError(rec.dir() + ": the recording has no camera '" + rig.cameras[c].name + "'");
+  }
+  ObservationSource src = o.source;
+  if (src == ObservationSource::kAuto)
+    src = rec.has_blobs()  ? ObservationSource::kBlobs
+          : rec.has_video() ? ObservationSource::kVideo
+          : rec.has_truth() ? ObservationSource::kTruth
+                            : ObservationSource::kAuto;
+  if (src == ObservationSource::kAuto)
+    throw InputError(rec.dir() + ": the recording has no blobs.csv, video or ground truth to "
+                     "calibrate from");
+  if (src == ObservationSource::kBlobs && !rec.has_blobs())
+    throw InputError(rec.dir() + ": the recording has no blobs.csv");
+  if (src == ObservationSource::kVideo && !rec.has_video())
+    throw InputError(rec.dir() + ": the recording has no video");
+  if (src == ObservationSource::kTruth && (!rec.has_truth() || !info.rig))
+    throw InputError(rec.dir() + ": the recording has no ground truth (and rig) to project");
+
+  const int step = std::max(1, o.frame_step);
+  const int64_t n_frames = rec.frame_count();
+  int64_t used = 0;
+  std::vector<std::vector<Observation>> obs(n);
+  std::vector<const std::vector<Observation>*> ptrs(n);
+  // Which frames each camera delivered.
+  std::vector<std::vector<uint8_t>> ok(n, std::vector<uint8_t>(n_frames, 0));
+  for (const FrameRow& r : rec.rows())
+    for (size_t c = 0; c < n; ++c)
+      if (r.camera == rec_cam[c] && r.frame >= 0 && r.frame < n_frames) ok[c][r.frame] = r.ok;
+  Progress progress("calibration input " + rec.dir(), n_frames);
+
+  if (src == ObservationSource::kBlobs) {
+    const auto blobs = rec.ReadBlobs();
+    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); f += step) {
+      for (size_t c = 0; c < n; ++c) {
+        ptrs[c] = nullptr;
+        if (!ok[c][f] || static_cast<size_t>(f) >= blobs.size()) continue;
+        obs[c] = blobs[f][rec_cam[c]];
+        ptrs[c] = &obs[c];
+      }
+      fn(f, ptrs);
+      ++used;
+      progress.Update(f + 1);
+    }
+  } else if (src == ObservationSource::kTruth) {
+    const auto truth = rec.ReadTruth();
+    const Rig& true_rig = *info.rig;
+    std::vector<const PinholeCamera*> true_cam(n);
+    for (size_t c = 0; c < n; ++c) {
+      true_cam[c] = true_rig.Get(rig.cameras[c].name);
+      if (true_cam[c] == nullptr)
+        throw InputError(rec.dir() + "/session.yaml: the recording's rig has no camera '" +
+                         rig.cameras[c].name + "' to project the ground truth through");
+    }
+    std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 5);
+    std::normal_distribution<double> noise(0.0, o.truth_noise_px);
+    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); f += step) {
+      for (size_t c = 0; c < n; ++c) {
+        obs[c].clear();
+        ptrs[c] = ok[c][f] ? &obs[c] : nullptr;
+      }
+      if (static_cast<size_t>(f) < truth.size()) {
+        for (const TruthRow& row : truth[f]) {
+          for (size_t c = 0; c < n; ++c) {
+            if (ptrs[c] == nullptr) continue;
+            bool visible = false;
+            for (const auto& name : row.visible_cameras) visible = visible || name == rig.cameras[c].name;
+            Eigen::Vector2d uv;
+            if (!visible || !true_cam[c]->Project(row.position, &uv)) continue;
+            Observation ob;
+            ob.x = static_cast<float>(uv.x() + (o.truth_noise_px > 0 ? noise(rng) : 0.0));
+            ob.y = static_cast<float>(uv.y() + (o.truth_noise_px > 0 ? noise(rng) : 0.0));
+            ob.area = 20;
+            ob.peak = 200;
+            obs[c].push_back(ob);
+          }
+        }
+      }
+      fn(f, ptrs);
+      ++used;
+      progress.Update(f + 1);
+    }
+  } else {
+    std::vector<RecordingReader::CameraStream> streams;
+    for (size_t c = 0; c < n; ++c) streams.push_back(rec.OpenCamera(rec_cam[c]));
+    std::vector<FrameRow> pending(n);
+    std::vector<uint8_t> have(n, 0), done(n, 0);
+    std::vector<std::vector<uint8_t>> images(n);
+    std::vector<BlobDetector> detectors(n, BlobDetector(o.detector));
+    ThreadPool pool(std::max(1, o.threads));
+    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); ++f) {
+      const bool use = f % step == 0;
+      pool.ParallelFor(static_cast<int>(n), [&](int c) {
+        ptrs[c] = nullptr;
+        // Every frame is decoded (the videos are sequential); only used ones are detected.
+        while (!done[c] && (!have[c] || pending[c].frame < f)) {
+          have[c] = streams[c].Next(&pending[c], &images[c]);
+          if (!have[c]) done[c] = 1;
+        }
+        if (have[c] && pending[c].frame == f) {
+          if (pending[c].ok && use) {
+            const PinholeCamera& cam = rig.cameras[c];
+            detectors[c].Detect(images[c].data(), cam.width, cam.height, cam.width, &obs[c]);
+            ptrs[c] = &obs[c];
+          }
+          have[c] = 0;
+        }
+      });
+      if (!use) continue;
+      fn(f, ptrs);
+      ++used;
+      progress.Update(f + 1);
+    }
+  }
+  progress.Finish();
+  return src;
+}
+
+WandSample FindWandInFrame(int64_t frame, const std::vector<const std::vector<Observation>*>& obs,
+                           const Rig& rig, const WandGeometry& wand,
+                           const WandFinderOptions& finder, std::vector<WandFinderStats>* stats) {
+  WandSample s;
+  s.frame = frame;
+  std::vector<Eigen::Vector2d> pts;
+  for (size_t c = 0; c < obs.size() && c < rig.cameras.size(); ++c) {
+    if (obs[c] == nullptr) continue;
+    pts.clear();
+    for (const Observation& o : *obs[c]) pts.emplace_back(o.x, o.y);
+    const auto found =
+        FindWand(pts, rig.cameras[c], wand, finder, stats ? &(*stats)[c] : nullptr);
+    if (found) s.views.push_back({static_cast<int>(c), *found});
+  }
+  return s;
+}
+
+std::vector<std::string> WandCollection::Problems(const Rig& rig, const WandGeometry& wand,
+                                                  const WandFinderOptions& finder) const {
+  std::vector<std::string> out;
+  for (size_t c = 0; c < stats.size() && c < rig.cameras.size(); ++c) {
+    const std::string p = DiagnoseWandFinder(rig.cameras[c].name, stats[c], wand, finder);
+    if (!p.empty()) out.push_back(p);
+  }
+  return out;
+}
+
+WandCollection CollectWandSamples(const RecordingReader& rec, const Rig& rig,
+                                  const WandGeometry& wand, const WandFinderOptions& finder,
+                                  const RecordingObservationOptions& options) {
+  WandCollection out;
+  out.stats.resize(rig.cameras.size());
+  out.source = ForEachRecordingFrame(
+      rec, rig, options, [&](int64_t f, const std::vector<const std::vector<Observation>*>& obs) {
+        ++out.frames;
+        WandSample s = FindWandInFrame(f, obs, rig, wand, finder, &out.stats);
+        if (s.views.size() >= 2) out.samples.push_back(std::move(s));
+      });
+  return out;
+}
+
+std::vector<std::vector<Eigen::Vector3d>> ReconstructRecordingPoints(
+    const RecordingReader& rec, const Rig& rig, ReconstructionOptions ro,
+    const RecordingObservationOptions& options, ObservationSource* used) {
+  ro.volume_min = Eigen::Vector3d::Constant(-1e7);
+  ro.volume_max = Eigen::Vector3d::Constant(1e7);
+  ro.static_frames = 0;
+  Reconstructor reconstructor(rig, ro);
+  std::vector<std::vector<Eigen::Vector3d>> frames;
+  std::vector<Point3D> points;
+  const ObservationSource src = ForEachRecordingFrame(
+      rec, rig, options, [&](int64_t, const std::vector<const std::vector<Observation>*>& obs) {
+        reconstructor.Reconstruct(obs, &points);
+        frames.emplace_back();
+        for (const Point3D& p : points) frames.back().push_back(p.position);
+      });
+  if (used != nullptr) *used = src;
+  return frames;
+}
+
+}  // namespace yubi

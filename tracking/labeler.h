@@ -1,0 +1,214 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tracking/evaluation.h"
+#include "tracking/marker_set.h"
+#include "tracking/markers_csv.h"
+#include "tracking/reconstruction.h"
+
+namespace yubi {
+
+// Marker labelling and tracking: gives the reconstructed points of each frame the names of a
+// marker set (J1…J9 for the two-finger set) and keeps them from frame to frame.
+//
+// How it works, per frame:
+//   1. Each label seen recently is predicted at constant velocity; labels and points are matched by
+//      an optimal (Hungarian) assignment on the squared distance to the prediction, within a gate
+//      that follows the track's own prediction error. A point outside every gate stays unlabelled.
+//   2. The segment lengths between labelled points are checked against the lengths tracked so far;
+//      a label whose lengths no longer fit (a swap, a stray taken for a marker) is searched again.
+//   3. Labels without a point (occluded, or lost) are searched for among the unlabelled points: a
+//      branch-and-bound search over assignments of points to those labels that keeps every segment
+//      length to the labelled markers (and between the searched ones) in range, scored by the
+//      length fit and by the distance to where the label's neighbours say it should be (angles
+//      between segments must be within the marker set's ranges too). After a
+//      long gap a label is taken only once the same point is found again in the next frame, so a
+//      reflection that flashes up for one frame is never named.
+//   4. With nothing tracked (the first frame, or after losing the hand), the same search runs over
+//      all labels and all points, at each overall size in the marker set's scale range, and names
+//      the hand once the best assignment is clear of every other one by a margin.
+// A label the search cannot decide between two points is left missing for that frame rather than
+// guessed. Positions are reported only where measured, unless gap filling is enabled; filled
+// positions are flagged.
+//
+// Units: mm, in the frame of the input points (world). Frame numbers should increase; a jump is a
+// gap of that many frames (all predictions age accordingly).
+
+inline constexpr int kUnlabeled = -1;
+
+enum class MarkerState : uint8_t {
+  kMissing,   // no point this frame
+  kMeasured,  // a point of this frame carries the label
+  kFilled,    // no point; position predicted by the tracker (only with gap filling enabled)
+};
+
+struct LabelledMarker {
+  MarkerState state = MarkerState::kMissing;
+  int point = -1;  // index into the frame's points when measured, else -1
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // mm; meaningful when measured or filled
+  int frames_missing = 0;  // frames since the label was last measured (0 when measured)
+};
+
+// The result of one frame.
+struct LabelledFrame {
+  int64_t frame = 0;
+  std::vector<int> point_labels;        // [input point] → marker index, or kUnlabeled
+  std::vector<LabelledMarker> markers;  // [marker index of the set]
+  bool tracking = false;                // the hand is identified (some label is measured)
+  int measured() const;
+};
+
+struct MarkerTrackerOptions {
+  // Tracking gate (mm) around a label's constant-velocity prediction: gate_sigmas times the RMS
+  // of the track's recent prediction errors, clamped to [gate_min_mm, gate_max_mm], plus
+  // gate_growth_mm per frame the label has been missing.
+  double gate_min_mm = 2.0;
+  double gate_max_mm = 8.0;
+  double gate_sigmas = 6.0;
+  double gate_growth_mm = 1.5;
+  // Up to this many missing frames a label is still predicted at constant velocity and matched in
+  // step 1; after that it is searched for (step 3).
+  int coast_frames = 4;
+  // Re-acquisition gate (mm) around the position predicted from the label's neighbours (their
+  // rigid motion since the label was last seen): base + growth per missing frame, up to max.
+  double reacquire_gate_mm = 8.0;
+  double reacquire_growth_mm = 0.25;
+  double reacquire_max_mm = 30.0;
+  // A label missing for longer than coast_frames is first looked for within accept_radius_mm +
+  // accept_growth_mm per missing frame (at most accept_max_mm) of its prediction. Found there
+  // within immediate_mm, or pinned by two segment lengths that match their tracked lengths, it is
+  // named at once; otherwise it is named only when the next frame follows it (a reflection rarely
+  // lasts two frames), and until then the point stays unlabelled.
+  double accept_radius_mm = 3.0;
+  double accept_growth_mm = 0.02;
+  double accept_max_mm = 6.0;
+  double immediate_mm = 1.5;
+  // After this many missing frames the neighbours no longer predict a label: lengths alone.
+  int predict_frames = 240;
+  // A segment may differ from its tracked length (followed with its rate of change) by
+  // length_sigmas times the RMS of its recent differences, clamped to [length_tolerance_min_mm,
+  // length_tolerance_mm], plus length_growth_mm per frame since it was last measured (within the
+  // marker set's range). A label whose lengths mostly fail this is taken back and searched again.
+  double length_tolerance_min_mm = 0.8;
+  double length_tolerance_mm = 2.0;
+  double length_sigmas = 5.0;
+  double length_growth_mm = 0.1;
+  double range_margin_mm = 1.0;  // slack on the marker set's [min_mm, max_mm] (times the scale)
+  // A label taken back for its lengths is searched again together with the labels on points this
+  // close to its point (a swap happens between markers that pass close to each other).
+  double swap_radius_mm = 15.0;
+  // While a labelled point is this close to another labelled point, the tracked lengths of its
+  // segments are not updated (the two may have swapped unnoticed).
+  double close_mm = 8.0;
+  double angle_margin_deg = 3.0; // slack on the marker set's angle ranges
+  // Search: the cost of leaving a label out, relative to a length that is off by one sd (cost 1);
+  // how much worse (in cost) a rival assignment may be and still make a label ambiguous; the most
+  // labels the first labelling may leave out; the most search steps per frame (bounds the time
+  // with many points: a search that runs out decides nothing).
+  double missing_cost = 12.0;
+  double ambiguity_margin = 4.0;
+  int init_max_missing = 2;
+  int search_budget = 2000000;
+  // Gap filling: report missing labels at their predicted position (flagged filled) for up to
+  // fill_max_frames frames.
+  bool fill_gaps = false;
+  int fill_max_frames = 12;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One per session, fed the frames in order from one thread (the reconstruction thread); not
+// thread-safe. Reuses its buffers: no allocation per frame once warmed up (except for frames with
+// more points than seen before).
+class MarkerTracker {
+ public:
+  // Throws InputError when the marker set or the options are not valid.
+  explicit MarkerTracker(MarkerSet set, MarkerTrackerOptions options = {});
+  ~MarkerTracker();
+  MarkerTracker(MarkerTracker&&) noexcept;
+  MarkerTracker& operator=(MarkerTracker&&) noexcept;
+
+  // Labels one frame's points. `out` is overwritten; out->point_labels has one entry per point.
+  // Points with non-finite coordinates are never labelled.
+  void Update(int64_t frame, const std::vector<Point3D>& points, LabelledFrame* out);
+  void Update(int64_t frame, const std::vector<Eigen::Vector3d>& positions, LabelledFrame* out);
+
+  // Forgets every track: the next frame is labelled from scratch.
+  void Reset();
+
+  const MarkerSet& marker_set() const;
+  // The hand's overall size relative to the marker set, found when it was first labelled.
+  double scale() const;
+
+  struct Stats {
+    int64_t frames = 0;
+    int64_t initialisations = 0;  // times the whole hand was labelled from scratch
+    int64_t repairs = 0;          // labels taken back because their segment lengths did not fit
+    int64_t reacquisitions = 0;   // labels found again after being missing
+    int64_t exhausted_searches = 0;  // searches stopped by search_budget
+    int64_t length_checks = 0;       // work done by the searches (distance checks)
+  };
+  const Stats& stats() const;
+
+  // Exchanges the tracks of two labels, as a wrong assignment would: for tests of swap repair.
+  void SwapTracksForTesting(int marker_a, int marker_b);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The frame's points with their labels (names, or "unlabeled"), followed by the filled positions,
+// as EvaluateMarkers and the markers CSV take them.
+std::vector<TrackedPoint> ToTrackedPoints(const LabelledFrame& frame,
+                                          const std::vector<Point3D>& points,
+                                          const MarkerSet& set);
+void ToMarkerPoints(const LabelledFrame& frame, const std::vector<Point3D>& points,
+                    const MarkerSet& set, std::vector<MarkerPoint>* out);
+
+// Subject calibration: learns one person's segment lengths from a short range-of-motion capture.
+// The capture is labelled with the nominal set (its scale range lets a smaller or larger hand be
+// found); a segment's length is sampled in frames where both its markers have been measured for
+// `min_run_frames` frames in a row. The result is the nominal set with, per segment: nominal_mm
+// the median length, sd_mm the robust spread (at least sd_floor_fraction of the nominal set's,
+// scaled), and [min_mm, max_mm] the range seen widened by margin_mm, joined with the nominal range
+// scaled to this hand (a short capture may miss the ends of the range of motion). Its scale range
+// is narrowed to ±scale_tolerance.
+struct SubjectCalibrationOptions {
+  MarkerTrackerOptions tracker;
+  int min_run_frames = 10;
+  int min_samples = 30;             // per segment; fewer keeps the scaled nominal values
+  double margin_mm = 2.0;
+  double sd_floor_fraction = 1.0;
+  double scale_tolerance = 0.03;
+  std::string subject_name;         // written into the set's subject section
+};
+
+struct SubjectCalibrationReport {
+  int64_t frames = 0;       // frames in the capture
+  int64_t frames_used = 0;  // frames that gave at least one length
+  double scale = 1;         // the hand's size relative to the nominal set (least squares)
+  struct SegmentFit {
+    std::string from, to;
+    int64_t samples = 0;
+    bool learnt = false;  // enough samples; else the scaled nominal values were kept
+    double median_mm = 0, sd_mm = 0, min_seen_mm = 0, max_seen_mm = 0;
+    double nominal_before_mm = 0;
+  };
+  std::vector<SegmentFit> segments;
+  std::string ToText() const;
+};
+
+// frames[i] are the reconstructed points of frame i of the capture (in order). Throws InputError
+// when no segment could be learnt (the hand was never labelled with confidence).
+MarkerSet CalibrateSubject(const std::vector<std::vector<Point3D>>& frames,
+                           const MarkerSet& nominal,
+                           const SubjectCalibrationOptions& options = {},
+                           SubjectCalibrationReport* report = nullptr);
+
+}  // namespace yubi
