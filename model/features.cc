@@ -35,12 +35,23 @@ const char* MissingMessage(int joint) {
 const std::array<const char*, kNumInputs> kInputNames = {"x1", "y1", "z1", "txy1", "txz1", "tyz1",
                                                          "x9", "y9", "z9", "txy9", "txz9", "tyz9"};
 
+namespace {
+const std::array<const char*, kNumInputs> kUnitVectorInputNames = {
+    "x1", "y1", "z1", "dx1", "dy1", "dz1", "x9", "y9", "z9", "dx9", "dy9", "dz9"};
+}  // namespace
+
+const std::array<const char*, kNumInputs>& InputNames(AngleConvention c) {
+  return c == AngleConvention::kUnitVector ? kUnitVectorInputNames : kInputNames;
+}
+
 const char* AngleConventionName(AngleConvention c) {
   switch (c) {
     case AngleConvention::kAtan2:
       return "atan2";
     case AngleConvention::kAtan2Swapped:
       return "atan2_swapped";
+    case AngleConvention::kUnitVector:
+      return "unit_vector";
   }
   return "?";
 }
@@ -50,13 +61,17 @@ bool ParseAngleConvention(std::string_view name, AngleConvention* out) {
     *out = AngleConvention::kAtan2;
   } else if (name == "atan2_swapped") {
     *out = AngleConvention::kAtan2Swapped;
+  } else if (name == "unit_vector") {
+    *out = AngleConvention::kUnitVector;
   } else {
     return false;
   }
   return true;
 }
 
-const char* AngleConventionNames() { return "atan2, atan2_swapped"; }
+const char* AngleConventionNames() { return "atan2, atan2_swapped, unit_vector"; }
+
+bool IsAngular(AngleConvention c) { return c != AngleConvention::kUnitVector; }
 
 Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
   const double dx = d.x(), dy = d.y(), dz = d.z();
@@ -64,9 +79,15 @@ Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
     case AngleConvention::kAtan2Swapped:
       return Eigen::Vector3d(Angle(dx, dy), Angle(dx, dz), Angle(dy, dz));
     case AngleConvention::kAtan2:
+    case AngleConvention::kUnitVector:
       break;
   }
   return Eigen::Vector3d(Angle(dy, dx), Angle(dz, dx), Angle(dz, dy));
+}
+
+Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c) {
+  if (c == AngleConvention::kUnitVector) return d / d.norm();
+  return PlaneAngles(d, c);
 }
 
 double WrapDegrees(double deg, double center) {
@@ -194,9 +215,9 @@ bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Fe
     return false;
   }
   out->inputs.segment<3>(0) = p1;
-  out->inputs.segment<3>(3) = PlaneAngles(d1, options.angles);
+  out->inputs.segment<3>(3) = DirectionInputs(d1, options.angles);
   out->inputs.segment<3>(6) = p9;
-  out->inputs.segment<3>(9) = PlaneAngles(d9, options.angles);
+  out->inputs.segment<3>(9) = DirectionInputs(d9, options.angles);
   return true;
 }
 

@@ -12,32 +12,49 @@
 namespace yubi {
 
 // The fingertip features of the paper (section 4, figure 4): for the index tip J1 and the thumb tip
-// J9, the position (mm) and three angles (degrees) of the distal segment's direction (index J2→J1,
-// thumb J8→J9) seen in the XY, XZ and YZ planes. Figure 4 is not in the text, so how the angles are
-// measured is an interpretation, kept as a named, configurable convention (and stored in every
-// model file).
+// J9, the position (mm) and the direction of the distal segment (index J2→J1, thumb J8→J9). The
+// paper gives the direction as three angles (degrees) seen in the XY, XZ and YZ planes. Figure 4 is
+// not in the text, so how the angles are measured is an interpretation, kept as a named,
+// configurable convention (and stored in every model file). Besides the paper's angles there is a
+// convention that is not angles at all: the unit direction's three components.
 
-// How a direction d = (dx, dy, dz) becomes the three plane angles, all in degrees, in (−180, 180].
+// How a distal direction d = (dx, dy, dz) becomes the three direction inputs of a fingertip
+// (inputs 4..6 and 10..12 of the model, coefficients k4..k6 and k10..k12).
 enum class AngleConvention {
-  // θxy = atan2(dy, dx), θxz = atan2(dz, dx), θyz = atan2(dz, dy): each angle measured from the
-  // plane's first axis toward its second (the usual polar angle). The default.
+  // θxy = atan2(dy, dx), θxz = atan2(dz, dx), θyz = atan2(dz, dy), degrees in (−180, 180]: each
+  // angle measured from the plane's first axis toward its second (the usual polar angle). The
+  // default, and the reading of the paper's table 1 (configs/models/noda-table1.yaml).
   kAtan2,
   // θxy = atan2(dx, dy), θxz = atan2(dx, dz), θyz = atan2(dy, dz): measured from the plane's second
   // axis, for readings of figure 4 where the angle is taken from the vertical / depth axis.
   kAtan2Swapped,
+  // Not angles: d / |d| = (dx, dy, dz), dimensionless in [−1, 1], in place of the three angles. A
+  // plane angle is a non-linear function of the direction, and undefined where the direction is
+  // along the plane's normal (there it jumps by up to 180° for a tiny motion); in free motion the
+  // index tip direction can sweep up to ~180° in the model frame, so every plane angle meets that
+  // singularity or the ±180° cut. The unit vector is smooth everywhere and enters a linear model
+  // linearly. The inputs are then named dx1, dy1, dz1 and dx9, dy9, dz9; nothing is wrapped.
+  kUnitVector,
 };
 
-// "atan2" | "atan2_swapped".
+// "atan2" | "atan2_swapped" | "unit_vector".
 const char* AngleConventionName(AngleConvention c);
 // False for an unknown name.
 bool ParseAngleConvention(std::string_view name, AngleConvention* out);
-// The accepted names, for messages: "atan2, atan2_swapped".
+// The accepted names, for messages: "atan2, atan2_swapped, unit_vector".
 const char* AngleConventionNames();
+// True for the plane-angle conventions (atan2, atan2_swapped), whose direction inputs are angles in
+// degrees that wrap at ±180°; false for unit_vector.
+bool IsAngular(AngleConvention c);
 
 // The plane angles (θxy, θxz, θyz) of direction d, degrees in (−180, 180]. A plane in which d has
 // no extent (both components exactly zero) gives angle 0 there, not atan2's sign-of-zero dependent
-// ±180.
+// ±180. kUnitVector is not an angle convention: it gives the atan2 angles (for display).
 Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c);
+
+// The three direction inputs of direction d (non-zero) under convention c: PlaneAngles for the
+// angular conventions, d / |d| for kUnitVector.
+Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c);
 
 // Wraps an angle (degrees) into (center − 180, center + 180]. A value already inside is returned
 // unchanged, bit for bit.
@@ -54,7 +71,8 @@ enum class ModelFrame {
   //   x = (J4 − J6) / |J4 − J6|                       toward the index MP joint
   //   y = the part of (J5 − J6) orthogonal to x, normalised   toward the thumb CM joint
   //   z = x × y                                       right-handed, normal to the J4-J5-J6 plane
-  // Note that J4 and J5, which the model also estimates, then partly define the frame.
+  // Note that J4 and J5, which the model also estimates, then partly define the frame: in it J4's y
+  // and z and J5's z are zero by construction (FrameDefinedOutputs in model/model.h).
   kHand,
 };
 
@@ -75,12 +93,16 @@ bool ComputeModelFromWorld(ModelFrame f, const LabelledMarkers& m,
                            Eigen::Isometry3d* model_from_world, const char** why);
 
 // The 12 model inputs in the paper's order x1, y1, z1, θxy1, θxz1, θyz1, x9, y9, z9, θxy9, θxz9,
-// θyz9 (mm and degrees, model frame).
+// θyz9 (mm and degrees, model frame); with kUnitVector the angles' places hold the unit direction
+// components: x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9.
 inline constexpr int kNumInputs = 12;
 using InputVector = Eigen::Matrix<double, kNumInputs, 1>;
-// "x1", "y1", "z1", "txy1", "txz1", "tyz1", "x9", ..., "tyz9".
+// The paper's names: "x1", "y1", "z1", "txy1", "txz1", "tyz1", "x9", ..., "tyz9".
 extern const std::array<const char*, kNumInputs> kInputNames;
-// The six angles among the inputs, in input order: txy1, txz1, tyz1, txy9, txz9, tyz9.
+// The input names of a convention: kInputNames for atan2 and atan2_swapped; "x1", "y1", "z1",
+// "dx1", "dy1", "dz1", "x9", ..., "dz9" for unit_vector.
+const std::array<const char*, kNumInputs>& InputNames(AngleConvention c);
+// The direction inputs (angles or unit-vector components), in input order: 4th..6th and 10th..12th.
 inline constexpr int kNumAngles = 6;
 inline constexpr std::array<int, kNumAngles> kAngleInputs = {3, 4, 5, 9, 10, 11};
 
@@ -91,7 +113,7 @@ struct FeatureOptions {
 
 struct Features {
   Eigen::Isometry3d model_from_world = Eigen::Isometry3d::Identity();
-  InputVector inputs = InputVector::Zero();  // angles raw, in (−180, 180]
+  InputVector inputs = InputVector::Zero();  // angles raw, in (−180, 180]; or unit components
 };
 
 // Computes the features of one frame. False (with *why a static message naming the marker) when an

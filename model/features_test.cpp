@@ -70,6 +70,77 @@ TEST(PlaneAngles, NamesParseAndUnknownRejected) {
   EXPECT_FALSE(ParseModelFrame("palm", &f));
 }
 
+TEST(UnitVector, ConstructedDirections) {
+  const auto c = AngleConvention::kUnitVector;
+  ExpectVecNear(DirectionInputs({3, 4, 0}, c), {0.6, 0.8, 0}, 1e-15);
+  ExpectVecNear(DirectionInputs({0, 0, -7}, c), {0, 0, -1}, 1e-15);
+  ExpectVecNear(DirectionInputs({1, 1, 1}, c), Eigen::Vector3d::Constant(1 / std::sqrt(3.0)),
+                1e-15);
+  // Along a plane's normal (z for the xy plane), where the plane angle θxy is undefined, the unit
+  // vector is as well defined as anywhere.
+  ExpectVecNear(DirectionInputs({1e-9, -1e-9, 5}, c), {2e-10, -2e-10, 1}, 1e-15);
+  // The angular conventions give their plane angles, and PlaneAngles with kUnitVector the atan2
+  // angles (for display).
+  ExpectVecNear(DirectionInputs({1, 1, 0}, AngleConvention::kAtan2), {45, 0, 0}, 1e-12);
+  ExpectVecNear(PlaneAngles({1, 1, 0}, c), {45, 0, 0}, 1e-12);
+}
+
+TEST(UnitVector, NamesAndParsing) {
+  AngleConvention c = AngleConvention::kAtan2;
+  EXPECT_TRUE(ParseAngleConvention("unit_vector", &c));
+  EXPECT_EQ(c, AngleConvention::kUnitVector);
+  EXPECT_STREQ(AngleConventionName(c), "unit_vector");
+  EXPECT_NE(std::string(AngleConventionNames()).find("unit_vector"), std::string::npos);
+  EXPECT_FALSE(IsAngular(c));
+  EXPECT_TRUE(IsAngular(AngleConvention::kAtan2));
+  EXPECT_TRUE(IsAngular(AngleConvention::kAtan2Swapped));
+  const auto& names = InputNames(c);
+  const char* want[kNumInputs] = {"x1", "y1", "z1", "dx1", "dy1", "dz1",
+                                  "x9", "y9", "z9", "dx9", "dy9", "dz9"};
+  for (int i = 0; i < kNumInputs; ++i) EXPECT_STREQ(names[i], want[i]);
+  // The angle conventions keep the paper's names.
+  EXPECT_EQ(&InputNames(AngleConvention::kAtan2), &kInputNames);
+  EXPECT_EQ(&InputNames(AngleConvention::kAtan2Swapped), &kInputNames);
+}
+
+TEST(UnitVector, FeaturesInPaperOrder) {
+  LabelledMarkers m;
+  m.Set(kJ2, {20, 50, 10});
+  m.Set(kJ1, {30, 60, 10});  // J2→J1 = (10, 10, 0)
+  m.Set(kJ8, {0, 40, 10});
+  m.Set(kJ9, {-10, 40, 20});  // J8→J9 = (−10, 0, 10)
+  Features f;
+  const char* why = "";
+  ASSERT_TRUE(ComputeFeatures({ModelFrame::kWorld, AngleConvention::kUnitVector}, m, &f, &why))
+      << why;
+  const double h = std::sqrt(0.5);
+  InputVector want;
+  want << 30, 60, 10, h, h, 0, -10, 40, 20, -h, 0, h;
+  EXPECT_NEAR((f.inputs - want).cwiseAbs().maxCoeff(), 0.0, 1e-15) << f.inputs.transpose();
+}
+
+TEST(UnitVector, ContinuousWhereThePlaneAnglesJump) {
+  // The index direction sweeps 179° from the x axis through the z axis, wobbling slightly in y:
+  // past the z axis (the xy plane's normal) θxy flips between about +180° and −180°, a jump of
+  // almost 360°; the unit vector moves by little more than the 1° step.
+  double max_angle_jump = 0, max_unit_jump = 0;
+  Eigen::Vector3d last_angles, last_unit;
+  for (int i = 0; i <= 179; ++i) {
+    const double t = i * M_PI / 180;
+    const Eigen::Vector3d d(std::cos(t), 0.02 * std::sin(7 * t), std::sin(t));
+    const Eigen::Vector3d angles = DirectionInputs(d, AngleConvention::kAtan2);
+    const Eigen::Vector3d unit = DirectionInputs(d, AngleConvention::kUnitVector);
+    if (i > 0) {
+      max_angle_jump = std::max(max_angle_jump, (angles - last_angles).cwiseAbs().maxCoeff());
+      max_unit_jump = std::max(max_unit_jump, (unit - last_unit).norm());
+    }
+    last_angles = angles;
+    last_unit = unit;
+  }
+  EXPECT_GT(max_angle_jump, 180);
+  EXPECT_LT(max_unit_jump, 0.03);  // a 1° step is 0.0175 rad; the wobble adds a little
+}
+
 TEST(WrapDegrees, IntoHalfOpenWindow) {
   EXPECT_EQ(WrapDegrees(10.25, 0), 10.25);  // unchanged bit for bit
   EXPECT_EQ(WrapDegrees(180, 0), 180);
@@ -221,6 +292,28 @@ TEST(ModelFrames, DegenerateHandRejected) {
   m.pos[kJ5] = m.pos[kJ6] + 0.5 * (m.pos[kJ4] - m.pos[kJ6]);  // on the J6-J4 line
   EXPECT_FALSE(ComputeModelFromWorld(ModelFrame::kHand, m, &t, &why));
   EXPECT_NE(std::string(why).find("one line"), std::string::npos) << why;
+}
+
+TEST(UnitVector, HandFrameDirectionsAndRigidMotion) {
+  // In the hand frame a distal segment parallel to J6→J4 is (1, 0, 0), one along the palm normal
+  // (0, 0, 1), whatever the hand's pose.
+  std::mt19937 rng(13);
+  const FeatureOptions options{ModelFrame::kHand, AngleConvention::kUnitVector};
+  for (int trial = 0; trial < 20; ++trial) {
+    LabelledMarkers m = SampleHand();
+    const Eigen::Vector3d x = (m.pos[kJ4] - m.pos[kJ6]).normalized();
+    const Eigen::Vector3d to_thumb = m.pos[kJ5] - m.pos[kJ6];
+    const Eigen::Vector3d z = x.cross(to_thumb - to_thumb.dot(x) * x).normalized();
+    m.pos[kJ2] = m.pos[kJ1] - 25 * x;
+    m.pos[kJ8] = m.pos[kJ9] - 20 * z;
+    const Eigen::Isometry3d pose = RandomPose(rng);
+    for (auto& p : m.pos) p = pose * p;
+    Features f;
+    const char* why = "";
+    ASSERT_TRUE(ComputeFeatures(options, m, &f, &why)) << why;
+    ExpectVecNear(f.inputs.segment<3>(3), {1, 0, 0}, 1e-12);
+    ExpectVecNear(f.inputs.segment<3>(9), {0, 0, 1}, 1e-12);
+  }
 }
 
 TEST(AngleUnwrapper, ContinuousAcrossTheCut) {

@@ -54,22 +54,46 @@ YAML::Node Figure(double v) {
   return YAML::Node(ShortestDouble(std::round(v * 1e6) / 1e6));
 }
 
-YAML::Node EvaluationNode(const Evaluation& e) {
-  YAML::Node node(YAML::NodeType::Map);
-  node["frames"] = e.frames;
+// {R: {x: {2: .., 3: .., ...}, y: ..., z: ...}, R2: ...}; a row that defines the frame says so.
+void AddStatsTables(const std::array<CoordinateStats, kNumOutputs>& stats,
+                    const std::bitset<kNumOutputs>& defines_frame, YAML::Node* node) {
   for (const char* what : {"R", "R2"}) {
     YAML::Node table(YAML::NodeType::Map);
     for (int c = 0; c < 3; ++c) {
       YAML::Node row(YAML::NodeType::Map);
       for (int s = 0; s < kNumOutputJoints; ++s) {
-        const CoordinateStats& st = e.stats[OutputRow(c, s)];
-        row[kOutputJoints[s]] = Figure(what[1] == '2' ? st.r2 : st.r);
+        const int r = OutputRow(c, s);
+        const CoordinateStats& st = stats[r];
+        row[kOutputJoints[s]] = defines_frame.test(r) ? YAML::Node("defines the frame")
+                                                      : Figure(what[1] == '2' ? st.r2 : st.r);
       }
       table[std::string(1, CoordName(c))] = row;
     }
-    node[what] = table;
+    (*node)[what] = table;
+  }
+}
+
+YAML::Node EvaluationNode(const Evaluation& e) {
+  YAML::Node node(YAML::NodeType::Map);
+  node["frames"] = e.frames;
+  AddStatsTables(e.stats, std::bitset<kNumOutputs>(), &node);
+  if (e.frame != ModelFrame::kWorld) {
+    YAML::Node model_frame(YAML::NodeType::Map);
+    model_frame["frame"] = ModelFrameName(e.frame);
+    AddStatsTables(e.model_stats, e.defines_frame, &model_frame);
+    node["model_frame"] = model_frame;
   }
   return node;
+}
+
+// "x1, z9" or "the constant".
+std::string JoinColumns(const std::vector<int>& cols,
+                        const std::array<const char*, kNumInputs>& names) {
+  std::string out;
+  for (int col : cols)
+    out += (out.empty() ? "" : ", ") +
+           std::string(col == kNumInputs ? "the constant" : names[static_cast<size_t>(col)]);
+  return out;
 }
 
 std::vector<LabelledMarkers> Subset(const std::vector<LabelledMarkers>& frames,
@@ -124,9 +148,13 @@ CoordinateStats CompareSeries(const std::vector<double>& measured,
 
 Evaluation Evaluate(const RegressionModel& model, const std::vector<LabelledMarkers>& frames) {
   Evaluation e;
-  std::array<std::vector<double>, kNumOutputs> measured, estimated;
-  for (auto& v : measured) v.reserve(frames.size());
-  for (auto& v : estimated) v.reserve(frames.size());
+  e.frame = model.frame;
+  e.defines_frame = FrameDefinedOutputs(model.frame);
+  const bool world = model.frame == ModelFrame::kWorld;
+  // World-frame series and, for the wrist and hand frames, model-frame ones.
+  std::array<std::vector<double>, kNumOutputs> measured, estimated, measured_m, estimated_m;
+  for (auto* series : {&measured, &estimated, &measured_m, &estimated_m})
+    for (auto& v : *series) v.reserve(frames.size());
   JointEstimate est;
   for (const LabelledMarkers& m : frames) {
     bool outputs = true;
@@ -140,16 +168,70 @@ Evaluation Evaluate(const RegressionModel& model, const std::vector<LabelledMark
       ++e.skipped;
       continue;
     }
+    // The same transform Apply used (it succeeded, so this does too).
+    Eigen::Isometry3d model_from_world = Eigen::Isometry3d::Identity();
+    if (!world && !ComputeModelFromWorld(model.frame, m, &model_from_world, nullptr)) {
+      ++e.skipped;
+      continue;
+    }
     ++e.frames;
     for (int s = 0; s < kNumOutputJoints; ++s) {
+      const Eigen::Vector3d& meas = m.pos[kOutputJoints[s] - 1];
       for (int c = 0; c < 3; ++c) {
-        measured[OutputRow(c, s)].push_back(m.pos[kOutputJoints[s] - 1][c]);
+        measured[OutputRow(c, s)].push_back(meas[c]);
         estimated[OutputRow(c, s)].push_back(est.joints[s][c]);
+      }
+      if (world) continue;
+      const Eigen::Vector3d meas_m = model_from_world * meas;
+      const Eigen::Vector3d est_m = model_from_world * est.joints[s];
+      for (int c = 0; c < 3; ++c) {
+        measured_m[OutputRow(c, s)].push_back(meas_m[c]);
+        estimated_m[OutputRow(c, s)].push_back(est_m[c]);
       }
     }
   }
-  for (int r = 0; r < kNumOutputs; ++r) e.stats[r] = CompareSeries(measured[r], estimated[r]);
+  for (int r = 0; r < kNumOutputs; ++r) {
+    e.stats[r] = CompareSeries(measured[r], estimated[r]);
+    if (world) {
+      e.model_stats[r] = e.stats[r];
+    } else if (!e.defines_frame.test(r)) {
+      e.model_stats[r] = CompareSeries(measured_m[r], estimated_m[r]);
+    }
+  }
   return e;
+}
+
+std::vector<size_t> FindSegments(const std::vector<MarkerFrame>& frames, double max_gap_periods) {
+  std::vector<size_t> starts;
+  if (frames.empty()) return starts;
+  starts.push_back(0);
+  if (!(max_gap_periods > 0.0)) return starts;
+  // The usual step of the frame number (1, or more for a file of every n-th frame) and the usual
+  // time per frame number: medians, so that the few steps across segments do not matter.
+  std::vector<double> steps, periods;
+  for (size_t i = 1; i < frames.size(); ++i) {
+    const int64_t df = frames[i].frame - frames[i - 1].frame;
+    const int64_t dt = frames[i].timestamp_ns - frames[i - 1].timestamp_ns;
+    if (df <= 0) continue;
+    steps.push_back(static_cast<double>(df));
+    if (dt > 0) periods.push_back(static_cast<double>(dt) / static_cast<double>(df));
+  }
+  auto median = [](std::vector<double>& v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double step = std::max(median(steps), 1.0);
+  const double period_ns = median(periods);  // 0: the timestamps say nothing
+  for (size_t i = 1; i < frames.size(); ++i) {
+    const int64_t df = frames[i].frame - frames[i - 1].frame;
+    const int64_t dt = frames[i].timestamp_ns - frames[i - 1].timestamp_ns;
+    bool split = df <= 0 || static_cast<double>(df) > max_gap_periods * step;
+    if (period_ns > 0.0)
+      split = split || dt < 0 || static_cast<double>(dt) > max_gap_periods * step * period_ns;
+    if (split) starts.push_back(i);
+  }
+  return starts;
 }
 
 std::bitset<kNumJoints> FitMarkers(ModelFrame frame) {
@@ -159,7 +241,8 @@ std::bitset<kNumJoints> FitMarkers(ModelFrame frame) {
 }
 
 CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
-                                    std::vector<std::string>* warnings) {
+                                    std::vector<std::string>* warnings,
+                                    const std::array<const char*, kNumInputs>& names) {
   const Eigen::Index n = inputs.rows();
   if (inputs.cols() != kNumInputs || targets.cols() != kNumOutputs || targets.rows() != n)
     throw std::invalid_argument("SolveLeastSquares: inputs must be n x 12 and targets n x 18");
@@ -170,14 +253,20 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
   x.leftCols(kNumInputs) = inputs;
   x.col(kNumInputs).setOnes();
   // Columns scaled to unit RMS so that the rank decision compares like with like (positions in mm
-  // and angles in degrees, both ~100, and the constant 1); the coefficients are unscaled
-  // afterwards.
+  // and angles in degrees, both ~100, unit-vector components ~1, and the constant 1); the
+  // coefficients are unscaled afterwards.
   Eigen::VectorXd scale(kNumCoefficients);
+  std::vector<int> zero;
   for (int k = 0; k < kNumCoefficients; ++k) {
     scale[k] = std::sqrt(x.col(k).squaredNorm() / static_cast<double>(n));
-    if (!(scale[k] > 0.0))
-      throw InputError(std::string("cannot fit: input ") + kInputNames[k] +
-                       " is zero in every frame, so its coefficient is undetermined");
+    if (!(scale[k] > 0.0)) zero.push_back(k);  // never the constant (all ones)
+  }
+  if (!zero.empty()) {
+    throw InputError("cannot fit: " + std::string(zero.size() == 1 ? "input " : "inputs ") +
+                     JoinColumns(zero, names) +
+                     (zero.size() == 1 ? " is zero in every frame, so its coefficient is"
+                                       : " are zero in every frame, so their coefficients are") +
+                     " undetermined");
   }
   const Eigen::MatrixXd xs = x * scale.cwiseInverse().asDiagonal();
 
@@ -185,19 +274,48 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
   qr.setThreshold(1e-10);
   qr.compute(xs);
   auto column_name = [&](int k) {
-    const int col = qr.colsPermutation().indices()[k];
-    return std::string(col == kNumInputs ? "the constant" : kInputNames[col]);
+    return JoinColumns({static_cast<int>(qr.colsPermutation().indices()[k])}, names);
   };
   const int rank = static_cast<int>(qr.rank());
   if (rank < kNumCoefficients) {
-    std::string names;
-    for (int k = rank; k < kNumCoefficients; ++k)
-      names += (names.empty() ? "" : ", ") + column_name(k);
+    // First the inputs that never change (each indistinguishable from the constant term; which of
+    // the two the QR calls dependent is arbitrary), then, with those left out, the inputs that are
+    // combinations of others.
+    std::vector<int> constant, kept;
+    for (int k = 0; k < kNumInputs; ++k) {
+      const double spread = xs.col(k).maxCoeff() - xs.col(k).minCoeff();  // unit-RMS column
+      (spread <= 1e-9 ? constant : kept).push_back(k);
+    }
+    kept.push_back(kNumInputs);
+    std::vector<int> dependent;
+    if (constant.empty()) {
+      for (int k = rank; k < kNumCoefficients; ++k)
+        dependent.push_back(static_cast<int>(qr.colsPermutation().indices()[k]));
+    } else {
+      Eigen::MatrixXd reduced(n, static_cast<Eigen::Index>(kept.size()));
+      for (size_t i = 0; i < kept.size(); ++i)
+        reduced.col(static_cast<Eigen::Index>(i)) = xs.col(kept[i]);
+      Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr2;
+      qr2.setThreshold(1e-10);
+      qr2.compute(reduced);
+      for (Eigen::Index k = qr2.rank(); k < reduced.cols(); ++k)
+        dependent.push_back(kept[static_cast<size_t>(qr2.colsPermutation().indices()[k])]);
+    }
+    std::string detail;
+    if (!constant.empty()) {
+      detail += JoinColumns(constant, names) +
+                (constant.size() == 1 ? " never changes" : " never change") +
+                " (a constant input cannot be told apart from the constant term)";
+    }
+    if (!dependent.empty()) {
+      detail += (detail.empty() ? "" : "; ") + JoinColumns(dependent, names) +
+                (dependent.size() == 1 ? " is" : " are") +
+                " a linear combination of the other inputs";
+    }
     throw InputError("cannot fit: the design matrix is rank-deficient (rank " +
                      std::to_string(rank) + " of " + std::to_string(kNumCoefficients) +
-                     "): " + names +
-                     " is constant or a linear combination of the other inputs over these " +
-                     std::to_string(n) + " frames; the motion must vary every input");
+                     ") over these " + std::to_string(n) + " frames: " + detail +
+                     "; the motion must vary every input independently");
   }
   const double pivot_ratio =
       std::abs(qr.matrixR()(kNumCoefficients - 1, kNumCoefficients - 1)) / qr.maxPivot();
@@ -217,11 +335,18 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
   if (options.min_frames_per_coefficient < 1)
     throw InputError("min_frames_per_coefficient must be at least 1");
   if (frames.empty()) throw InputError("no frames to fit");
+  for (size_t i = 0; i < options.segment_starts.size(); ++i) {
+    const size_t start = options.segment_starts[i];
+    if (start >= frames.size() || (i > 0 && start <= options.segment_starts[i - 1]))
+      throw std::invalid_argument("Fit: segment_starts must be ascending indices into the frames");
+  }
 
   FitResult res;
   res.frames_total = static_cast<int64_t>(frames.size());
   const std::bitset<kNumJoints> need = FitMarkers(options.frame);
   const FeatureOptions feature_options{options.frame, options.angles};
+  const auto& names = InputNames(options.angles);
+  const bool angular = IsAngular(options.angles);
 
   // 1. The usable frames.
   std::array<int64_t, kNumJoints> missing{};
@@ -250,9 +375,37 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
   }
   res.frames_usable = static_cast<int64_t>(samples.size());
 
-  // 2. The split: the last round(holdout · N) usable frames are held out.
+  // 2. The split: in each segment, the last round(holdout · n) of its n usable frames are held out.
+  // Samples are in input order, so each segment's samples are a contiguous run of them.
   const size_t n_usable = samples.size();
-  const size_t n_hold = static_cast<size_t>(std::llround(options.holdout * n_usable));
+  std::vector<size_t> bounds = {0};
+  for (size_t start : options.segment_starts)
+    if (start > 0) bounds.push_back(start);
+  bounds.push_back(frames.size());
+  std::vector<bool> held(n_usable, false);
+  // Sample runs [seg_lo[s], seg_lo[s + 1]) per segment.
+  std::vector<size_t> seg_lo;
+  size_t n_hold = 0;
+  {
+    size_t r = 0;
+    for (size_t s = 0; s + 1 < bounds.size(); ++s) {
+      SegmentSplit seg;
+      seg.begin = bounds[s];
+      seg.end = bounds[s + 1];
+      const size_t lo = r;
+      while (r < n_usable && samples[r].index < seg.end) ++r;
+      seg_lo.push_back(lo);
+      const size_t n = r - lo;
+      const size_t h = static_cast<size_t>(std::llround(options.holdout * static_cast<double>(n)));
+      for (size_t k = r - h; k < r; ++k) held[k] = true;
+      seg.usable = static_cast<int64_t>(n);
+      seg.held_out = static_cast<int64_t>(h);
+      seg.fit = static_cast<int64_t>(n - h);
+      n_hold += h;
+      res.segments.push_back(seg);
+    }
+    seg_lo.push_back(n_usable);
+  }
   const size_t n_fit = n_usable - n_hold;
   const size_t n_needed =
       static_cast<size_t>(options.min_frames_per_coefficient) * kNumCoefficients;
@@ -266,6 +419,10 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
     if (n_usable == 0) {
       os << "no frame has every marker the fit needs (" << JoinMarkers(need) << " for the "
          << ModelFrameName(options.frame) << " frame)";
+    } else if (n_usable == frames.size()) {
+      os << "too few frames: " << n_usable << (n_usable == 1 ? " frame" : " frames")
+         << ", all with every marker the fit needs";
+      if (n_hold > 0) os << ", " << n_fit << " after holding out " << Percent(options.holdout);
     } else {
       os << "only " << n_usable << " of " << frames.size()
          << " frames have every marker the fit needs (" << JoinMarkers(need) << ")";
@@ -281,73 +438,103 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
                            std::to_string(frames.size()) +
                            " frames skipped, missing: " + skipped_detail);
   }
-  for (size_t r = 0; r < n_usable; ++r)
-    (r < n_fit ? res.fit_frames : res.holdout_frames).push_back(samples[r].index);
+  std::vector<size_t> fit_rows;  // into samples
+  fit_rows.reserve(n_fit);
+  for (size_t r = 0; r < n_usable; ++r) {
+    (held[r] ? res.holdout_frames : res.fit_frames).push_back(samples[r].index);
+    if (!held[r]) fit_rows.push_back(r);
+  }
   if (n_hold > 0 && n_hold < static_cast<size_t>(kNumCoefficients))
     res.warnings.push_back("only " + std::to_string(n_hold) +
                            " held-out frames: their R and R2 are rough");
-
-  // 3. Angle centres: the circular mean of each angle over the fitted frames, rounded to 0.001° for
-  // a readable file. Wrapping around it keeps a motion near ±180° continuous.
-  RegressionModel& model = res.model;
-  model.frame = options.frame;
-  model.angle_convention = options.angles;
-  for (int a = 0; a < kNumAngles; ++a) {
-    double s = 0, c = 0;
-    for (size_t r = 0; r < n_fit; ++r) {
-      const double rad = samples[r].raw[kAngleInputs[a]] / kDegPerRad;
-      s += std::sin(rad);
-      c += std::cos(rad);
-    }
-    if (std::hypot(s, c) < 1e-6 * static_cast<double>(n_fit)) {
-      model.angle_center_deg[a] = 0.0;
-      res.warnings.push_back(std::string("angle ") + kInputNames[kAngleInputs[a]] +
-                             " points every way equally; it has no usable centre");
-    } else {
-      model.angle_center_deg[a] = std::round(std::atan2(s, c) * kDegPerRad * 1000.0) / 1000.0;
+  if (options.holdout > 0.0 && res.segments.size() > 1) {
+    for (size_t s = 0; s < res.segments.size(); ++s) {
+      const SegmentSplit& seg = res.segments[s];
+      if (seg.usable > 0 && (seg.held_out == 0 || seg.fit == 0))
+        res.warnings.push_back("segment " + std::to_string(s + 1) + " (input indices " +
+                               std::to_string(seg.begin) + " to " + std::to_string(seg.end - 1) +
+                               ") has only " + std::to_string(seg.usable) +
+                               (seg.usable == 1 ? " usable frame: " : " usable frames: ") +
+                               (seg.held_out == 0 ? "none" : "all") + " held out");
     }
   }
 
-  // 4. Cut crossings, before and after wrapping, over all usable frames in time order.
-  AngleUnwrapper raw_unwrapper, wrapped_unwrapper;
+  RegressionModel& model = res.model;
+  model.frame = options.frame;
+  model.angle_convention = options.angles;
+  if (angular) {
+    // 3. Angle centres: the circular mean of each angle over the fitted frames, rounded to 0.001°
+    // for a readable file. Wrapping around it keeps a motion near ±180° continuous.
+    for (int a = 0; a < kNumAngles; ++a) {
+      double s = 0, c = 0;
+      for (size_t r : fit_rows) {
+        const double rad = samples[r].raw[kAngleInputs[a]] / kDegPerRad;
+        s += std::sin(rad);
+        c += std::cos(rad);
+      }
+      if (std::hypot(s, c) < 1e-6 * static_cast<double>(n_fit)) {
+        model.angle_center_deg[a] = 0.0;
+        res.warnings.push_back(std::string("angle ") + names[kAngleInputs[a]] +
+                               " points every way equally; it has no usable centre");
+      } else {
+        model.angle_center_deg[a] = std::round(std::atan2(s, c) * kDegPerRad * 1000.0) / 1000.0;
+      }
+    }
+  }
+
+  // 4. The inputs as the model sees them (angles wrapped); cut crossings before and after the
+  // wrapping, over the usable frames of each segment in time order (a jump between two segments is
+  // not a motion).
   std::vector<InputVector> wrapped(n_usable);
   for (size_t r = 0; r < n_usable; ++r) {
     wrapped[r] = samples[r].raw;
     model.WrapAngles(&wrapped[r]);
-    raw_unwrapper.Unwrap(AnglesOf(samples[r].raw));
-    wrapped_unwrapper.Unwrap(AnglesOf(wrapped[r]));
   }
-  for (int a = 0; a < kNumAngles; ++a) {
-    res.cut_crossings[a] = raw_unwrapper.crossings(a);
-    res.wrapped_jumps[a] = wrapped_unwrapper.crossings(a);
-    const std::string name = kInputNames[kAngleInputs[a]];
-    if (res.wrapped_jumps[a] > 0) {
-      res.warnings.push_back("angle " + name + " spans the whole circle (" +
-                             std::to_string(res.wrapped_jumps[a]) +
-                             " jumps of more than 180 deg remain after centring it at " +
-                             ShortestDouble(model.angle_center_deg[a]) +
-                             " deg); the linear model cannot follow it: try another angle "
-                             "convention or model frame");
-    } else if (res.cut_crossings[a] > 0) {
-      res.warnings.push_back("angle " + name + " crosses the +-180 deg cut in " +
-                             std::to_string(res.cut_crossings[a]) +
-                             " frames; the model wraps it around " +
-                             ShortestDouble(model.angle_center_deg[a]) + " deg instead");
+  if (angular) {
+    for (size_t s = 0; s + 1 < seg_lo.size(); ++s) {
+      AngleUnwrapper raw_unwrapper, wrapped_unwrapper;
+      for (size_t r = seg_lo[s]; r < seg_lo[s + 1]; ++r) {
+        raw_unwrapper.Unwrap(AnglesOf(samples[r].raw));
+        wrapped_unwrapper.Unwrap(AnglesOf(wrapped[r]));
+      }
+      for (int a = 0; a < kNumAngles; ++a) {
+        res.cut_crossings[a] += raw_unwrapper.crossings(a);
+        res.wrapped_jumps[a] += wrapped_unwrapper.crossings(a);
+      }
+    }
+    for (int a = 0; a < kNumAngles; ++a) {
+      const std::string name = names[kAngleInputs[a]];
+      if (res.wrapped_jumps[a] > 0) {
+        res.warnings.push_back(
+            "angle " + name + " spans the whole circle (" + std::to_string(res.wrapped_jumps[a]) +
+            " jumps of more than 180 deg remain after centring it at " +
+            ShortestDouble(model.angle_center_deg[a]) +
+            " deg); the linear model cannot follow it. Every plane angle has this singularity (it "
+            "is undefined where the direction is along the plane's normal): fit with the "
+            "unit_vector convention (yubi fit --angles unit_vector), whose inputs are the "
+            "direction's components and have no cut");
+      } else if (res.cut_crossings[a] > 0) {
+        res.warnings.push_back("angle " + name + " crosses the +-180 deg cut in " +
+                               std::to_string(res.cut_crossings[a]) +
+                               " frames; the model wraps it around " +
+                               ShortestDouble(model.angle_center_deg[a]) + " deg instead");
+      }
     }
   }
 
-  // 5. The inputs (angles wrapped) and the 18 targets, all in the model frame.
-  Eigen::MatrixXd inputs(n_fit, kNumInputs);
-  Eigen::MatrixXd targets(n_fit, kNumOutputs);
-  for (size_t r = 0; r < n_fit; ++r) {
-    inputs.row(r) = wrapped[r].transpose();
+  // 5. The inputs and the 18 targets of the fitted frames, all in the model frame.
+  Eigen::MatrixXd inputs(static_cast<Eigen::Index>(n_fit), kNumInputs);
+  Eigen::MatrixXd targets(static_cast<Eigen::Index>(n_fit), kNumOutputs);
+  for (size_t i = 0; i < n_fit; ++i) {
+    const size_t r = fit_rows[i];
+    inputs.row(static_cast<Eigen::Index>(i)) = wrapped[r].transpose();
     const LabelledMarkers& m = frames[samples[r].index];
     for (int s = 0; s < kNumOutputJoints; ++s) {
       const Eigen::Vector3d p = samples[r].model_from_world * m.pos[kOutputJoints[s] - 1];
-      for (int c = 0; c < 3; ++c) targets(r, OutputRow(c, s)) = p[c];
+      for (int c = 0; c < 3; ++c) targets(static_cast<Eigen::Index>(i), OutputRow(c, s)) = p[c];
     }
   }
-  model.coefficients = SolveLeastSquares(inputs, targets, &res.warnings);
+  model.coefficients = SolveLeastSquares(inputs, targets, &res.warnings, names);
 
   // 6. Scores on the fitted and held-out frames.
   res.fitted = Evaluate(model, Subset(frames, res.fit_frames));
@@ -356,7 +543,7 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 
   std::ostringstream desc;
   desc << "least-squares fit of " << n_fit << " frames, " << ModelFrameName(options.frame)
-       << " frame";
+       << " frame, " << AngleConventionName(options.angles) << " inputs";
   model.description = desc.str();
   YAML::Node info(YAML::NodeType::Map);
   info["method"] = "ordinary least squares, column-pivoting QR";
@@ -365,7 +552,8 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
   info["frames_fit"] = static_cast<int64_t>(n_fit);
   info["frames_holdout"] = static_cast<int64_t>(n_hold);
   info["holdout_fraction"] = ShortestDouble(options.holdout);
-  info["holdout_rule"] = "last frames in time order";
+  info["holdout_rule"] = "last frames of each segment in time order";
+  info["segments"] = static_cast<int64_t>(res.segments.size());
   info["fitted"] = EvaluationNode(res.fitted);
   if (n_hold > 0) info["held_out"] = EvaluationNode(res.held_out);
   model.fit_info = YamlTree(info);
@@ -374,19 +562,38 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 
 nlohmann::json EvaluationToJson(const Evaluation& e) {
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  nlohmann::json coords = nlohmann::json::array();
-  for (int s = 0; s < kNumOutputJoints; ++s) {
-    for (int c = 0; c < 3; ++c) {
-      const CoordinateStats& st = e.stats[OutputRow(c, s)];
-      coords.push_back({{"joint", kOutputJoints[s]},
-                        {"name", OutputJointName(s)},
-                        {"coord", std::string(1, CoordName(c))},
-                        {"R", number(st.r)},
-                        {"R2", number(st.r2)},
-                        {"rmse_mm", number(st.rmse_mm)}});
+  const std::bitset<kNumOutputJoints> frame_markers = FrameMarkerOutputs(e.frame);
+  auto coords = [&](const std::array<CoordinateStats, kNumOutputs>& stats, bool model_frame) {
+    nlohmann::json out = nlohmann::json::array();
+    for (int s = 0; s < kNumOutputJoints; ++s) {
+      for (int c = 0; c < 3; ++c) {
+        const int r = OutputRow(c, s);
+        const bool defines = model_frame && e.defines_frame.test(r);
+        const CoordinateStats& st = stats[r];
+        nlohmann::json row = {{"joint", kOutputJoints[s]},
+                              {"name", OutputJointName(s)},
+                              {"coord", std::string(1, CoordName(c))},
+                              {"R", defines ? nlohmann::json() : number(st.r)},
+                              {"R2", defines ? nlohmann::json() : number(st.r2)},
+                              {"rmse_mm", defines ? nlohmann::json() : number(st.rmse_mm)}};
+        if (model_frame) {
+          row["defines_frame"] = defines;
+        } else {
+          row["frame_marker"] = frame_markers.test(s);
+        }
+        out.push_back(row);
+      }
     }
-  }
-  return {{"frames", e.frames}, {"skipped", e.skipped}, {"coords", coords}};
+    return out;
+  };
+  nlohmann::json model_frame;  // null for a world-frame model
+  if (e.frame != ModelFrame::kWorld)
+    model_frame = {{"frame", ModelFrameName(e.frame)}, {"coords", coords(e.model_stats, true)}};
+  return {{"frames", e.frames},
+          {"skipped", e.skipped},
+          {"frame", ModelFrameName(e.frame)},
+          {"coords", coords(e.stats, false)},
+          {"model_frame", model_frame}};
 }
 
 }  // namespace yubi

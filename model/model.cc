@@ -1,5 +1,6 @@
 #include "model/model.h"
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -42,6 +43,26 @@ int CheckedRow(char coord, int joint_number, int k) {
   return OutputRow(c, slot);
 }
 
+// A finite number from a YAML scalar. YAML writes NaN and infinity as .nan and .inf, which the
+// plain number reader reports as "expected a number"; they are numbers, just not usable ones.
+double FiniteDouble(const YamlNode& node, double min = -std::numeric_limits<double>::infinity(),
+                    double max = std::numeric_limits<double>::infinity()) {
+  if (node.IsScalar()) {
+    std::string t = node.raw().Scalar();
+    for (char& ch : t) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (!t.empty() && (t[0] == '+' || t[0] == '-')) t.erase(0, 1);
+    if (t == ".nan" || t == "nan" || t == ".inf" || t == "inf" || t == "infinity")
+      node.Fail("expected a finite number, got '" + node.raw().Scalar() + "'");
+  }
+  return node.AsDouble(min, max);
+}
+
+std::string JoinNames(const std::array<const char*, kNumInputs>& names) {
+  std::string out;
+  for (const char* n : names) out += (out.empty() ? "" : ", ") + std::string(n);
+  return out;
+}
+
 void EmitDoubles(YAML::Emitter& out, const double* v, int n) {
   out << YAML::Flow << YAML::BeginSeq;
   for (int i = 0; i < n; ++i) out << ShortestDouble(v[i]);
@@ -54,6 +75,23 @@ int OutputSlot(int joint_number) {
   for (int s = 0; s < kNumOutputJoints; ++s)
     if (kOutputJoints[s] == joint_number) return s;
   return -1;
+}
+
+std::bitset<kNumOutputs> FrameDefinedOutputs(ModelFrame f) {
+  std::bitset<kNumOutputs> b;
+  if (f == ModelFrame::kHand) {
+    b.set(OutputRow(1, OutputSlot(4)));  // J4 y
+    b.set(OutputRow(2, OutputSlot(4)));  // J4 z
+    b.set(OutputRow(2, OutputSlot(5)));  // J5 z
+  }
+  return b;
+}
+
+std::bitset<kNumOutputJoints> FrameMarkerOutputs(ModelFrame f) {
+  std::bitset<kNumOutputJoints> b;
+  const std::bitset<kNumJoints> markers = FrameMarkers(f);
+  for (int s = 0; s < kNumOutputJoints; ++s) b.set(s, markers.test(kOutputJoints[s] - 1));
+  return b;
 }
 
 const char* OutputJointName(int slot) {
@@ -98,20 +136,26 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
               "' (expected one of: " + AngleConventionNames() + ")");
 
   if (node.Has("inputs")) {
-    // The file names its inputs so that a reader can tell the layout; only the paper's is
-    // supported.
+    // The file names its inputs so that a reader can tell the layout; the paper's order, with the
+    // direction inputs the convention's.
     const YamlNode inputs = node["inputs"];
+    const auto& names = InputNames(m.angle_convention);
     inputs.RequireSequence(kNumInputs);
     for (int i = 0; i < kNumInputs; ++i) {
-      if (inputs[i].AsString() != kInputNames[i])
-        inputs[i].Fail("expected '" + std::string(kInputNames[i]) + "' (inputs must be in the " +
-                       "paper's order x1, y1, z1, txy1, txz1, tyz1, x9, y9, z9, txy9, txz9, tyz9)");
+      if (inputs[i].AsString() != names[i])
+        inputs[i].Fail("expected '" + std::string(names[i]) + "' (with angle_convention " +
+                       AngleConventionName(m.angle_convention) +
+                       " the inputs are, in order: " + JoinNames(names) + ")");
     }
   }
   if (node.Has("angle_center_deg")) {
     const YamlNode centers = node["angle_center_deg"];
+    if (!IsAngular(m.angle_convention))
+      centers.Fail(std::string("angle_convention ") + AngleConventionName(m.angle_convention) +
+                   " has no angles to centre; remove angle_center_deg");
     centers.RequireSequence(kNumAngles);
-    for (int i = 0; i < kNumAngles; ++i) m.angle_center_deg[i] = centers[i].AsDouble(-540, 540);
+    for (int i = 0; i < kNumAngles; ++i)
+      m.angle_center_deg[i] = FiniteDouble(centers[i], -540, 540);
   }
 
   const YamlNode coeffs = node["coefficients"];
@@ -121,9 +165,10 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
     table.CheckKeys({"2", "3", "4", "5", "7", "8"});
     for (int s = 0; s < kNumOutputJoints; ++s) {
       const YamlNode row = table[std::to_string(kOutputJoints[s])];
-      // AsDoubles checks the count (13: k1..k12 and the constant) and that every value is finite.
-      const std::vector<double> k = row.AsDoubles(kNumCoefficients);
-      for (int i = 0; i < kNumCoefficients; ++i) m.coefficients(OutputRow(c, s), i) = k[i];
+      // 13 values (k1..k12 and the constant), every one a finite number.
+      row.RequireSequence(kNumCoefficients);
+      for (int i = 0; i < kNumCoefficients; ++i)
+        m.coefficients(OutputRow(c, s), i) = FiniteDouble(row[static_cast<size_t>(i)]);
     }
   }
 
@@ -146,10 +191,11 @@ std::string RegressionModel::ToYamlString() const {
   out << YAML::Key << "frame" << YAML::Value << ModelFrameName(frame);
   out << YAML::Key << "angle_convention" << YAML::Value << AngleConventionName(angle_convention);
   out << YAML::Key << "inputs" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (const char* name : kInputNames) out << name;
+  for (const char* name : InputNames(angle_convention)) out << name;
   out << YAML::EndSeq;
   bool centered = false;
   for (double c : angle_center_deg) centered = centered || c != 0.0;
+  centered = centered && IsAngular(angle_convention);
   if (centered) {
     out << YAML::Key << "angle_center_deg" << YAML::Value;
     EmitDoubles(out, angle_center_deg.data(), kNumAngles);
@@ -188,6 +234,7 @@ void RegressionModel::Save(const std::string& path) const {
 }
 
 void RegressionModel::WrapAngles(InputVector* inputs) const {
+  if (!IsAngular(angle_convention)) return;
   for (int i = 0; i < kNumAngles; ++i) {
     double& a = (*inputs)[kAngleInputs[i]];
     a = WrapDegrees(a, angle_center_deg[i]);

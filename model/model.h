@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <bitset>
 #include <string>
 
 #include "model/features.h"
@@ -38,13 +39,24 @@ const char* OutputJointName(int slot);
 // 'x', 'y', 'z' for coord 0, 1, 2.
 inline char CoordName(int coord) { return static_cast<char>('x' + coord); }
 
+// The outputs (bit = row of CoefficientMatrix) whose model-frame value the frame's definition
+// fixes, so that they are constant by construction and say nothing about the model: in the hand
+// frame J4's y and z (J4 lies on the x axis) and J5's z (J5 lies in the xy plane); none in the
+// world and wrist frames.
+std::bitset<kNumOutputs> FrameDefinedOutputs(ModelFrame f);
+// The output joints' slots whose markers define the frame (hand: J4, J5): their world-frame
+// estimates are built on their own measured positions, so a world-frame comparison with those
+// measurements is not a test of the model.
+std::bitset<kNumOutputJoints> FrameMarkerOutputs(ModelFrame f);
+
 struct JointEstimate {
   bool ok = false;
   const char* reason = "not computed";  // why not ok (static text); "" when ok
   // World frame, mm: J2, J3, J4, J5, J7, J8 (slot order). All NaN when not ok, so a caller that
   // ignores `ok` cannot draw plausible-looking garbage.
   std::array<Eigen::Vector3d, kNumOutputJoints> joints;
-  // The inputs as the model used them: model frame, angles wrapped around angle_center_deg.
+  // The inputs as the model used them: model frame, angles wrapped around angle_center_deg (or the
+  // unit direction components for unit_vector).
   InputVector inputs = InputVector::Zero();
 
   JointEstimate();
@@ -76,14 +88,17 @@ class YamlTree {
 //   format: yubi.model/1
 //   description: free text                  # optional
 //   frame: world                            # world | wrist | hand (model/features.h)
-//   angle_convention: atan2                 # atan2 | atan2_swapped
+//   angle_convention: atan2                 # atan2 | atan2_swapped | unit_vector
 //   inputs: [x1, y1, z1, txy1, txz1, tyz1, x9, y9, z9, txy9, txz9, tyz9]   # optional; checked
-//   angle_center_deg: [0, 0, 0, 0, 0, 0]    # optional, see below
+//   angle_center_deg: [0, 0, 0, 0, 0, 0]    # optional, see below; not with unit_vector
 //   coefficients:
 //     a: {2: [k1, ..., k13], 3: [...], 4: [...], 5: [...], 7: [...], 8: [...]}   # x
 //     b: {...}                                                                    # y
 //     c: {...}                                                                    # z
 //   fit: {...}                              # optional: how it was fitted (free-form map)
+// With angle_convention unit_vector the table keeps its layout, but k4..k6 and k10..k12 multiply
+// the unit distal direction's components and `inputs` reads
+//   [x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9].
 class RegressionModel {
  public:
   ModelFrame frame = ModelFrame::kWorld;
@@ -91,7 +106,8 @@ class RegressionModel {
   CoefficientMatrix coefficients = CoefficientMatrix::Zero();
   // Each angle input (txy1, txz1, tyz1, txy9, txz9, tyz9) is wrapped into (c − 180, c + 180] before
   // use. All 0 (the paper's model) means the plain atan2 range; a fit sets c to the circular mean
-  // of its data, so a motion around ±180° stays continuous without any per-session state.
+  // of its data, so a motion around ±180° stays continuous without any per-session state. Unused
+  // (all 0) with unit_vector.
   std::array<double, kNumAngles> angle_center_deg{};
   std::string description;
   YamlTree fit_info;  // the optional `fit` map (how the model was made); empty when absent
@@ -100,8 +116,9 @@ class RegressionModel {
   double& at(char coord, int joint_number, int k);
   double at(char coord, int joint_number, int k) const;
 
-  // Reads a model; every problem (missing joint or coefficient, wrong count, NaN or inf, unknown
-  // frame, convention or key) throws InputError naming the file, line and key.
+  // Reads a model; every problem (missing joint or coefficient, wrong count, NaN or inf — ".nan",
+  // ".inf" or "nan" is "expected a finite number" —, unknown frame, convention or key, inputs that
+  // do not match the convention) throws InputError naming the file, line and key.
   static RegressionModel FromYaml(const YamlNode& node);
   static RegressionModel Load(const std::string& path);
   // Writes the format above; numbers in their shortest exact form, so Load(Save(m)) == m.
@@ -121,7 +138,7 @@ class RegressionModel {
   }
 
   FeatureOptions feature_options() const { return FeatureOptions{frame, angle_convention}; }
-  // Wraps the angle inputs of `inputs` around angle_center_deg.
+  // Wraps the angle inputs of `inputs` around angle_center_deg; does nothing for unit_vector.
   void WrapAngles(InputVector* inputs) const;
 };
 

@@ -216,6 +216,78 @@ TEST(RegressionModel, SaveLoadRoundTripIsExact) {
   EXPECT_EQ((again.coefficients - paper.coefficients).cwiseAbs().maxCoeff(), 0.0);
 }
 
+TEST(RegressionModel, UnitVectorModelAppliesTheDirectionComponents) {
+  // x̂2 = 10·dx1 + 20·dy1 + 30·dz1 + 1 and ẑ8 = 5·dz9 − 2; FixedInput's directions are
+  // (1, 1, 0)/√2 and (−1, 0, 1)/√2.
+  RegressionModel m;
+  m.angle_convention = AngleConvention::kUnitVector;
+  m.at('x', 2, 4) = 10;
+  m.at('x', 2, 5) = 20;
+  m.at('x', 2, 6) = 30;
+  m.at('x', 2, 13) = 1;
+  m.at('z', 8, 12) = 5;
+  m.at('z', 8, 13) = -2;
+  const JointEstimate e = m.Apply(FixedInput());
+  ASSERT_TRUE(e.ok) << e.reason;
+  const double h = std::sqrt(0.5);
+  EXPECT_NEAR(e.joint(2).x(), 10 * h + 20 * h + 1, 1e-12);
+  EXPECT_NEAR(e.joint(8).z(), 5 * h - 2, 1e-12);
+  EXPECT_NEAR(e.inputs[3], h, 1e-15);
+  EXPECT_NEAR(e.inputs[9], -h, 1e-15);
+  // Nothing is wrapped: a centre left in memory does not touch the unit components.
+  m.angle_center_deg[0] = 180;
+  EXPECT_NEAR(m.Apply(FixedInput()).joint(2).x(), 10 * h + 20 * h + 1, 1e-12);
+}
+
+TEST(RegressionModel, UnitVectorSaveLoadRoundTrip) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0, 10);
+  RegressionModel m;
+  m.frame = ModelFrame::kHand;
+  m.angle_convention = AngleConvention::kUnitVector;
+  for (int r = 0; r < kNumOutputs; ++r)
+    for (int k = 0; k < kNumCoefficients; ++k) m.coefficients(r, k) = n(rng);
+  const std::string text = m.ToYamlString();
+  EXPECT_NE(text.find("angle_convention: unit_vector"), std::string::npos) << text;
+  EXPECT_NE(text.find("inputs: [x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9]"),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("angle_center_deg"), std::string::npos) << text;
+  const RegressionModel back = RegressionModel::FromYaml(YamlNode::LoadString(text, "u.yaml"));
+  EXPECT_EQ(back.angle_convention, AngleConvention::kUnitVector);
+  EXPECT_EQ(back.frame, ModelFrame::kHand);
+  EXPECT_EQ((back.coefficients - m.coefficients).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(RegressionModel, FrameDefinedOutputs) {
+  EXPECT_TRUE(FrameDefinedOutputs(ModelFrame::kWorld).none());
+  EXPECT_TRUE(FrameDefinedOutputs(ModelFrame::kWrist).none());
+  const auto hand = FrameDefinedOutputs(ModelFrame::kHand);
+  EXPECT_EQ(hand.count(), 3u);
+  EXPECT_TRUE(hand.test(OutputRow(1, OutputSlot(4))));  // J4 y
+  EXPECT_TRUE(hand.test(OutputRow(2, OutputSlot(4))));  // J4 z
+  EXPECT_TRUE(hand.test(OutputRow(2, OutputSlot(5))));  // J5 z
+  EXPECT_FALSE(hand.test(OutputRow(0, OutputSlot(4))));
+  // They are zero by construction: the hand frame's own definition.
+  LabelledMarkers m = FixedInput();
+  m.Set(kJ6, {0, -80, 0});
+  m.Set(kJ4, {15, 0, 5});
+  m.Set(kJ5, {-20, -60, 10});
+  Eigen::Isometry3d t;
+  ASSERT_TRUE(ComputeModelFromWorld(ModelFrame::kHand, m, &t, nullptr));
+  for (int r = 0; r < kNumOutputs; ++r) {
+    if (!hand.test(r)) continue;
+    const int slot = r % kNumOutputJoints, coord = r / kNumOutputJoints;
+    EXPECT_NEAR((t * m.pos[kOutputJoints[slot] - 1])[coord], 0.0, 1e-12) << r;
+  }
+  EXPECT_TRUE(FrameMarkerOutputs(ModelFrame::kWorld).none());
+  EXPECT_TRUE(FrameMarkerOutputs(ModelFrame::kWrist).none());  // J6 is not an output
+  const auto markers = FrameMarkerOutputs(ModelFrame::kHand);
+  EXPECT_EQ(markers.count(), 2u);
+  EXPECT_TRUE(markers.test(OutputSlot(4)));
+  EXPECT_TRUE(markers.test(OutputSlot(5)));
+}
+
 // A valid model text with one line replaced.
 std::string ModelText(const std::string& from = "", const std::string& to = "") {
   std::string text =
@@ -271,7 +343,20 @@ TEST(RegressionModel, BadFilesNameFileLineAndKey) {
        "coefficients.b: missing key '2'"},
       {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
        "    8: [1, 2, 3, .nan, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
-       "m.yaml:12:18: coefficients.a.8[3]: expected a number, got '.nan'"},
+       "m.yaml:12:18: coefficients.a.8[3]: expected a finite number, got '.nan'"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, -.inf, 13]\n  b:",
+       "coefficients.a.8[11]: expected a finite number, got '-.inf'"},
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, .NaN]\n  b:",
+       "coefficients.a.8[12]: expected a finite number, got '.NaN'"},
+      // Text that is no number at all keeps the plain message.
+      {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
+       "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, abc]\n  b:",
+       "coefficients.a.8[12]: expected a number, got 'abc'"},
+      // The direction inputs' names must match the convention.
+      {"angle_convention: atan2", "angle_convention: unit_vector",
+       "m.yaml:4:22: inputs[3]: expected 'dx1' (with angle_convention unit_vector the inputs are"},
       {"    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]\n  b:",
        "    8: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, nan]\n  b:",
        "coefficients.a.8[12]: expected a finite number, got 'nan'"},
@@ -286,6 +371,26 @@ TEST(RegressionModel, BadFilesNameFileLineAndKey) {
     EXPECT_NE(err.find(c.expect), std::string::npos) << "want: " << c.expect << "\ngot:  " << err;
   }
   EXPECT_NE(LoadError("coefficients: {}\n").find("missing key 'format'"), std::string::npos);
+  // unit_vector: its own input names load; it has no angles to centre.
+  const std::string unit = ModelText(
+      "angle_convention: atan2\ninputs: [x1, y1, z1, txy1, txz1, "
+      "tyz1, x9, y9, z9, txy9, txz9, tyz9]",
+      "angle_convention: unit_vector\ninputs: [x1, y1, z1, dx1, "
+      "dy1, dz1, x9, y9, z9, dx9, dy9, dz9]");
+  EXPECT_EQ(LoadError(unit), "");
+  EXPECT_EQ(RegressionModel::FromYaml(YamlNode::LoadString(unit, "u.yaml")).angle_convention,
+            AngleConvention::kUnitVector);
+  EXPECT_EQ(LoadError(ModelText("coefficients:\n",
+                                "angle_center_deg: [0, 0, 0, 0, 0, 0]\ncoefficients:\n")),
+            "");  // fine for atan2
+  std::string unit_centred = unit;
+  unit_centred.replace(unit_centred.find("coefficients:\n"), 14,
+                       "angle_center_deg: [0, 0, 0, 0, 0, 0]\ncoefficients:\n");
+  EXPECT_NE(LoadError(unit_centred)
+                .find("angle_center_deg: angle_convention unit_vector has no "
+                      "angles to centre"),
+            std::string::npos)
+      << LoadError(unit_centred);
   const std::string missing_file =
       ErrorOf([] { RegressionModel::Load("/nonexistent/model.yaml"); });
   EXPECT_NE(missing_file.find("/nonexistent/model.yaml: no such file"), std::string::npos);
