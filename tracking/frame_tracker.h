@@ -6,17 +6,16 @@
 
 #include "calibration/rig.h"
 #include "capture/observation.h"
+#include "tracking/labeler.h"
 #include "tracking/markers_csv.h"
 #include "tracking/reconstruction.h"
 
 namespace yubi {
 
-class MarkerSet;
-class MarkerTracker;
-
 struct FrameTrackerOptions {
   ReconstructionOptions reconstruction;
   std::string marker_set_path;  // empty: points stay unlabelled
+  MarkerTrackerOptions labelling;
 };
 
 // The part of the pipeline after detection, shared by the live service and `yubi track`:
@@ -37,6 +36,7 @@ class FrameTracker {
   Reconstructor reconstructor_;
   std::vector<Point3D> points_;
   std::unique_ptr<MarkerTracker> labeler_;
+  LabelledFrame labelled_;
 };
 
 }  // namespace yubi

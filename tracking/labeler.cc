@@ -153,7 +153,10 @@ struct SegParam {
 struct Cand {
   int point;
   double cost;
+  bool predicted = false;  // within the label's prediction gate: placed even with no neighbour
 };
+
+bool Finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 
 // Whether the angle at `at` between the directions to a and b is within limits.
 bool AngleOk(const Graph::Angle& an, const Eigen::Vector3d& at, const Eigen::Vector3d& a,
@@ -185,7 +188,10 @@ class LabelSearch {
   int max_missing = 0;
   double cost_cap = 9;
 
-  void Begin(const std::vector<Eigen::Vector3d>* pts, double margin, int64_t budget) {
+  // `shells`: index the points by distance (worth it for a search over all points of a crowded
+  // frame, not for one limited by prediction gates).
+  void Begin(const std::vector<Eigen::Vector3d>* pts, double margin, int64_t budget,
+             bool shells = false) {
     pts_ = pts;
     margin_ = margin;
     budget_ = budget;
@@ -204,6 +210,24 @@ class LabelSearch {
       seg.assign(g_.seg.size(), SegParam());
     }
     sol_assign_.resize(static_cast<size_t>(kMaxSolutions) * k);
+    // With many points, each point's others sorted by distance, so that a label next to a placed
+    // neighbour visits only the points in that segment's range rather than all of them.
+    const size_t n = pts->size();
+    shells_.clear();
+    if (shells && n > kShellPoints) {
+      shells_.resize(n);
+      for (size_t p = 0; p < n; ++p) {
+        if (!Finite((*pts)[p])) continue;  // never a candidate (and NaN would break the sort)
+        auto& sh = shells_[p];
+        sh.reserve(n - 1);
+        for (size_t q = 0; q < n; ++q) {
+          if (q == p || !Finite((*pts)[q])) continue;
+          sh.push_back({static_cast<float>(((*pts)[p] - (*pts)[q]).norm()), static_cast<int>(q)});
+        }
+        std::sort(sh.begin(), sh.end());
+      }
+      evals_ += static_cast<int64_t>(n * n);
+    }
   }
 
   // Searches with the current inputs; `tag` is remembered with each solution.
@@ -212,6 +236,7 @@ class LabelSearch {
     const int k = g_.k;
     const auto& pts = *pts_;
     used_.assign(pts.size(), 0);
+    predicted_.assign(k, 0);
     for (int l = 0; l < k; ++l) {
       assign_[l] = fixed[l];
       if (fixed[l] >= 0) used_[fixed[l]] = 1;
@@ -238,7 +263,7 @@ class LabelSearch {
           if (!AllFixedBut(an, l)) continue;
           ok = AngleOk(an, Pos(an.at, l, r.point), Pos(an.a, l, r.point), Pos(an.b, l, r.point));
         }
-        if (ok) c.push_back({r.point, cost});
+        if (ok) c.push_back({r.point, cost, r.predicted});
       }
       std::sort(c.begin(), c.end(), [](const Cand& a, const Cand& b) { return a.cost < b.cost; });
     }
@@ -284,6 +309,19 @@ class LabelSearch {
       const int nfree = (da >= 0) + (db >= 0) + (dc >= 0);
       if (nfree >= 2) angle_checks_[std::max({da, db, dc})].push_back(static_cast<int>(i));
     }
+    // A placed label needs a placed segment neighbour (nothing else measures it): checked where
+    // the last of the label and its neighbours is decided.
+    conn_checks_.resize(std::max(conn_checks_.size(), order_.size()));
+    for (auto& c : conn_checks_) c.clear();
+    for (int l : free_labels) {
+      int last = depth_of_[l];
+      bool fixed_neighbour = false;
+      for (const auto& [m, sg] : g_.adj[l]) {
+        if (fixed[m] >= 0) fixed_neighbour = true;
+        last = std::max(last, depth_of_[m]);
+      }
+      if (!fixed_neighbour) conn_checks_[last].push_back(l);
+    }
     // Checks against earlier free labels: segment neighbours first (they reject most).
     for (size_t d = 0; d < order_.size(); ++d) {
       auto& ch = checks_[d];
@@ -292,6 +330,17 @@ class LabelSearch {
         if (g_.seg_of[order_[d] * k + order_[e]] >= 0) ch.push_back(order_[e]);
       for (size_t e = 0; e < d; ++e)
         if (g_.seg_of[order_[d] * k + order_[e]] < 0) ch.push_back(order_[e]);
+    }
+    // The first earlier neighbour along a segment, whose shell a label's points are taken from.
+    anchor_.assign(order_.size(), -1);
+    for (size_t d = 0; d < order_.size(); ++d)
+      if (!checks_[d].empty() && g_.seg_of[order_[d] * k + checks_[d][0]] >= 0)
+        anchor_[d] = checks_[d][0];
+    if (!shells_.empty()) {
+      cand_index_.assign(static_cast<size_t>(k) * pts.size(), -1);
+      for (int l : free_labels)
+        for (size_t i = 0; i < cands_[l].size(); ++i)
+          cand_index_[static_cast<size_t>(l) * pts.size() + cands_[l][i].point] = static_cast<int>(i);
     }
     // Lower bounds on the cost of the labels still to place.
     lb_.assign(order_.size() + 1, 0);
@@ -349,6 +398,7 @@ class LabelSearch {
 
  private:
   static constexpr int kMaxSolutions = 32;
+  static constexpr size_t kShellPoints = 24;
 
   double Bound() const { return best_ >= 0 ? sol_cost_[best_] + margin_ : kInf; }
 
@@ -357,6 +407,15 @@ class LabelSearch {
     return (*pts_)[m == l ? p : assign_[m]];
   }
   bool Placed(int m, int l) const { return m == l || assign_[m] >= 0; }
+  bool Connected(size_t depth) const {
+    for (int m : conn_checks_[depth]) {
+      if (assign_[m] < 0 || predicted_[m]) continue;
+      bool any = false;
+      for (const auto& [n, sg] : g_.adj[m]) any = any || assign_[n] >= 0;
+      if (!any) return false;
+    }
+    return true;
+  }
   bool AllFixedBut(const Graph::Angle& an, int l) const {
     for (int m : {an.at, an.a, an.b})
       if (m != l && fixed[m] < 0) return false;
@@ -375,34 +434,55 @@ class LabelSearch {
     const auto& pts = *pts_;
     const int l = order_[depth];
     const double rest = lb_[depth + 1];
-    for (const Cand& c : cands_[l]) {
-      if (cost + c.cost + rest >= Bound()) break;  // candidates are sorted by cost
-      if (used_[c.point]) continue;
-      double inc = c.cost;
-      bool ok = true;
-      for (int m : checks_[depth]) {
-        const int q = assign_[m];
-        if (q < 0) continue;
-        if (!Pair(l, pts[c.point], m, pts[q], &inc)) {
-          ok = false;
-          break;
-        }
+    const int anchor = anchor_[depth];
+    if (!shells_.empty() && anchor >= 0 && assign_[anchor] >= 0) {
+      // Many points: only those at the right distance from the placed neighbour.
+      const SegParam& sp = seg[g_.seg_of[l * g_.k + anchor]];
+      const auto& shell = shells_[assign_[anchor]];
+      auto it = std::lower_bound(shell.begin(), shell.end(), std::make_pair(static_cast<float>(sp.lo), -1));
+      for (; it != shell.end() && it->first <= sp.hi; ++it) {
+        ++evals_;
+        const int ci = cand_index_[static_cast<size_t>(l) * pts.size() + it->second];
+        if (ci < 0) continue;
+        Try(depth, cands_[l][ci], cost, missing, rest);
+        if (exhausted_) return;
       }
-      for (size_t i = 0; ok && i < angle_checks_[depth].size(); ++i) {
-        const Graph::Angle& an = g_.angles[angle_checks_[depth][i]];
-        if (Placed(an.at, l) && Placed(an.a, l) && Placed(an.b, l))
-          ok = AngleOk(an, Pos(an.at, l, c.point), Pos(an.a, l, c.point), Pos(an.b, l, c.point));
+    } else {
+      for (const Cand& c : cands_[l]) {
+        if (cost + c.cost + rest >= Bound()) break;  // candidates are sorted by cost
+        Try(depth, c, cost, missing, rest);
+        if (exhausted_) return;
       }
-      if (!ok || cost + inc + rest >= Bound()) continue;
-      assign_[l] = c.point;
+    }
+    if (missing < max_missing && cost + miss[l] + rest < Bound() && Connected(depth))
+      Dfs(depth + 1, cost + miss[l], missing + 1);
+  }
+
+  // Places order_[depth] at candidate c if everything placed so far allows it, and goes on.
+  void Try(size_t depth, const Cand& c, double cost, int missing, double rest) {
+    const auto& pts = *pts_;
+    const int l = order_[depth];
+    if (used_[c.point] || cost + c.cost + rest >= Bound()) return;
+    double inc = c.cost;
+    for (int m : checks_[depth]) {
+      const int q = assign_[m];
+      if (q >= 0 && !Pair(l, pts[c.point], m, pts[q], &inc)) return;
+    }
+    for (int i : angle_checks_[depth]) {
+      const Graph::Angle& an = g_.angles[i];
+      if (Placed(an.at, l) && Placed(an.a, l) && Placed(an.b, l) &&
+          !AngleOk(an, Pos(an.at, l, c.point), Pos(an.a, l, c.point), Pos(an.b, l, c.point)))
+        return;
+    }
+    if (cost + inc + rest >= Bound()) return;
+    assign_[l] = c.point;
+    predicted_[l] = c.predicted;
+    if (Connected(depth)) {
       used_[c.point] = 1;
       Dfs(depth + 1, cost + inc, missing);
       used_[c.point] = 0;
-      assign_[l] = -1;
-      if (exhausted_) return;
     }
-    if (missing < max_missing && cost + miss[l] + rest < Bound())
-      Dfs(depth + 1, cost + miss[l], missing + 1);
+    assign_[l] = -1;
   }
 
   void Record(double cost) {
@@ -451,10 +531,11 @@ class LabelSearch {
   int tag_ = 0;
   std::vector<std::vector<Cand>> cands_;
   std::vector<int> assign_, order_, fixed_list_;
-  std::vector<std::vector<int>> checks_, angle_checks_;
-  std::vector<int> depth_of_;
+  std::vector<std::vector<int>> checks_, angle_checks_, conn_checks_;
+  std::vector<int> depth_of_, anchor_, cand_index_;
+  std::vector<std::vector<std::pair<float, int>>> shells_;  // [point] → (distance, other point)
   std::vector<double> lb_;
-  std::vector<char> used_, placed_, pending_;
+  std::vector<char> used_, placed_, pending_, predicted_;
   int n_sol_ = 0, best_ = -1;
   std::vector<int> sol_assign_;
   std::vector<double> sol_cost_;
@@ -464,7 +545,6 @@ class LabelSearch {
 // How much a label's motion tells about another's, by the number of segments between them.
 double HopWeight(int hops) { return hops <= 1 ? 1.0 : hops == 2 ? 0.5 : 0.25; }
 
-bool Finite(const Eigen::Vector3d& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
 
 }  // namespace
 
@@ -492,8 +572,10 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (!(swap_radius_mm >= 0)) return fail("swap_radius_mm must be >= 0");
   if (!(close_mm >= 0)) return fail("close_mm must be >= 0");
   if (!(angle_margin_deg >= 0 && angle_margin_deg <= 90)) return fail("angle_margin_deg must be in [0, 90]");
-  if (!(missing_cost > 0 && ambiguity_margin >= 0)) return fail("need missing_cost > 0, ambiguity_margin >= 0");
+  if (!(missing_cost > 0 && reacquire_missing_cost > 0 && ambiguity_margin >= 0))
+    return fail("need missing_cost > 0, reacquire_missing_cost > 0 and ambiguity_margin >= 0");
   if (init_max_missing < 0) return fail("init_max_missing must be >= 0");
+  if (init_min_labels < 1) return fail("init_min_labels must be >= 1");
   if (search_budget < 1000) return fail("search_budget must be >= 1000");
   if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
   return true;
@@ -537,6 +619,7 @@ struct MarkerTracker::Impl {
   double scale = 1;
   bool have_last = false;
   int64_t last_frame = 0, now = 0;
+  int64_t last_measured = 0;  // the last frame with any label measured
   Stats stats;
 
   // Per-frame state.
@@ -721,8 +804,9 @@ struct MarkerTracker::Impl {
           best_hops = g.hops[l * k + m];
         }
         if (best < 0) continue;
-        auto frame = [](const Eigen::Vector3d& e1, const Eigen::Vector3d& o, const Eigen::Vector3d& p3) {
-          Eigen::Vector3d d = p3 - o;
+        auto frame = [](const Eigen::Vector3d& e1, const Eigen::Vector3d& origin,
+                        const Eigen::Vector3d& p3) {
+          const Eigen::Vector3d d = p3 - origin;
           const Eigen::Vector3d e2 = (d - d.dot(e1) * e1).normalized();
           Eigen::Matrix3d r;
           r << e1, e2, e1.cross(e2);
@@ -926,9 +1010,11 @@ struct MarkerTracker::Impl {
       bool anchored = false;
       for (const auto& [m, sg] : g.adj[l]) anchored = anchored || label_point[m] >= 0;
       const double by_lengths = o.missing_cost - o.ambiguity_margin;  // must fit them well
+      double best_predicted = 9;  // the gate's edge
       for (int p = 0; p < n; ++p) {
         if (!valid[p] || point_label[p] >= 0) continue;
         double c = by_lengths;
+        bool predicted = false;
         if (!has_pred[l] && !anchored) continue;
         if (has_pred[l]) {
           const double d = (pts[p] - pred[l]).norm();
@@ -939,6 +1025,7 @@ struct MarkerTracker::Impl {
           } else if (d <= r) {
             const double z = 3 * d / r;  // the gate's edge costs 9
             c = z * z;
+            predicted = true;
           } else {
             // After a long gap the neighbours may mislead (a finger that flexed meanwhile): a point
             // beyond the gate may still be the label, if the next frame confirms it.
@@ -946,9 +1033,12 @@ struct MarkerTracker::Impl {
             c = by_lengths;
           }
         }
-        raw.push_back({p, c});
+        raw.push_back({p, c, predicted});
+        if (predicted) best_predicted = std::min(best_predicted, c);
       }
-      search.miss[l] = o.missing_cost;
+      // Leaving a label out costs more the better a point fits its prediction: otherwise a hidden
+      // neighbour whose wide gate reaches that point could take it as cheaply.
+      search.miss[l] = o.reacquire_missing_cost + std::max(0.0, 9.0 - best_predicted);
     }
     search.max_missing = static_cast<int>(search.free_labels.size());
     search.Run(0);
@@ -1019,7 +1109,7 @@ struct MarkerTracker::Impl {
   void Initialise() {
     const int k = g.k;
     const int n = static_cast<int>(pts.size());
-    search.Begin(&pts, o.ambiguity_margin, o.search_budget);
+    search.Begin(&pts, o.ambiguity_margin, o.search_budget, /*shells=*/true);
     search.free_labels.clear();
     for (int l = 0; l < k; ++l) {
       search.fixed[l] = -1;
@@ -1055,7 +1145,9 @@ struct MarkerTracker::Impl {
     if (!search.found()) return;
     int accepted = 0;
     for (int l = 0; l < k; ++l) accepted += search.best_point(l) >= 0 && !search.ambiguous(l);
-    if (accepted < std::max(1, k - o.init_max_missing)) return;
+    // The labels every rival agrees on are enough to start from; the others are found by the
+    // tracking search (step 3), where the labels already named constrain them.
+    if (accepted < std::min(o.init_min_labels, k)) return;
     Reset();
     std::fill(held.begin(), held.end(), 0);
     init_labels = 0;
@@ -1178,6 +1270,9 @@ struct MarkerTracker::Impl {
         if (label_point[l] >= 0) return true;
       return false;
     };
+    // Nothing measured for longer than coasting: the tracks only know where the hand was, and the
+    // whole hand is found again from scratch (below).
+    if (initialised && now - last_measured > o.coast_frames) initialised = false;
     if (initialised) {
       MatchTracks();
       Verify(&repair);
@@ -1187,7 +1282,10 @@ struct MarkerTracker::Impl {
     // Nothing followed from the last frames: the hand is looked for from scratch (the tracks are
     // kept until that succeeds, so a frame without points costs nothing).
     if (!any_measured()) Initialise();
-    if (any_measured()) Commit();
+    if (any_measured()) {
+      Commit();
+      last_measured = now;
+    }
 
     out->frame = frame;
     out->point_labels.assign(point_label.begin(), point_label.end());

@@ -112,7 +112,15 @@ struct MarkerTrackerOptions {
   // with many points: a search that runs out decides nothing).
   double missing_cost = 12.0;
   double ambiguity_margin = 4.0;
+  // The same while tracking: high, so that any assignment that fits (gates, lengths, angles) and
+  // names more labels wins. Otherwise a hidden fingertip's label could take its neighbour's point
+  // and leave the neighbour out more cheaply than naming both; a reflection that fits is kept
+  // out by the confirmation above.
+  double reacquire_missing_cost = 50.0;
   int init_max_missing = 2;
+  // The first labelling names only the labels no rival assignment disputes, and only when there
+  // are at least this many; the rest are then found while tracking.
+  int init_min_labels = 5;
   int search_budget = 2000000;
   // Gap filling: report missing labels at their predicted position (flagged filled) for up to
   // fill_max_frames frames.
