@@ -45,11 +45,16 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
       }
     std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
     std::vector<int> point_of(gt.size(), -1), truth_of(pts.size(), -1);
-    for (const Pair& pr : pairs) {
-      if (point_of[pr.t] >= 0 || truth_of[pr.p] >= 0) continue;
-      point_of[pr.t] = static_cast<int>(pr.p);
-      truth_of[pr.p] = static_cast<int>(pr.t);
-    }
+    // A labelled point goes to its own marker first when that is within reach: where two markers
+    // merge into one point (fingertips touching), the point is right for the label it carries
+    // even if the other marker is a little nearer.
+    for (int same_label = 1; same_label >= 0; --same_label)
+      for (const Pair& pr : pairs) {
+        if (point_of[pr.t] >= 0 || truth_of[pr.p] >= 0) continue;
+        if (same_label && pts[pr.p].label != gt[pr.t].label) continue;
+        point_of[pr.t] = static_cast<int>(pr.p);
+        truth_of[pr.p] = static_cast<int>(pr.t);
+      }
     bool ghost = false;
     for (size_t i = 0; i < pts.size(); ++i) {
       if (pts[i].filled) continue;
@@ -84,7 +89,9 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
       // Labels.
       const std::string got = pi >= 0 ? pts[pi].label : "";
       const bool measured = pi >= 0 && !pts[pi].filled;
-      if (visible || measured) {
+      // Labels are judged where the marker has a point: one that was not reconstructed counts
+      // under reconstruction (visible2 - reconstructed2), not as a labelling miss.
+      if (measured) {
         if (got == g.label) {
           ++e.labelled_right;
         } else if (got.empty() || got == "unlabeled") {

@@ -36,7 +36,9 @@ struct MarkerEvaluation {
   int64_t ghosts = 0, frames_with_ghost = 0;
   // Stray objects (S*) reconstructed, and labelled as a marker (must be 0).
   int64_t strays_reconstructed = 0, strays_labelled = 0;
-  // Labels (when the points have them): marker-frames with the right / a wrong / no label.
+  // Labels (when the points have them): marker-frames with a measured point carrying the right /
+  // a wrong / no label. A labelled point is matched to the marker of its own label first when that
+  // one is within match_mm (two merged markers: the point is right for either).
   int64_t labelled_right = 0, labelled_wrong = 0, unlabelled = 0;
   int64_t longest_wrong_run = 0;  // frames in a row a marker carried a wrong label
   int64_t swaps = 0;              // times a marker's label changed to a wrong one

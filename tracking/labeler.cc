@@ -838,8 +838,13 @@ struct MarkerTracker::Impl {
       gate[l] = TrackGate(t, gap);
       rows.push_back(l);
     }
-    Match(true);
-    rows.clear();
+    const size_t tracked = rows.size();
+    Match(tracked);
+    // Labels missing for longer, predicted from the neighbours just matched. When there are any,
+    // all labels are matched again together: a hidden fingertip reappearing beside the other one
+    // (two markers that merged into one blob and part again) must compete for the two points in
+    // one assignment, not come second.
+    bool any = false;
     for (int l = 0; l < k; ++l) {
       const Track& t = tracks[l];
       if (!t.alive || label_point[l] >= 0) continue;
@@ -847,8 +852,14 @@ struct MarkerTracker::Impl {
       if (gap <= o.coast_frames || !Predict(l, &pred[l])) continue;
       gate[l] = AcceptRadius(gap);
       rows.push_back(l);
+      any = true;
     }
-    Match(false);
+    if (!any) return;
+    for (size_t i = 0; i < tracked; ++i) {
+      Unassign(rows[i]);
+      continuous[rows[i]] = 0;
+    }
+    Match(tracked);
   }
 
   double AcceptRadius(int64_t gap) const {
@@ -861,8 +872,9 @@ struct MarkerTracker::Impl {
                     o.reacquire_max_mm);
   }
 
-  // Assigns `rows` (labels with pred and gate set) to free points.
-  void Match(bool tracking) {
+  // Assigns `rows` (labels with pred and gate set) to free points; the first `tracked` rows are
+  // labels that continue their tracks, the others labels found again.
+  void Match(size_t tracked) {
     if (rows.empty()) return;
     const int n = static_cast<int>(pts.size());
     cols.clear();
@@ -897,7 +909,7 @@ struct MarkerTracker::Impl {
       const int j = row_col[i];
       if (j >= 0 && j < c && cost[i * m + j] < kForbidden) {
         Assign(rows[i], cols[j]);
-        if (tracking) {
+        if (static_cast<size_t>(i) < tracked) {
           continuous[rows[i]] = 1;
         } else if ((pts[cols[j]] - pred[rows[i]]).norm() > o.immediate_mm) {
           held[rows[i]] = 1;

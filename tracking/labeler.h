@@ -16,28 +16,31 @@ namespace yubi {
 // Marker labelling and tracking: gives the reconstructed points of each frame the names of a
 // marker set (J1…J9 for the two-finger set) and keeps them from frame to frame.
 //
-// How it works, per frame:
-//   1. Each label seen recently is predicted at constant velocity; labels and points are matched by
-//      an optimal (Hungarian) assignment on the squared distance to the prediction, within a gate
-//      that follows the track's own prediction error. A point outside every gate stays unlabelled.
-//   2. The segment lengths between labelled points are checked against the lengths tracked so far;
-//      a label whose lengths no longer fit (a swap, a stray taken for a marker) is searched again.
-//   3. Labels without a point (occluded, or lost) are searched for among the unlabelled points: a
-//      branch-and-bound search over assignments of points to those labels that keeps every segment
-//      length to the labelled markers (and between the searched ones) in range, scored by the
-//      length fit and by the distance to where the label's neighbours say it should be (angles
-//      between segments must be within the marker set's ranges too). After a
-//      long gap a label is taken only once the same point is found again in the next frame, so a
-//      reflection that flashes up for one frame is never named.
-//   4. With nothing tracked (the first frame, or after losing the hand), the same search runs over
-//      all labels and all points, at each overall size in the marker set's scale range, and names
-//      the hand once the best assignment is clear of every other one by a margin.
-// A label the search cannot decide between two points is left missing for that frame rather than
-// guessed. Positions are reported only where measured, unless gap filling is enabled; filled
-// positions are flagged.
+// Per frame:
+//   1. Match. Labels seen within coast_frames are predicted at constant velocity, labels missing
+//      for longer from how their neighbours moved since (the frame of the neighbouring segment);
+//      labels and points are matched by an optimal (Hungarian) assignment on the squared distance
+//      to the prediction, within gates that follow each track's own prediction error.
+//   2. Verify. Segment lengths and angles between labelled points are checked against the
+//      lengths tracked so far (and the marker set's ranges). A label whose checks mostly fail (a
+//      swap, a reflection taken for a marker) is taken back, with the labels on points close to it.
+//   3. Search. Labels still without a point are searched for among the unlabelled points: a
+//      branch-and-bound search over assignments of points to those labels that keeps every length
+//      and angle to the labelled markers (and among the searched ones) in range, scored by the
+//      length fit and the distance to the prediction. A label is placed only next to a placed
+//      neighbour or within its own prediction gate.
+//   4. Start. With nothing tracked (the first frame, after losing the hand), the same search over
+//      all labels and points, at each overall size in the marker set's scale range.
+// Every search keeps its rival assignments within a margin of the best: a label they dispute is
+// left missing for that frame rather than guessed. A label found again (step 3 or 4) that is not
+// pinned down (by two tight lengths or a point right at its prediction) is reported only when the
+// next frame follows it, so a reflection present for a single frame is never named; the first
+// labelling stands only if the next frame follows all of it. Positions are reported only where
+// measured, unless gap filling is enabled; filled positions are flagged.
 //
 // Units: mm, in the frame of the input points (world). Frame numbers should increase; a jump is a
-// gap of that many frames (all predictions age accordingly).
+// gap of that many frames (all predictions age accordingly); a repeated or lower number is taken
+// as the next frame.
 
 inline constexpr int kUnlabeled = -1;
 
@@ -51,7 +54,8 @@ struct LabelledMarker {
   MarkerState state = MarkerState::kMissing;
   int point = -1;  // index into the frame's points when measured, else -1
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // mm; meaningful when measured or filled
-  int frames_missing = 0;  // frames since the label was last measured (0 when measured)
+  // Frames since the label was last measured: 0 when measured, -1 when never (since a reset).
+  int frames_missing = 0;
 };
 
 // The result of one frame.
@@ -71,11 +75,12 @@ struct MarkerTrackerOptions {
   double gate_max_mm = 8.0;
   double gate_sigmas = 6.0;
   double gate_growth_mm = 1.5;
-  // Up to this many missing frames a label is still predicted at constant velocity and matched in
-  // step 1; after that it is searched for (step 3).
+  // Up to this many missing frames a label is still predicted at constant velocity; after that
+  // from its neighbours. With nothing measured for longer, the hand is found from scratch.
   int coast_frames = 4;
-  // Re-acquisition gate (mm) around the position predicted from the label's neighbours (their
-  // rigid motion since the label was last seen): base + growth per missing frame, up to max.
+  // Search gate (step 3, mm) around the position predicted from the label's neighbours: base +
+  // growth per missing frame, up to max. Beyond it a label next to a measured neighbour may still
+  // be found by its lengths alone.
   double reacquire_gate_mm = 8.0;
   double reacquire_growth_mm = 0.25;
   double reacquire_max_mm = 30.0;
@@ -106,16 +111,17 @@ struct MarkerTrackerOptions {
   // segments are not updated (the two may have swapped unnoticed).
   double close_mm = 8.0;
   double angle_margin_deg = 3.0; // slack on the marker set's angle ranges
-  // Search: the cost of leaving a label out, relative to a length that is off by one sd (cost 1);
-  // how much worse (in cost) a rival assignment may be and still make a label ambiguous; the most
-  // labels the first labelling may leave out; the most search steps per frame (bounds the time
-  // with many points: a search that runs out decides nothing).
+  // Search costs: a length off by one sd (or half its tolerance) costs 1, a point at the edge of a
+  // prediction gate 9. missing_cost: leaving a label out in the first labelling (at most
+  // init_max_missing of them); ambiguity_margin: how much worse a rival assignment may be and
+  // still dispute a label; search_budget: the most distance checks per search (bounds the time
+  // with many points; a search that runs out decides nothing).
   double missing_cost = 12.0;
   double ambiguity_margin = 4.0;
-  // The same while tracking: high, so that any assignment that fits (gates, lengths, angles) and
-  // names more labels wins. Otherwise a hidden fingertip's label could take its neighbour's point
-  // and leave the neighbour out more cheaply than naming both; a reflection that fits is kept
-  // out by the confirmation above.
+  // Leaving a label out while tracking: high, so that any assignment that fits (gates, lengths,
+  // angles) and names more labels wins. Otherwise a hidden fingertip's label could take its
+  // neighbour's point and leave the neighbour out more cheaply than naming both; a reflection
+  // that fits is kept out by the confirmation.
   double reacquire_missing_cost = 50.0;
   int init_max_missing = 2;
   // The first labelling names only the labels no rival assignment disputes, and only when there
@@ -131,8 +137,9 @@ struct MarkerTrackerOptions {
 };
 
 // One per session, fed the frames in order from one thread (the reconstruction thread); not
-// thread-safe. Reuses its buffers: no allocation per frame once warmed up (except for frames with
-// more points than seen before).
+// thread-safe. Reuses its buffers, so tracking allocates little once warmed up. Time per frame
+// (one core, -O2): ~2 µs for nine markers and a few strays, ~10 µs with 200 points; a first
+// labelling ~0.2 ms (11 points) to ~8 ms (200 points, bounded by search_budget).
 class MarkerTracker {
  public:
   // Throws InputError when the marker set or the options are not valid.
@@ -183,10 +190,11 @@ void ToMarkerPoints(const LabelledFrame& frame, const std::vector<Point3D>& poin
 // The capture is labelled with the nominal set (its scale range lets a smaller or larger hand be
 // found); a segment's length is sampled in frames where both its markers have been measured for
 // `min_run_frames` frames in a row. The result is the nominal set with, per segment: nominal_mm
-// the median length, sd_mm the robust spread (at least sd_floor_fraction of the nominal set's,
-// scaled), and [min_mm, max_mm] the range seen widened by margin_mm, joined with the nominal range
-// scaled to this hand (a short capture may miss the ends of the range of motion). Its scale range
-// is narrowed to ±scale_tolerance.
+// the median length; sd_mm the robust spread, but at least sd_floor_fraction of the nominal set's
+// sd scaled to this hand (a short capture shows less of the spread than a session will); and
+// [min_mm, max_mm] the range seen widened by margin_mm, joined with the nominal range scaled to
+// this hand (a short capture may miss the ends of the range of motion). Its scale range is
+// narrowed to 1 ± scale_tolerance. Offline; any thread.
 struct SubjectCalibrationOptions {
   MarkerTrackerOptions tracker;
   int min_run_frames = 10;
