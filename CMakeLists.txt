@@ -31,7 +31,7 @@ endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio OPTIONAL_COMPONENTS aruco)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)

@@ -1,8 +1,19 @@
 yubi_add_library(NAME yubi_calibration
-  SRCS camera.cc rig.cc
-  PUBLIC_LINK_LIBS yubi_util Eigen3::Eigen Ceres::ceres)
+  SRCS camera.cc rig.cc intrinsics.cc wand.cc ground.cc
+  PUBLIC_LINK_LIBS yubi_util Eigen3::Eigen Ceres::ceres
+  PRIVATE_LINK_LIBS opencv_core opencv_calib3d opencv_imgproc)
+# ChArUco boards where OpenCV's aruco module is present (Debian's libopencv-dev brings it).
+if(TARGET opencv_aruco)
+  target_link_libraries(yubi_calibration PRIVATE opencv_aruco)
+endif()
 
 yubi_add_test(NAME calibration/camera_test SRCS camera_test.cpp
   LINK_LIBS yubi_calibration opencv_core opencv_calib3d)
 yubi_add_test(NAME calibration/rig_test SRCS rig_test.cpp LINK_LIBS yubi_calibration)
+# Calibration is measured against the synthetic world (a higher layer) rendering what cameras see.
+yubi_add_test(NAME calibration/intrinsics_test SRCS intrinsics_test.cpp
+  LINK_LIBS yubi_calibration yubi_sim opencv_core opencv_imgproc)
+yubi_add_test(NAME calibration/wand_test SRCS wand_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)
+yubi_add_test(NAME calibration/ground_test SRCS ground_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)
 yubi_add_bench(SRCS camera_bench.cpp LINK_LIBS yubi_calibration)
+yubi_add_bench(SRCS wand_bench.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)

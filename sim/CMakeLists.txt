@@ -1,6 +1,7 @@
 yubi_add_library(NAME yubi_sim
-  SRCS hand.cc motion.cc world.cc synth.cc synthetic_camera.cc
-  PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util)
+  SRCS hand.cc motion.cc world.cc synth.cc synthetic_camera.cc checkerboard.cc
+  PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util
+  PRIVATE_LINK_LIBS opencv_core opencv_imgproc)
 
 yubi_add_test(NAME sim/hand_test SRCS hand_test.cpp LINK_LIBS yubi_sim)
 yubi_add_test(NAME sim/world_test SRCS world_test.cpp LINK_LIBS yubi_sim)

@@ -160,7 +160,8 @@ void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d&
 
 std::vector<Eigen::Isometry3d> MakeTargetPoses(const PinholeCamera& cam,
                                                const std::vector<Eigen::Vector3d>& keep_visible,
-                                               int n, uint64_t seed, double margin_px) {
+                                               int n, uint64_t seed, double margin_px,
+                                               double min_span, double max_span) {
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 7);
   std::uniform_real_distribution<double> u01(0, 1);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -179,7 +180,7 @@ std::vector<Eigen::Isometry3d> MakeTargetPoses(const PinholeCamera& cam,
     // Where the target's centre lands: anywhere, with the image's corners as likely as its middle
     // (a calibration needs the corners to pin down distortion).
     const Eigen::Vector2d px(u01(rng) * cam.width, u01(rng) * cam.height);
-    const double span = 0.35 + 0.35 * u01(rng);  // fraction of the image width
+    const double span = min_span + (max_span - min_span) * u01(rng);  // of the image width
     const double depth = cam.fx * extent / (span * cam.width);
     const double tilt = (u01(rng) < 0.15 ? 10.0 : 20.0 + 30.0 * u01(rng)) * M_PI / 180.0;
     const double axis_angle = 2 * M_PI * u01(rng);

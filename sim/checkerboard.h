@@ -69,11 +69,13 @@ class TargetRenderer {
 };
 
 // `n` varied, seeded views of a target for intrinsic calibration: the target's centre lands all
-// over the image (corners included), at distances where it spans ~35–70 % of the image width,
-// tilted by up to ~50° about varied axes and rolled. Every point of `keep_visible` (target frame,
-// mm; typically the pattern's outer corners) projects at least `margin_px` inside the image.
+// over the image (and slides until it touches the borders and corners), at distances where
+// `keep_visible` spans `min_span`–`max_span` of the image width, tilted by up to ~50° about varied
+// axes and rolled. Every point of `keep_visible` (target frame, mm; typically the pattern's outer
+// corners) projects at least `margin_px` inside the image.
 std::vector<Eigen::Isometry3d> MakeTargetPoses(const PinholeCamera& cam,
                                                const std::vector<Eigen::Vector3d>& keep_visible,
-                                               int n, uint64_t seed, double margin_px = 20);
+                                               int n, uint64_t seed, double margin_px = 20,
+                                               double min_span = 0.35, double max_span = 0.7);
 
 }  // namespace yubi

@@ -1,6 +1,6 @@
 yubi_add_library(NAME yubi_tracking
   SRCS markers_csv.cc c3d_writer.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
-       marker_set.cc labeler.cc
+       marker_set.cc labeler.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_compile_definitions(yubi_tracking PRIVATE YUBI_VERSION="${PROJECT_VERSION}")

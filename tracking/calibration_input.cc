@@ -18,7 +18,8 @@ const char* ObservationSourceName(ObservationSource s) {
   return "?";
 }
 
-Rig RigForRecording(const Rig& full, const SessionInfo& info, const std::string& rig_source) {
+Rig RigOfRecordingCameras(const Rig& full, const SessionInfo& info,
+                          const std::string& rig_source) {
   Rig rig;
   rig.quality = full.quality;
   for (const auto& c : info.cameras) {

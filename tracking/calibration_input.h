@@ -78,6 +78,7 @@ std::vector<std::vector<Eigen::Vector3d>> ReconstructRecordingPoints(
 
 // The rig's cameras in the recording's camera order, checked against the recording's sizes.
 // Throws InputError naming `rig_source` when a camera is missing or has another size.
-Rig RigForRecording(const Rig& rig, const SessionInfo& info, const std::string& rig_source);
+Rig RigOfRecordingCameras(const Rig& rig, const SessionInfo& info,
+                          const std::string& rig_source);
 
 }  // namespace yubi

@@ -26,47 +26,38 @@ struct TrackArgs {
   int threads = 2;
 };
 
-void RunTrack(const TrackArgs& a) {
-  const RecordingReader rec = RecordingReader::Open(a.recording);
+}  // namespace
+
+Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path) {
   const SessionInfo& info = rec.info();
-  BlobDetectorOptions det_opt;
-  FrameTrackerOptions ft;
-  if (!a.config.empty()) {
-    const Config c = Config::Load(a.config);
-    det_opt = c.detection;
-    ft.reconstruction = c.reconstruction;
-    ft.marker_set_path = c.marker_set_path;
-  }
-  // The rig: given, or the recording's; it must have every camera of the recording.
   Rig full;
-  if (!a.rig.empty()) {
-    full = Rig::Load(a.rig);
+  if (!rig_path.empty()) {
+    full = Rig::Load(rig_path);
   } else if (info.rig) {
     full = *info.rig;
   } else {
-    throw InputError(a.recording + "/session.yaml: the recording has no rig; give one with --rig");
+    throw InputError(rec.dir() + "/session.yaml: the recording has no rig; give one with --rig");
   }
+  const std::string where = rig_path.empty() ? rec.dir() + "/session.yaml" : rig_path;
   Rig rig;
   for (const auto& c : info.cameras) {
     const PinholeCamera* cam = full.Get(c.name);
-    if (cam == nullptr)
-      throw InputError((a.rig.empty() ? a.recording + "/session.yaml" : a.rig) +
-                       ": the rig has no camera '" + c.name + "' of the recording");
+    if (cam == nullptr) throw InputError(where + ": the rig has no camera '" + c.name + "' of the recording");
     if (cam->width != c.width || cam->height != c.height)
-      throw InputError((a.rig.empty() ? a.recording + "/session.yaml" : a.rig) + ": camera '" +
-                       c.name + "' is " + std::to_string(cam->width) + "x" +
+      throw InputError(where + ": camera '" + c.name + "' is " + std::to_string(cam->width) + "x" +
                        std::to_string(cam->height) + " in the rig but " + std::to_string(c.width) +
                        "x" + std::to_string(c.height) + " in the recording");
     rig.cameras.push_back(*cam);
   }
-  const bool use_blobs = a.from_blobs || !rec.has_video();
+  return rig;
+}
+
+void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_opt, bool from_blobs,
+                     int threads, const std::string& what, const FrameSetVisitor& visit) {
+  const SessionInfo& info = rec.info();
+  const bool use_blobs = from_blobs || !rec.has_video();
   if (use_blobs && !rec.has_blobs())
-    throw InputError(a.recording + ": the recording has neither video nor blobs.csv to track");
-
-  const std::string ext = std::filesystem::path(a.out).extension().string();
-  if (ext != ".csv" && ext != ".c3d")
-    throw InputError(a.out + ": the output must be a .csv (markers) or .c3d file");
-
+    throw InputError(rec.dir() + ": the recording has neither video nor blobs.csv to track");
   const size_t n = info.cameras.size();
   std::vector<std::vector<std::vector<Observation>>> blobs;
   if (use_blobs) blobs = rec.ReadBlobs();
@@ -81,14 +72,8 @@ void RunTrack(const TrackArgs& a) {
   std::vector<const std::vector<Observation>*> ptrs(n);
   std::vector<int64_t> ts(rec.frame_count(), 0);
   for (const FrameRow& r : rec.rows()) ts[r.frame] = r.timestamp_ns;
-
-  FrameTracker tracker(rig, ft);
-  ThreadPool pool(std::max(1, a.threads));
-  std::unique_ptr<MarkersCsvWriter> csv;
-  if (ext == ".csv") csv = std::make_unique<MarkersCsvWriter>(a.out);
-  std::vector<MarkerFrame> frames_out;
-  Progress progress("track " + a.recording, rec.frame_count());
-  MarkerFrame mf;
+  ThreadPool pool(std::max(1, threads));
+  Progress progress(what + " " + rec.dir(), rec.frame_count());
   for (int64_t f = 0; f < rec.frame_count(); ++f) {
     pool.ParallelFor(static_cast<int>(n), [&](int c) {
       ptrs[c] = nullptr;
@@ -113,15 +98,43 @@ void RunTrack(const TrackArgs& a) {
         have[c] = false;
       }
     });
-    tracker.Process(f, ts[f], ptrs, &mf);
-    if (csv) {
-      csv->Write(mf);
-    } else {
-      frames_out.push_back(mf);
-    }
+    visit(f, ts[f], ptrs);
     progress.Update(f + 1);
   }
   progress.Finish();
+}
+
+namespace {
+
+void RunTrack(const TrackArgs& a) {
+  const RecordingReader rec = RecordingReader::Open(a.recording);
+  const SessionInfo& info = rec.info();
+  BlobDetectorOptions det_opt;
+  FrameTrackerOptions ft;
+  if (!a.config.empty()) {
+    const Config c = Config::Load(a.config);
+    det_opt = c.detection;
+    ft.reconstruction = c.reconstruction;
+    ft.marker_set_path = c.marker_set_path;
+  }
+  const Rig rig = RigForRecording(rec, a.rig);
+  const std::string ext = std::filesystem::path(a.out).extension().string();
+  if (ext != ".csv" && ext != ".c3d")
+    throw InputError(a.out + ": the output must be a .csv (markers) or .c3d file");
+  FrameTracker tracker(rig, ft);
+  std::unique_ptr<MarkersCsvWriter> csv;
+  if (ext == ".csv") csv = std::make_unique<MarkersCsvWriter>(a.out);
+  std::vector<MarkerFrame> frames_out;
+  MarkerFrame mf;
+  ForEachFrameSet(rec, det_opt, a.from_blobs, a.threads, "track",
+                  [&](int64_t f, int64_t ts, const std::vector<const std::vector<Observation>*>& ptrs) {
+                    tracker.Process(f, ts, ptrs, &mf);
+                    if (csv) {
+                      csv->Write(mf);
+                    } else {
+                      frames_out.push_back(mf);
+                    }
+                  });
   if (csv) {
     csv->Close();
   } else {
@@ -189,7 +202,8 @@ void AddTrackCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "Markers CSV (.csv) or C3D (.c3d) to write")->required();
   cmd->add_option("--rig", args->rig, "Rig file (default: the recording's)")->check(CLI::ExistingFile);
   cmd->add_option("--config", args->config, "Session config for detection, reconstruction and marker set")
-      ->check(CLI::ExistingFile);
+      ->check(CLI::ExistingFile)
+      ->default_val(std::string(YUBI_DEFAULT_CONFIG));
   cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
   cmd->add_option("--threads", args->threads, "Decoding and detection threads")->check(CLI::Range(1, 64));
   cmd->callback([args] { RunTrack(*args); });
