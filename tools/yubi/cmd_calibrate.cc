@@ -272,7 +272,6 @@ void AddCalibrateCommand(CLI::App& app) {
   CLI::App* cal = app.add_subcommand(
       "calibrate", "Calibration: intrinsics, wand (camera poses), ground (world frame)");
   cal->require_subcommand(1);
-  AddCalibrateSubjectCommand(cal);
 
   {
     auto a = std::make_shared<IntrinsicsArgs>();
