@@ -101,7 +101,8 @@ std::vector<WandSample> ProjectedWandSamples(const Rig& truth, const SimOptions&
 inline std::vector<WandSample> ProjectedWandSamples(const Rig& truth, const SimOptions& sim,
                                                     int frames, int step, double noise_px,
                                                     const WandGeometry& wand) {
-  return ProjectedWandSamples(truth, sim, frames, step, noise_px, wand, [](int, int) { return true; });
+  return ProjectedWandSamples(truth, sim, frames, step, noise_px, wand,
+                              [](int, int) { return true; });
 }
 
 // The L-frame as the true rig's cameras see it (rendered, detected), reconstructed with `rig`.
@@ -152,7 +153,8 @@ inline RigError CompareRigs(const Rig& est, const Rig& truth) {
     const PinholeCamera& a = est.cameras[c];
     const PinholeCamera& b = truth.cameras[c];
     e.centre_mm.push_back((a.Center() - b.Center()).norm());
-    e.rotation_deg.push_back(Eigen::AngleAxisd(a.rotation * b.rotation.transpose()).angle() * 180 / M_PI);
+    e.rotation_deg.push_back(Eigen::AngleAxisd(a.rotation * b.rotation.transpose()).angle() * 180 /
+                             M_PI);
     e.max_centre_mm = std::max(e.max_centre_mm, e.centre_mm.back());
     e.max_rotation_deg = std::max(e.max_rotation_deg, e.rotation_deg.back());
   }

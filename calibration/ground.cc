@@ -186,7 +186,8 @@ GroundResult SetGroundFromLFrame(const Rig& rig,
   }
   // The median over frames resists a frame where a stray took a marker's place.
   for (size_t m = 0; m < k; ++m)
-    r.markers_old.emplace_back(MedianOf(coords[m][0]), MedianOf(coords[m][1]), MedianOf(coords[m][2]));
+    r.markers_old.emplace_back(MedianOf(coords[m][0]), MedianOf(coords[m][1]),
+                               MedianOf(coords[m][2]));
   double known_from_measured = 1;
   r.new_from_old = FitRigidTransform(r.markers_old, o.lframe.markers, &known_from_measured);
   r.scale = 1 / known_from_measured;
@@ -214,8 +215,8 @@ GroundResult SetGroundFromLFrame(const Rig& rig,
                                    "%.2f mm): a bent frame, a moved marker or a poor calibration",
                                    r.rms_mm, o.marginal_rms_mm));
   } else if (r.rms_mm > o.good_rms_mm) {
-    verdict.Add(Verdict::kMarginal, Fmt("the L-frame's markers fit their layout to %.2f mm RMS",
-                                        r.rms_mm));
+    verdict.Add(Verdict::kMarginal,
+                Fmt("the L-frame's markers fit their layout to %.2f mm RMS", r.rms_mm));
   }
   int below = 0;
   for (const PinholeCamera& c : r.rig.cameras) below += c.Center().y() < 0 ? 1 : 0;

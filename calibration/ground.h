@@ -31,8 +31,8 @@ struct GroundOptions {
   // so that the report can say what is wrong.
   double match_tolerance_mm = 6;
   double match_scale_tolerance = 0.06;
-  // Verdict thresholds: RMS distance of the averaged markers from the fitted frame (mm), and how far
-  // the frame's measured size may differ from the configured one (relative) before the wand's
+  // Verdict thresholds: RMS distance of the averaged markers from the fitted frame (mm), and how
+  // far the frame's measured size may differ from the configured one (relative) before the wand's
   // length is suspect.
   double good_rms_mm = 0.5, marginal_rms_mm = 2.0;
   double good_scale_error = 0.002, marginal_scale_error = 0.01;
@@ -61,16 +61,16 @@ Rig TransformRig(const Rig& rig, const Eigen::Isometry3d& new_from_old);
 struct GroundResult {
   Verdict verdict = Verdict::kBad;
   std::vector<std::string> reasons;
-  Rig rig;                                              // in the L-frame's world
+  Rig rig;  // in the L-frame's world
   Eigen::Isometry3d new_from_old = Eigen::Isometry3d::Identity();
-  int frames_found = 0;                                 // frames where the L-frame was identified
+  int frames_found = 0;  // frames where the L-frame was identified
   int frames = 0;
-  std::vector<Eigen::Vector3d> markers_old;             // averaged marker positions, input world
-  double rms_mm = 0;                                    // of the fitted markers
+  std::vector<Eigen::Vector3d> markers_old;  // averaged marker positions, input world
+  double rms_mm = 0;                         // of the fitted markers
   double max_mm = 0;
-  double scale = 1;                                     // measured size / configured size
+  double scale = 1;  // measured size / configured size
   std::string ToText() const;
-  void StoreQuality();                                  // into rig.quality
+  void StoreQuality();  // into rig.quality
 };
 
 // Sets the world from reconstructed points: `frames[f]` holds frame f's points in the rig's world

@@ -21,7 +21,8 @@ using testing::ConfigRig;
 Eigen::Isometry3d SomePose() {
   // Where a wand calibration leaves the world: camera 0's frame, say.
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.4).normalized()).toRotationMatrix();
+  t.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.4).normalized()).toRotationMatrix();
   t.translation() = Eigen::Vector3d(120, -340, 910);
   return t;
 }
@@ -140,8 +141,8 @@ TEST(Ground, MissingOrMirroredLFrame) {
 class RecordingTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("yubi_ground_test_" + std::to_string(::getpid()));
+    dir_ =
+        std::filesystem::temp_directory_path() / ("yubi_ground_test_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir_);
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
@@ -166,7 +167,8 @@ TEST_F(RecordingTest, WandAndGroundFromRecordings) {
   const std::string wand_dir = Write(MotionKind::kWand, 10, false, "wand");
   const std::string l_dir = Write(MotionKind::kLFrame, 0.1, true, "lframe");
   const RecordingReader wand_rec = RecordingReader::Open(wand_dir);
-  const Rig start = RigOfRecordingCameras(testing::IntrinsicsOnly(truth), wand_rec.info(), "test rig");
+  const Rig start =
+      RigOfRecordingCameras(testing::IntrinsicsOnly(truth), wand_rec.info(), "test rig");
   RecordingObservationOptions ro;
   ro.truth_noise_px = 0.03;
   const WandCollection wc =

@@ -24,14 +24,22 @@ struct DictionaryName {
   int bits;  // marker side in bits, without the border
 };
 constexpr DictionaryName kDictionaries[] = {
-    {"DICT_4X4_50", cv::aruco::DICT_4X4_50, 4},       {"DICT_4X4_100", cv::aruco::DICT_4X4_100, 4},
-    {"DICT_4X4_250", cv::aruco::DICT_4X4_250, 4},     {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000, 4},
-    {"DICT_5X5_50", cv::aruco::DICT_5X5_50, 5},       {"DICT_5X5_100", cv::aruco::DICT_5X5_100, 5},
-    {"DICT_5X5_250", cv::aruco::DICT_5X5_250, 5},     {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000, 5},
-    {"DICT_6X6_50", cv::aruco::DICT_6X6_50, 6},       {"DICT_6X6_100", cv::aruco::DICT_6X6_100, 6},
-    {"DICT_6X6_250", cv::aruco::DICT_6X6_250, 6},     {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000, 6},
-    {"DICT_7X7_50", cv::aruco::DICT_7X7_50, 7},       {"DICT_7X7_100", cv::aruco::DICT_7X7_100, 7},
-    {"DICT_7X7_250", cv::aruco::DICT_7X7_250, 7},     {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000, 7},
+    {"DICT_4X4_50", cv::aruco::DICT_4X4_50, 4},
+    {"DICT_4X4_100", cv::aruco::DICT_4X4_100, 4},
+    {"DICT_4X4_250", cv::aruco::DICT_4X4_250, 4},
+    {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000, 4},
+    {"DICT_5X5_50", cv::aruco::DICT_5X5_50, 5},
+    {"DICT_5X5_100", cv::aruco::DICT_5X5_100, 5},
+    {"DICT_5X5_250", cv::aruco::DICT_5X5_250, 5},
+    {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000, 5},
+    {"DICT_6X6_50", cv::aruco::DICT_6X6_50, 6},
+    {"DICT_6X6_100", cv::aruco::DICT_6X6_100, 6},
+    {"DICT_6X6_250", cv::aruco::DICT_6X6_250, 6},
+    {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000, 6},
+    {"DICT_7X7_50", cv::aruco::DICT_7X7_50, 7},
+    {"DICT_7X7_100", cv::aruco::DICT_7X7_100, 7},
+    {"DICT_7X7_250", cv::aruco::DICT_7X7_250, 7},
+    {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000, 7},
     {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL, 5},
 };
 
@@ -100,7 +108,8 @@ std::vector<Eigen::Vector3d> BoardSpec::CornerPositions() const {
       for (int c = 0; c < cols; ++c) out.emplace_back(c * square_mm, r * square_mm, 0);
   } else {
     for (int r = 0; r < rows - 1; ++r)
-      for (int c = 0; c < cols - 1; ++c) out.emplace_back((c + 1) * square_mm, (r + 1) * square_mm, 0);
+      for (int c = 0; c < cols - 1; ++c)
+        out.emplace_back((c + 1) * square_mm, (r + 1) * square_mm, 0);
   }
   return out;
 }
@@ -125,8 +134,8 @@ bool CharucoSupported() {
 #endif
 }
 
-std::vector<uint8_t> DrawBoard(const BoardSpec& board, int px_per_square, int margin_px,
-                               int* width, int* height, Eigen::Vector2d* origin_px) {
+std::vector<uint8_t> DrawBoard(const BoardSpec& board, int px_per_square, int margin_px, int* width,
+                               int* height, Eigen::Vector2d* origin_px) {
   const std::string problem = board.Check();
   if (!problem.empty()) throw InputError("board: " + problem);
   if (board.kind == BoardSpec::Kind::kCheckerboard) {
@@ -263,8 +272,9 @@ BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stri
         } else {
           smooth = img;
         }
-        cv::cornerSubPix(smooth, pts, cv::Size(half, half), cv::Size(-1, -1),
-                         cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+        cv::cornerSubPix(
+            smooth, pts, cv::Size(half, half), cv::Size(-1, -1),
+            cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
       }
     }
     if (!ok) {
@@ -350,10 +360,14 @@ BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stri
 
 const char* ViewStatusName(IntrinsicsCalibrator::ViewStatus s) {
   switch (s) {
-    case IntrinsicsCalibrator::ViewStatus::kAccepted: return "accepted";
-    case IntrinsicsCalibrator::ViewStatus::kNoBoard: return "no board";
-    case IntrinsicsCalibrator::ViewStatus::kBlurred: return "blurred";
-    case IntrinsicsCalibrator::ViewStatus::kDuplicate: return "near duplicate";
+    case IntrinsicsCalibrator::ViewStatus::kAccepted:
+      return "accepted";
+    case IntrinsicsCalibrator::ViewStatus::kNoBoard:
+      return "no board";
+    case IntrinsicsCalibrator::ViewStatus::kBlurred:
+      return "blurred";
+    case IntrinsicsCalibrator::ViewStatus::kDuplicate:
+      return "near duplicate";
   }
   return "?";
 }
@@ -506,8 +520,8 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
     const double limit = std::max(o_.outlier_view_min_px, o_.outlier_view_factor * Median(errs));
     std::vector<int> keep;
     for (size_t i = 0; i < use.size(); ++i) {
-      const int left = static_cast<int>(
-          std::count(keep_corner[use[i]].begin(), keep_corner[use[i]].end(), 1));
+      const int left =
+          static_cast<int>(std::count(keep_corner[use[i]].begin(), keep_corner[use[i]].end(), 1));
       if (errs[i] <= limit && left >= 6) keep.push_back(use[i]);
     }
     if (static_cast<int>(keep.size()) < 3) break;
@@ -544,8 +558,10 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
                                         "; rejected: " + rejected + ")");
   }
   if (r.rms_px > o_.marginal_rms_px) {
-    std::snprintf(buf, sizeof buf, "reprojection RMS %.3f px exceeds %.2f px: wrong board size, "
-                  "a moving board or a lens the model does not fit", r.rms_px, o_.marginal_rms_px);
+    std::snprintf(buf, sizeof buf,
+                  "reprojection RMS %.3f px exceeds %.2f px: wrong board size, "
+                  "a moving board or a lens the model does not fit",
+                  r.rms_px, o_.marginal_rms_px);
     verdict.Add(Verdict::kBad, buf);
   } else if (r.rms_px > o_.good_rms_px) {
     std::snprintf(buf, sizeof buf, "reprojection RMS %.3f px exceeds %.2f px", r.rms_px,
@@ -553,12 +569,16 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
     verdict.Add(Verdict::kMarginal, buf);
   }
   if (r.coverage < o_.marginal_coverage) {
-    std::snprintf(buf, sizeof buf, "the board covered only %.0f %% of the image: show it near the "
-                  "edges and corners too", 100 * r.coverage);
+    std::snprintf(buf, sizeof buf,
+                  "the board covered only %.0f %% of the image: show it near the "
+                  "edges and corners too",
+                  100 * r.coverage);
     verdict.Add(Verdict::kBad, buf);
   } else if (r.coverage < o_.good_coverage) {
-    std::snprintf(buf, sizeof buf, "the board covered %.0f %% of the image: distortion near the "
-                  "uncovered edges is extrapolated", 100 * r.coverage);
+    std::snprintf(buf, sizeof buf,
+                  "the board covered %.0f %% of the image: distortion near the "
+                  "uncovered edges is extrapolated",
+                  100 * r.coverage);
     verdict.Add(Verdict::kMarginal, buf);
   }
   if (r.std_dev[0] > 0.005 * r.camera.fx) {
@@ -574,19 +594,20 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
 std::string IntrinsicsResult::ToText() const {
   std::string s;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "camera %s (%d×%d): %d views (%d outlier views and %d outlier "
+  std::snprintf(buf, sizeof buf,
+                "camera %s (%d×%d): %d views (%d outlier views and %d outlier "
                 "corners dropped), reprojection RMS %.4f px, image coverage %.0f %%\n",
                 camera.name.c_str(), camera.width, camera.height, views_used, views_outliers,
                 corners_outliers, rms_px, 100 * coverage);
   s += buf;
   if (views_used > 0) {
-    std::snprintf(buf, sizeof buf,
-                  "  fx %.3f ± %.3f  fy %.3f ± %.3f  cx %.3f ± %.3f  cy %.3f ± %.3f px\n"
-                  "  k1 %.6f ± %.6f  k2 %.6f ± %.6f  p1 %.6f ± %.6f  p2 %.6f ± %.6f  k3 %.6f ± %.6f\n",
-                  camera.fx, std_dev[0], camera.fy, std_dev[1], camera.cx, std_dev[2], camera.cy,
-                  std_dev[3], camera.dist[0], std_dev[4], camera.dist[1], std_dev[5],
-                  camera.dist[2], std_dev[6], camera.dist[3], std_dev[7], camera.dist[4],
-                  std_dev[8]);
+    std::snprintf(
+        buf, sizeof buf,
+        "  fx %.3f ± %.3f  fy %.3f ± %.3f  cx %.3f ± %.3f  cy %.3f ± %.3f px\n"
+        "  k1 %.6f ± %.6f  k2 %.6f ± %.6f  p1 %.6f ± %.6f  p2 %.6f ± %.6f  k3 %.6f ± %.6f\n",
+        camera.fx, std_dev[0], camera.fy, std_dev[1], camera.cx, std_dev[2], camera.cy, std_dev[3],
+        camera.dist[0], std_dev[4], camera.dist[1], std_dev[5], camera.dist[2], std_dev[6],
+        camera.dist[3], std_dev[7], camera.dist[4], std_dev[8]);
     s += buf;
   }
   s += std::string("verdict: ") + VerdictName(verdict) + "\n";

@@ -23,7 +23,7 @@ struct BoardSpec {
   int cols = 9;
   int rows = 6;
   double square_mm = 25;
-  double marker_mm = 0;                   // ChArUco only
+  double marker_mm = 0;                     // ChArUco only
   std::string dictionary = "DICT_5X5_100";  // ChArUco only: an OpenCV predefined dictionary name
   // Names the first problem, or returns "".
   std::string Check() const;
@@ -40,8 +40,8 @@ bool CharucoSupported();
 // square, a white margin of `margin_px`. ChArUco needs px_per_square a multiple of the marker's
 // bit count so its bits fall on whole pixels. Board-frame (0, 0) — the checkerboard's first inner
 // corner, the ChArUco board's outer corner — is at pixel position *origin_px.
-std::vector<uint8_t> DrawBoard(const BoardSpec& board, int px_per_square, int margin_px,
-                               int* width, int* height, Eigen::Vector2d* origin_px);
+std::vector<uint8_t> DrawBoard(const BoardSpec& board, int px_per_square, int margin_px, int* width,
+                               int* height, Eigen::Vector2d* origin_px);
 
 struct IntrinsicsOptions {
   // A view whose median black/white edge is wider than this (10–90 % rise, px) is blurred.
@@ -49,9 +49,9 @@ struct IntrinsicsOptions {
   // A view whose corners lie on average within this fraction of the image diagonal of a kept
   // view's adds nothing: it is a near duplicate.
   double duplicate_fraction = 0.01;
-  int min_views = 12;               // fewer accepted views: the calibration is bad
-  int min_charuco_corners = 12;     // a ChArUco view needs this many corners
-  bool use_sb = false;              // findChessboardCornersSB instead of the classic detector
+  int min_views = 12;                // fewer accepted views: the calibration is bad
+  int min_charuco_corners = 12;      // a ChArUco view needs this many corners
+  bool use_sb = false;               // findChessboardCornersSB instead of the classic detector
   double subpix_smoothing_px = 1.0;  // Gaussian sigma applied before cornerSubPix; 0: none
   // After a first solve, a corner whose error exceeds this many times twice the RMS, or a view
   // whose RMS exceeds this many times the median, is dropped (when also over
@@ -68,7 +68,7 @@ struct IntrinsicsOptions {
 // The board as found in one image.
 struct BoardDetection {
   bool found = false;
-  std::string problem;                  // why not found / not usable
+  std::string problem;                   // why not found / not usable
   std::vector<Eigen::Vector2d> corners;  // distorted pixels
   std::vector<int> ids;                  // corner ids (BoardSpec::CornerPositions order)
   double edge_width_px = 0;              // median 10–90 % edge rise: the view's sharpness
@@ -94,9 +94,9 @@ struct IntrinsicsResult {
   // Jacobian, scaled by the residual).
   std::array<double, 9> std_dev{};
   int views_used = 0;
-  int views_outliers = 0;    // dropped after the first solve
-  int corners_outliers = 0;  // single corners dropped after the first solve
-  double coverage = 0;     // fraction of image grid cells holding a corner
+  int views_outliers = 0;               // dropped after the first solve
+  int corners_outliers = 0;             // single corners dropped after the first solve
+  double coverage = 0;                  // fraction of image grid cells holding a corner
   std::vector<std::string> view_names;  // of the views used
   std::vector<double> view_rms_px;
   std::string ToText() const;

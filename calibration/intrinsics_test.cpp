@@ -29,7 +29,8 @@ struct DistortionError {
 DistortionError CompareDistortion(const PinholeCamera& est, const PinholeCamera& truth,
                                   const std::vector<Eigen::Vector2d>& corners) {
   std::vector<cv::Point2f> pts, hull;
-  for (const auto& c : corners) pts.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
+  for (const auto& c : corners)
+    pts.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
   if (pts.size() >= 3) cv::convexHull(pts, hull);
   DistortionError e;
   double sq = 0;
@@ -102,12 +103,12 @@ Simulated Simulate(const PinholeCamera& truth, const BoardSpec& board, const Pla
 void ExpectIssueAccuracy(const Simulated& s, const PinholeCamera& truth, bool whole_image) {
   const IntrinsicsResult& r = s.result;
   std::printf("%s", r.ToText().c_str());
-  std::printf("errors: fx %+.4f %%, fy %+.4f %%, cx %+.3f px, cy %+.3f px; distortion max %.4f px, "
-              "RMS %.4f px over the image (worst at %.0f, %.0f), max %.4f px where the board was\n",
-              100 * (r.camera.fx / truth.fx - 1), 100 * (r.camera.fy / truth.fy - 1),
-              r.camera.cx - truth.cx, r.camera.cy - truth.cy, s.distortion.max_px,
-              s.distortion.rms_px, s.distortion.worst_at.x(), s.distortion.worst_at.y(),
-              s.distortion.max_covered_px);
+  std::printf(
+      "errors: fx %+.4f %%, fy %+.4f %%, cx %+.3f px, cy %+.3f px; distortion max %.4f px, "
+      "RMS %.4f px over the image (worst at %.0f, %.0f), max %.4f px where the board was\n",
+      100 * (r.camera.fx / truth.fx - 1), 100 * (r.camera.fy / truth.fy - 1),
+      r.camera.cx - truth.cx, r.camera.cy - truth.cy, s.distortion.max_px, s.distortion.rms_px,
+      s.distortion.worst_at.x(), s.distortion.worst_at.y(), s.distortion.max_covered_px);
   ASSERT_NE(r.verdict, Verdict::kBad);
   EXPECT_EQ(r.verdict, Verdict::kGood);
   EXPECT_LE(std::abs(r.camera.fx / truth.fx - 1), 0.001);
@@ -134,8 +135,8 @@ BoardSpec Checkerboard() {
 TEST(Intrinsics, CheckerboardOnDemoCamera) {
   const PinholeCamera truth = ConfigRig("demo_rig.yaml").cameras[0];
   const BoardSpec board = Checkerboard();
-  const Simulated s = Simulate(truth, board, MakeCheckerboardTarget(board.cols, board.rows,
-                                                                    board.square_mm), 60, 2);
+  const Simulated s = Simulate(
+      truth, board, MakeCheckerboardTarget(board.cols, board.rows, board.square_mm), 60, 2);
   ExpectIssueAccuracy(s, truth, false);
   // Into a rig: a new camera gets the identity pose, an existing one keeps its pose.
   Rig rig = ConfigRig("demo_rig.yaml");
@@ -157,8 +158,8 @@ TEST(Intrinsics, CheckerboardOnWideAngleCamera) {
   // The ring rig's 77° lens with stronger barrel distortion.
   const PinholeCamera truth = ConfigRig("ring8_rig.yaml").cameras[3];
   const BoardSpec board = Checkerboard();
-  const Simulated s = Simulate(truth, board, MakeCheckerboardTarget(board.cols, board.rows,
-                                                                    board.square_mm), 80, 3);
+  const Simulated s = Simulate(
+      truth, board, MakeCheckerboardTarget(board.cols, board.rows, board.square_mm), 80, 3);
   ExpectIssueAccuracy(s, truth, false);
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace yubi {
@@ -11,9 +12,12 @@ enum class Verdict { kGood = 0, kMarginal = 1, kBad = 2 };
 
 inline const char* VerdictName(Verdict v) {
   switch (v) {
-    case Verdict::kGood: return "good";
-    case Verdict::kMarginal: return "marginal";
-    case Verdict::kBad: return "bad";
+    case Verdict::kGood:
+      return "good";
+    case Verdict::kMarginal:
+      return "marginal";
+    case Verdict::kBad:
+      return "bad";
   }
   return "?";
 }

@@ -56,7 +56,8 @@ Eigen::Vector3d TriangulateTwo(const Eigen::Matrix3d& R, const Eigen::Vector3d& 
   A.row(1) = x1.y() * P1.row(2) - P1.row(1);
   A.row(2) = x2.x() * P2.row(2) - P2.row(0);
   A.row(3) = x2.y() * P2.row(2) - P2.row(1);
-  const Eigen::Vector4d X = Eigen::JacobiSVD<Eigen::Matrix4d>(A, Eigen::ComputeFullV).matrixV().col(3);
+  const Eigen::Vector4d X =
+      Eigen::JacobiSVD<Eigen::Matrix4d>(A, Eigen::ComputeFullV).matrixV().col(3);
   return X.head<3>() / X(3);
 }
 
@@ -173,10 +174,10 @@ void WandFinderStats::Merge(const WandFinderStats& o) {
 }
 
 std::optional<std::array<Eigen::Vector2d, 3>> FindWand(const std::vector<Eigen::Vector2d>& blobs,
-                                                        const PinholeCamera& cam,
-                                                        const WandGeometry& wand,
-                                                        const WandFinderOptions& o,
-                                                        WandFinderStats* stats) {
+                                                       const PinholeCamera& cam,
+                                                       const WandGeometry& wand,
+                                                       const WandFinderOptions& o,
+                                                       WandFinderStats* stats) {
   WandFinderStats local;
   WandFinderStats& st = stats ? *stats : local;
   ++st.images;
@@ -254,8 +255,10 @@ std::string DiagnoseWandFinder(const std::string& camera, const WandFinderStats&
     const double f_lo = std::min(lo, 1 - hi), f_hi = std::min(hi, 1 - lo);
     s += Fmt("; %.0f images showed three blobs in a line with the middle one at %.2f of the way",
              static_cast<double>(st.wrong_spacing), r.empty() ? 0.0 : r[r.size() / 2]);
-    s += Fmt(" (the configured wand puts it at %.2f–%.2f): the wand's spacing does not match "
-             "its configuration (positions ", f_lo, f_hi);
+    s +=
+        Fmt(" (the configured wand puts it at %.2f–%.2f): the wand's spacing does not match "
+            "its configuration (positions ",
+            f_lo, f_hi);
     s += Fmt("%g, %g, %g mm)", wand.positions_mm[0], wand.positions_mm[1], wand.positions_mm[2]);
   } else if (worst == st.too_few_blobs) {
     s += "; " + std::to_string(st.too_few_blobs) +
@@ -294,7 +297,8 @@ std::optional<Eigen::Vector3d> TriangulatePoint(const Rig& rig, const std::vecto
     A.row(2 * i) = x.x() * P.row(2) - P.row(0);
     A.row(2 * i + 1) = x.y() * P.row(2) - P.row(1);
   }
-  const Eigen::Vector4d Xh = Eigen::JacobiSVD<Eigen::MatrixXd>(A, Eigen::ComputeFullV).matrixV().col(3);
+  const Eigen::Vector4d Xh =
+      Eigen::JacobiSVD<Eigen::MatrixXd>(A, Eigen::ComputeFullV).matrixV().col(3);
   if (std::abs(Xh(3)) < 1e-12) return std::nullopt;
   Eigen::Vector3d X = Xh.head<3>() / Xh(3);
   // Gauss-Newton on the pixel error: the linear solution weighs views by depth.
@@ -339,8 +343,9 @@ bool InitializeWandRig(const Rig& intrinsics, const std::vector<WandSample>& sam
   for (int c = 0; c < n_cam; ++c) {
     const std::string& name = intrinsics.cameras[c].name;
     if (seen[c] == 0) {
-      reasons->push_back(name + " never saw the wand at the same time as another camera: check "
-                                "its view, focus, exposure and the blob threshold");
+      reasons->push_back(name +
+                         " never saw the wand at the same time as another camera: check "
+                         "its view, focus, exposure and the blob threshold");
       ok = false;
     } else if (seen[c] < o.min_camera_samples) {
       reasons->push_back(name + " saw the wand in only " + std::to_string(seen[c]) +
@@ -447,7 +452,8 @@ bool InitializeWandRig(const Rig& intrinsics, const std::vector<WandSample>& sam
     for (size_t i = 0; i + 2 < sample_of.size(); i += 3) {
       if (!mask.at<uint8_t>(static_cast<int>(i)) || !mask.at<uint8_t>(static_cast<int>(i + 2)))
         continue;
-      const Eigen::Vector3d X1 = TriangulateTwo(rel.R, rel.t, {xp[i].x, xp[i].y}, {xc[i].x, xc[i].y});
+      const Eigen::Vector3d X1 =
+          TriangulateTwo(rel.R, rel.t, {xp[i].x, xp[i].y}, {xc[i].x, xc[i].y});
       const Eigen::Vector3d X3 =
           TriangulateTwo(rel.R, rel.t, {xp[i + 2].x, xp[i + 2].y}, {xc[i + 2].x, xc[i + 2].y});
       if (X1.z() > 0 && X3.z() > 0) lengths.push_back((X3 - X1).norm());
@@ -576,7 +582,8 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
   sopt.logging_type = o.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
 
   std::vector<std::vector<uint8_t>> outlier(samples.size());
-  for (size_t i = 0; i < samples.size(); ++i) outlier[i].assign(samples[i].views.size(), usable[i] ? 0 : 1);
+  for (size_t i = 0; i < samples.size(); ++i)
+    outlier[i].assign(samples[i].views.size(), usable[i] ? 0 : 1);
   auto view_error = [&](size_t i, size_t j, double* sq) {
     const WandView& v = samples[i].views[j];
     const int c = v.camera;
@@ -803,7 +810,8 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
     q.rms_px = q.samples ? std::sqrt(sq[c] / (3.0 * q.samples)) : 0;
     q.length_error_mean_mm = Mean(camera_length_err[c]);
     q.length_error_std_mm = Std(camera_length_err[c]);
-    q.coverage = static_cast<double>(std::count(cells[c].begin(), cells[c].end(), 1)) / cells[c].size();
+    q.coverage =
+        static_cast<double>(std::count(cells[c].begin(), cells[c].end(), 1)) / cells[c].size();
   }
   r.length_error_mean_mm = Mean(length_err);
   r.length_error_std_mm = Std(length_err);
@@ -823,16 +831,17 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
                                    "unsynchronised cameras or a different wand",
                                    r.rms_px, o.marginal_rms_px));
   } else if (r.rms_px > o.good_rms_px) {
-    verdict.Add(Verdict::kMarginal, Fmt("reprojection RMS %.3f px exceeds %.2f px", r.rms_px,
-                                        o.good_rms_px));
+    verdict.Add(Verdict::kMarginal,
+                Fmt("reprojection RMS %.3f px exceeds %.2f px", r.rms_px, o.good_rms_px));
   }
   if (r.length_error_std_mm > o.marginal_length_std_mm) {
     verdict.Add(Verdict::kBad, Fmt("the wand's length varies by %.2f mm (std) over the volume "
-                                   "(limit %.2f mm)", r.length_error_std_mm,
-                                   o.marginal_length_std_mm));
+                                   "(limit %.2f mm)",
+                                   r.length_error_std_mm, o.marginal_length_std_mm));
   } else if (r.length_error_std_mm > o.good_length_std_mm) {
     verdict.Add(Verdict::kMarginal, Fmt("the wand's length varies by %.2f mm (std) over the "
-                                        "volume", r.length_error_std_mm));
+                                        "volume",
+                                        r.length_error_std_mm));
   }
   for (int c = 0; c < n_cam; ++c) {
     const CameraWandQuality& q = r.cameras[c];

@@ -49,9 +49,9 @@ struct WandFinderOptions {
 struct WandFinderStats {
   int64_t images = 0;
   int64_t found = 0;
-  int64_t ambiguous = 0;       // more than one triple fitted
-  int64_t too_few_blobs = 0;   // under three blobs
-  int64_t wrong_spacing = 0;   // images whose only collinear triples had the wrong spacing
+  int64_t ambiguous = 0;            // more than one triple fitted
+  int64_t too_few_blobs = 0;        // under three blobs
+  int64_t wrong_spacing = 0;        // images whose only collinear triples had the wrong spacing
   std::vector<float> wrong_ratios;  // a sample of those triples' image spacing ratios
   void Merge(const WandFinderStats& other);
 };
@@ -59,10 +59,10 @@ struct WandFinderStats {
 // Picks the wand out of one image's blobs. `cam` supplies intrinsics and distortion (its pose is
 // unused). Returns W1, W2, W3 in order, or nothing when no triple — or more than one — fits.
 std::optional<std::array<Eigen::Vector2d, 3>> FindWand(const std::vector<Eigen::Vector2d>& blobs,
-                                                        const PinholeCamera& cam,
-                                                        const WandGeometry& wand,
-                                                        const WandFinderOptions& options,
-                                                        WandFinderStats* stats = nullptr);
+                                                       const PinholeCamera& cam,
+                                                       const WandGeometry& wand,
+                                                       const WandFinderOptions& options,
+                                                       WandFinderStats* stats = nullptr);
 
 // Why a camera rarely found the wand, from its finder statistics ("" when it found it in at least
 // `min_found_fraction` of its images): e.g. a wand whose spacing does not match the configured one.
@@ -72,8 +72,8 @@ std::string DiagnoseWandFinder(const std::string& camera, const WandFinderStats&
 
 // One camera's view of the wand at one instant.
 struct WandView {
-  int camera = 0;                        // index into the rig
-  std::array<Eigen::Vector2d, 3> uv;     // W1, W2, W3 (distorted px)
+  int camera = 0;                     // index into the rig
+  std::array<Eigen::Vector2d, 3> uv;  // W1, W2, W3 (distorted px)
 };
 // The wand at one instant: every camera that found it.
 struct WandSample {
@@ -89,10 +89,10 @@ struct WandCalibrationOptions {
   int min_pair_samples = 20;       // shared by two cameras to link them in the camera graph
   int max_samples = 6000;          // more are thinned evenly (a wave at 120 Hz repeats itself)
   double huber_px = 1.0;           // robust loss: quadratic within, linear beyond
-  double outlier_px = 2.0;         // views (per marker) beyond this after the first solve are dropped
+  double outlier_px = 2.0;  // views (per marker) beyond this after the first solve are dropped
   int max_iterations = 100;
   int threads = 2;
-  bool verbose = false;            // Ceres progress to stderr
+  bool verbose = false;  // Ceres progress to stderr
   // Verdict thresholds: reprojection RMS (px) and the free-triangulated wand length's std (mm).
   double good_rms_px = 0.3, marginal_rms_px = 1.0;
   double good_length_std_mm = 0.3, marginal_length_std_mm = 1.0;
@@ -108,10 +108,10 @@ struct WandCalibrationOptions {
 // Per-camera figures.
 struct CameraWandQuality {
   std::string name;
-  int samples = 0;          // wand samples this camera saw (after outlier rejection)
-  int outliers = 0;         // its views dropped as outliers
-  double rms_px = 0;        // reprojection RMS of its views
-  double coverage = 0;      // fraction of an 8×8 image grid holding wand markers
+  int samples = 0;      // wand samples this camera saw (after outlier rejection)
+  int outliers = 0;     // its views dropped as outliers
+  double rms_px = 0;    // reprojection RMS of its views
+  double coverage = 0;  // fraction of an 8×8 image grid holding wand markers
   // The free-triangulated wand length's error over the samples this camera took part in (mm).
   double length_error_mean_mm = 0;
   double length_error_std_mm = 0;
@@ -150,7 +150,7 @@ struct WandBundleStats {
   int outliers = 0;
   int iterations = 0;
   double seconds = 0;
-  std::string summary;   // Ceres' brief report
+  std::string summary;  // Ceres' brief report
   bool converged = false;
 };
 

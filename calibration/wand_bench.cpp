@@ -79,7 +79,8 @@ void BM_WandInitialization(benchmark::State& state) {
   for (auto _ : state) {
     Rig rig;
     std::vector<std::string> reasons;
-    benchmark::DoNotOptimize(InitializeWandRig(start, p.samples, WandCalibrationOptions(), &rig, &reasons));
+    benchmark::DoNotOptimize(
+        InitializeWandRig(start, p.samples, WandCalibrationOptions(), &rig, &reasons));
   }
 }
 BENCHMARK(BM_WandInitialization)->Unit(benchmark::kMillisecond)->Iterations(3);

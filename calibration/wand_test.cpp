@@ -21,7 +21,7 @@ using testing::IntrinsicsOnly;
 struct Figures {
   WandCalibrationResult wand;
   GroundResult ground;
-  testing::RigError error;         // after the L-frame ground step
+  testing::RigError error;             // after the L-frame ground step
   testing::RigError error_similarity;  // after a similarity alignment on the camera centres
   double similarity_scale = 1;
 };
@@ -213,7 +213,8 @@ SimOptions WandSim(uint64_t seed) {
 
 TEST(WandCalibrationBadInput, TooFewSamples) {
   const Rig truth = ConfigRig("demo_rig.yaml");
-  const auto samples = testing::ProjectedWandSamples(truth, WandSim(21), 120, 1, 0.05, WandGeometry());
+  const auto samples =
+      testing::ProjectedWandSamples(truth, WandSim(21), 120, 1, 0.05, WandGeometry());
   const WandCalibrationResult r = CalibrateWand(IntrinsicsOnly(truth), samples, {});
   EXPECT_EQ(r.verdict, Verdict::kBad);
   EXPECT_TRUE(HasReason(r.reasons, "only 120 wand samples")) << Joined(r.reasons);
@@ -226,7 +227,8 @@ TEST(WandCalibrationBadInput, CameraThatNeverSeesTheWand) {
   const Eigen::Vector3d centre = c.Center();
   c.rotation = c.rotation * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
   c.translation = -c.rotation * centre;
-  const auto samples = testing::ProjectedWandSamples(truth, WandSim(22), 1200, 1, 0.05, WandGeometry());
+  const auto samples =
+      testing::ProjectedWandSamples(truth, WandSim(22), 1200, 1, 0.05, WandGeometry());
   const WandCalibrationResult r = CalibrateWand(IntrinsicsOnly(truth), samples, {});
   EXPECT_EQ(r.verdict, Verdict::kBad);
   EXPECT_TRUE(HasReason(r.reasons, "cam3", "never saw the wand")) << Joined(r.reasons);
@@ -236,9 +238,9 @@ TEST(WandCalibrationBadInput, CameraGraphInTwoPieces) {
   const Rig truth = ConfigRig("demo_rig.yaml");
   // cam0–cam2 see the wand only in the first half of the wave, cam3–cam5 only in the second.
   const int frames = 1200;
-  const auto samples = testing::ProjectedWandSamples(
-      truth, WandSim(23), frames, 1, 0.05, WandGeometry(),
-      [&](int f, int c) { return (f < frames / 2) == (c < 3); });
+  const auto samples =
+      testing::ProjectedWandSamples(truth, WandSim(23), frames, 1, 0.05, WandGeometry(),
+                                    [&](int f, int c) { return (f < frames / 2) == (c < 3); });
   const WandCalibrationResult r = CalibrateWand(IntrinsicsOnly(truth), samples, {});
   EXPECT_EQ(r.verdict, Verdict::kBad);
   EXPECT_TRUE(HasReason(r.reasons, "2 pieces", "{cam0, cam1, cam2} and {cam3, cam4, cam5}"))
@@ -302,7 +304,8 @@ TEST(WandFinder, PicksTheWandAndItsEnds) {
   EXPECT_EQ(st.ambiguous, 1);
   // Equal spacing does not fit the wand.
   const Eigen::Vector2d mid = 0.5 * (truth[0] + truth[2]);
-  EXPECT_FALSE(FindWand({truth[0], mid, truth[2]}, cam, wand, WandFinderOptions(), &st).has_value());
+  EXPECT_FALSE(
+      FindWand({truth[0], mid, truth[2]}, cam, wand, WandFinderOptions(), &st).has_value());
   EXPECT_EQ(st.wrong_spacing, 1);
 }
 

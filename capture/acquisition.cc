@@ -19,11 +19,23 @@ void AcquisitionThread::SetError(const std::string& e) {
   error_ = e;
 }
 
-Status AcquisitionThread::Start() {
-  if (running_) return Status::Error(name_ + ": already running");
+Status AcquisitionThread::Prepare() {
   Status s = camera_->Open();
   if (s) s = camera_->Configure(options_.settings);
-  if (s) s = camera_->Start();
+  state_ = static_cast<int>(camera_->state());
+  if (!s) {
+    SetError(s.message);
+    camera_->Close();
+    state_ = static_cast<int>(camera_->state());
+  }
+  return s;
+}
+
+Status AcquisitionThread::Start() {
+  if (running_) return Status::Error(name_ + ": already running");
+  Status s = camera_->state() == CameraState::kConfigured ? Status::Ok() : Prepare();
+  if (!s) return s;
+  s = camera_->Start();
   state_ = static_cast<int>(camera_->state());
   if (!s) {
     SetError(s.message);

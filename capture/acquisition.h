@@ -49,6 +49,9 @@ class AcquisitionThread {
   // Opens, configures and starts the camera, then the thread. A camera that fails to open is
   // reported (Status and stats().error) and no thread is started.
   Status Start();
+  // Opens and configures the camera (Start does it when not done before), so that several cameras
+  // can be made ready first and then started together.
+  Status Prepare();
   // Stops the thread and the camera (joins).
   void Stop();
   // Software trigger, forwarded to the camera.

@@ -15,7 +15,7 @@ std::unique_ptr<Camera> MakeCamera(const CameraConfig& c, const CameraSources& s
     if (index < 0) throw InputError(c.name + ": not a camera of the synthetic world's rig");
     SyntheticCameraOptions o;
     o.faults = c.faults;
-    o.epoch_ns = s.synthetic_epoch_ns;
+    o.epoch = s.synthetic_epoch;
     o.paced = s.synthetic_paced;
     o.prerender = s.synthetic_prerender;
     return std::make_unique<SyntheticCamera>(s.world, index, o);

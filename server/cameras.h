@@ -15,7 +15,8 @@ struct CameraSources {
   std::shared_ptr<const RecordingReader> recording;  // for playback cameras
   bool playback_paced = true;
   bool playback_loop = false;
-  int64_t synthetic_epoch_ns = -1;  // frame 0 of every synthetic camera (see SyntheticCameraOptions)
+  // Frame 0 of every synthetic camera (see SyntheticCameraOptions), set once all are configured.
+  std::shared_ptr<std::atomic<int64_t>> synthetic_epoch = std::make_shared<std::atomic<int64_t>>(-1);
   bool synthetic_paced = true;
   int synthetic_prerender = 0;
 };

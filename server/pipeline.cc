@@ -34,6 +34,7 @@ std::shared_ptr<std::vector<uint8_t>> CapturePipeline::ImagePool::Take(size_t by
 CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
                                  CapturePipelineOptions options)
     : config_(config),
+      sources_(sources),
       rig_(config.CameraRig()),
       options_(options),
       queue_(static_cast<int>(config.cameras.size()), options.queue_capacity),
@@ -80,8 +81,12 @@ CapturePipeline::~CapturePipeline() { Stop(); }
 std::vector<std::string> CapturePipeline::Start() {
   std::vector<std::string> failures;
   int ok = 0;
+  std::vector<Status> prepared;
+  for (auto& t : threads_) prepared.push_back(t->Prepare());
+  // Synthetic cameras expose frame 0 together, a moment from now.
+  if (sources_.synthetic_epoch) sources_.synthetic_epoch->store(MonotonicNs() + 100000000LL);
   for (size_t i = 0; i < threads_.size(); ++i) {
-    const Status s = threads_[i]->Start();
+    const Status s = prepared[i] ? threads_[i]->Start() : prepared[i];
     started_[i] = s.ok;
     if (s.ok) {
       ++ok;

@@ -26,6 +26,8 @@ struct CapturePipelineOptions {
 class CapturePipeline {
  public:
   CapturePipeline(const Config& config, CameraSources sources, CapturePipelineOptions options);
+  // (Start configures every camera first, then sets the synthetic cameras' common frame 0, then
+  // starts them all.)
   ~CapturePipeline();
 
   // Starts every camera; returns the failures (empty: all started). Fails only if none started.
@@ -49,6 +51,7 @@ class CapturePipeline {
   };
 
   Config config_;
+  CameraSources sources_;
   Rig rig_;
   CapturePipelineOptions options_;
   ResultQueue queue_;

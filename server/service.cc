@@ -140,8 +140,7 @@ void Service::Impl::Setup() {
       sources.world = world;
       sources.synthetic_paced = config.synthetic_paced;
       sources.synthetic_prerender = config.synthetic_prerender;
-      // Frame 0 a little after the cameras have started, so that they all expose it together.
-      sources.synthetic_epoch_ns = MonotonicNs() + 300000000LL;
+
     }
   }
   rig = config.CameraRig();

@@ -50,7 +50,8 @@ void GaussianBlur(std::vector<float>* img, int w, int h, double sigma) {
   const int r = std::max(1, static_cast<int>(std::ceil(3.5 * sigma)));
   std::vector<float> k(2 * r + 1);
   double sum = 0;
-  for (int i = -r; i <= r; ++i) sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (int i = -r; i <= r; ++i)
+    sum += k[i + r] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
   for (float& v : k) v = static_cast<float>(v / sum);
   std::vector<float> tmp(img->size());
   for (int y = 0; y < h; ++y) {
@@ -66,7 +67,8 @@ void GaussianBlur(std::vector<float>* img, int w, int h, double sigma) {
     float* out = img->data() + static_cast<size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
       float s = 0;
-      for (int i = -r; i <= r; ++i) s += k[i + r] * tmp[static_cast<size_t>(std::clamp(y + i, 0, h - 1)) * w + x];
+      for (int i = -r; i <= r; ++i)
+        s += k[i + r] * tmp[static_cast<size_t>(std::clamp(y + i, 0, h - 1)) * w + x];
       out[x] = s;
     }
   }
@@ -95,7 +97,8 @@ void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d&
     const Eigen::Vector3d q = inv * n;
     // q = (u, v, 1) / depth: only q.z > 0 is in front of the camera.
     front[i] = q.z() > 1e-12;
-    if (front[i]) tex[i] = Eigen::Vector2d((q.x() / q.z() + ox) * inv_texel, (q.y() / q.z() + oy) * inv_texel);
+    if (front[i])
+      tex[i] = Eigen::Vector2d((q.x() / q.z() + ox) * inv_texel, (q.y() / q.z() + oy) * inv_texel);
   }
   const double ink = (o_.white - o_.black) / 255.0;
   auto grey_at = [&](int tx, int ty) {
@@ -117,8 +120,10 @@ void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d&
         const Eigen::Vector2d a = tex[i00], b = tex[i01], c = tex[i10], d = tex[i11];
         const Eigen::Vector2d lo = a.cwiseMin(b).cwiseMin(c).cwiseMin(d);
         const Eigen::Vector2d hi = a.cwiseMax(b).cwiseMax(c).cwiseMax(d);
-        const int tx0 = static_cast<int>(std::floor(lo.x())), ty0 = static_cast<int>(std::floor(lo.y()));
-        const int tx1 = static_cast<int>(std::floor(hi.x())), ty1 = static_cast<int>(std::floor(hi.y()));
+        const int tx0 = static_cast<int>(std::floor(lo.x())),
+                  ty0 = static_cast<int>(std::floor(lo.y()));
+        const int tx1 = static_cast<int>(std::floor(hi.x())),
+                  ty1 = static_cast<int>(std::floor(hi.y()));
         bool uniform = tx0 == tx1 && ty0 == ty1;
         if (!uniform && tx1 - tx0 <= 1 && ty1 - ty0 <= 1) {
           // Straddles texel boundaries but between texels of the same grey: still uniform.
@@ -137,7 +142,8 @@ void TargetRenderer::Render(const PlanarTarget& target, const Eigen::Isometry3d&
             const Eigen::Vector2d left = a + fy * (c - a), right = b + fy * (d - b);
             for (int k = 0; k < s; ++k) {
               const Eigen::Vector2d t = left + ((k + 0.5) / s) * (right - left);
-              acc += grey_at(static_cast<int>(std::floor(t.x())), static_cast<int>(std::floor(t.y())));
+              acc +=
+                  grey_at(static_cast<int>(std::floor(t.x())), static_cast<int>(std::floor(t.y())));
             }
           }
           value = acc / (s * s);

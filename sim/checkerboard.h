@@ -37,13 +37,13 @@ PlanarTarget MakeImageTarget(std::vector<uint8_t> texels, int width, int height,
                              double mm_per_texel, const Eigen::Vector2d& origin_px);
 
 struct TargetRenderOptions {
-  int supersample = 16;       // samples along each axis of a pixel an edge crosses (anti-aliasing)
-  double black = 25;          // grey level of black ink
-  double white = 215;         // grey level of white paper
-  double background = 70;     // grey level around the target
-  double shading = 0.15;      // illumination falls off by up to this fraction across the image
-  double blur_px = 0.6;       // optics blur, Gaussian sigma (px); 0 turns it off
-  double noise_sigma = 2.0;   // sensor noise, grey levels
+  int supersample = 16;      // samples along each axis of a pixel an edge crosses (anti-aliasing)
+  double black = 25;         // grey level of black ink
+  double white = 215;        // grey level of white paper
+  double background = 70;    // grey level around the target
+  double shading = 0.15;     // illumination falls off by up to this fraction across the image
+  double blur_px = 0.6;      // optics blur, Gaussian sigma (px); 0 turns it off
+  double noise_sigma = 2.0;  // sensor noise, grey levels
 };
 
 // Renders the target as `cam` (intrinsics and distortion; its pose is ignored) sees it at pose
@@ -55,8 +55,8 @@ class TargetRenderer {
   explicit TargetRenderer(const PinholeCamera& cam, TargetRenderOptions options = {});
 
   // Draws into `image` (resized to width × height, stride = width).
-  void Render(const PlanarTarget& target, const Eigen::Isometry3d& cam_from_target,
-              uint64_t seed, std::vector<uint8_t>* image) const;
+  void Render(const PlanarTarget& target, const Eigen::Isometry3d& cam_from_target, uint64_t seed,
+              std::vector<uint8_t>* image) const;
 
   const PinholeCamera& camera() const { return cam_; }
 

@@ -56,7 +56,8 @@ Status SyntheticCamera::Configure(const CameraSettings& settings) {
 Status SyntheticCamera::Start() {
   if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
   const int64_t now = MonotonicNs();
-  if (first_start_ns_ < 0) first_start_ns_ = options_.epoch_ns >= 0 ? options_.epoch_ns : now;
+  const int64_t epoch = options_.epoch ? options_.epoch->load() : options_.epoch_ns;
+  if (first_start_ns_ < 0) first_start_ns_ = epoch >= 0 ? epoch : now;
   // Frame numbers follow the fault clock, so a camera that comes back rejoins the others' frames.
   next_frame_ = std::max<int64_t>(
       0, static_cast<int64_t>(std::ceil((now - first_start_ns_) * 1e-9 * world_->fps())));

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <vector>
 
@@ -21,8 +22,10 @@ struct SyntheticCameraOptions {
   int prerender = 0;      // >0: render this many frames at Configure and cycle them (benchmarks)
   SyntheticFaults faults;
   // CLOCK_MONOTONIC time of frame 0, shared by the cameras of one world so that they expose frame k
-  // together (a synchronised rig). <0: the first Start().
-  int64_t epoch_ns = -1;
+  // together (a synchronised rig). Read at Start(): set it after every camera is configured.
+  // Unset or <0: the first Start().
+  std::shared_ptr<const std::atomic<int64_t>> epoch;
+  int64_t epoch_ns = -1;  // a fixed epoch, when `epoch` is not given
 };
 
 // A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed

@@ -10,16 +10,19 @@ namespace yubi {
 
 const char* ObservationSourceName(ObservationSource s) {
   switch (s) {
-    case ObservationSource::kAuto: return "auto";
-    case ObservationSource::kBlobs: return "blobs.csv";
-    case ObservationSource::kVideo: return "video";
-    case ObservationSource::kTruth: return "ground truth";
+    case ObservationSource::kAuto:
+      return "auto";
+    case ObservationSource::kBlobs:
+      return "blobs.csv";
+    case ObservationSource::kVideo:
+      return "video";
+    case ObservationSource::kTruth:
+      return "ground truth";
   }
   return "?";
 }
 
-Rig RigOfRecordingCameras(const Rig& full, const SessionInfo& info,
-                          const std::string& rig_source) {
+Rig RigOfRecordingCameras(const Rig& full, const SessionInfo& info, const std::string& rig_source) {
   Rig rig;
   rig.quality = full.quality;
   for (const auto& c : info.cameras) {
@@ -52,12 +55,13 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
   }
   ObservationSource src = o.source;
   if (src == ObservationSource::kAuto)
-    src = rec.has_blobs()  ? ObservationSource::kBlobs
+    src = rec.has_blobs()   ? ObservationSource::kBlobs
           : rec.has_video() ? ObservationSource::kVideo
           : rec.has_truth() ? ObservationSource::kTruth
                             : ObservationSource::kAuto;
   if (src == ObservationSource::kAuto)
-    throw InputError(rec.dir() + ": the recording has no blobs.csv, video or ground truth to "
+    throw InputError(rec.dir() +
+                     ": the recording has no blobs.csv, video or ground truth to "
                      "calibrate from");
   if (src == ObservationSource::kBlobs && !rec.has_blobs())
     throw InputError(rec.dir() + ": the recording has no blobs.csv");
@@ -113,7 +117,8 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
           for (size_t c = 0; c < n; ++c) {
             if (ptrs[c] == nullptr) continue;
             bool visible = false;
-            for (const auto& name : row.visible_cameras) visible = visible || name == rig.cameras[c].name;
+            for (const auto& name : row.visible_cameras)
+              visible = visible || name == rig.cameras[c].name;
             Eigen::Vector2d uv;
             if (!visible || !true_cam[c]->Project(row.position, &uv)) continue;
             Observation ob;
@@ -175,8 +180,7 @@ WandSample FindWandInFrame(int64_t frame, const std::vector<const std::vector<Ob
     if (obs[c] == nullptr) continue;
     pts.clear();
     for (const Observation& o : *obs[c]) pts.emplace_back(o.x, o.y);
-    const auto found =
-        FindWand(pts, rig.cameras[c], wand, finder, stats ? &(*stats)[c] : nullptr);
+    const auto found = FindWand(pts, rig.cameras[c], wand, finder, stats ? &(*stats)[c] : nullptr);
     if (found) s.views.push_back({static_cast<int>(c), *found});
   }
   return s;

@@ -54,10 +54,10 @@ WandSample FindWandInFrame(int64_t frame, const std::vector<const std::vector<Ob
                            const WandFinderOptions& finder, std::vector<WandFinderStats>* stats);
 
 struct WandCollection {
-  std::vector<WandSample> samples;       // frames where two or more cameras found the wand
-  std::vector<WandFinderStats> stats;    // per rig camera
+  std::vector<WandSample> samples;     // frames where two or more cameras found the wand
+  std::vector<WandFinderStats> stats;  // per rig camera
   ObservationSource source = ObservationSource::kAuto;
-  int64_t frames = 0;                    // frame sets looked at
+  int64_t frames = 0;  // frame sets looked at
   // One line per camera that rarely found the wand, with the likely reason (empty: fine).
   std::vector<std::string> Problems(const Rig& rig, const WandGeometry& wand,
                                     const WandFinderOptions& finder) const;
@@ -78,7 +78,6 @@ std::vector<std::vector<Eigen::Vector3d>> ReconstructRecordingPoints(
 
 // The rig's cameras in the recording's camera order, checked against the recording's sizes.
 // Throws InputError naming `rig_source` when a camera is missing or has another size.
-Rig RigOfRecordingCameras(const Rig& rig, const SessionInfo& info,
-                          const std::string& rig_source);
+Rig RigOfRecordingCameras(const Rig& rig, const SessionInfo& info, const std::string& rig_source);
 
 }  // namespace yubi

@@ -152,9 +152,10 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   const bool existed = rig.Find(a.camera) >= 0;
   UpdateRigIntrinsics(&rig, r);
   rig.Save(a.out);
-  std::printf("wrote %s: camera %s %s%s\n", a.out.c_str(), a.camera.c_str(),
-              existed ? "updated (its pose kept: calibrate the wand again)" : "added (pose identity)",
-              r.verdict == Verdict::kMarginal ? " — marginal, see above" : "");
+  std::printf(
+      "wrote %s: camera %s %s%s\n", a.out.c_str(), a.camera.c_str(),
+      existed ? "updated (its pose kept: calibrate the wand again)" : "added (pose identity)",
+      r.verdict == Verdict::kMarginal ? " — marginal, see above" : "");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -236,7 +237,8 @@ void RunGround(const GroundArgs& a) {
     std::stringstream ss(a.lframe);
     while (std::getline(ss, item, ';')) {
       const std::vector<double> v = ParseNumbers(item, "--lframe");
-      if (v.size() != 3) throw InputError("--lframe: each marker needs x,y,z (mm), got '" + item + "'");
+      if (v.size() != 3)
+        throw InputError("--lframe: each marker needs x,y,z (mm), got '" + item + "'");
       o.lframe.markers.emplace_back(v[0], v[1], v[2]);
     }
   }
@@ -283,12 +285,15 @@ void AddCalibrateCommand(CLI::App& app) {
     cmd->add_option("--board", a->board,
                     "WxH: inner corners of a checkerboard (e.g. 9x6), squares of a ChArUco board")
         ->required();
-    cmd->add_option("--square", a->square, "Square side (mm)")->required()->check(CLI::PositiveNumber);
+    cmd->add_option("--square", a->square, "Square side (mm)")
+        ->required()
+        ->check(CLI::PositiveNumber);
     cmd->add_flag("--charuco", a->charuco, "The board is a ChArUco board");
     cmd->add_option("--marker", a->marker, "ChArUco marker side (mm)")->check(CLI::PositiveNumber);
     cmd->add_option("--dictionary", a->dictionary, "ChArUco dictionary (e.g. DICT_5X5_100)");
     cmd->add_option("--camera", a->camera, "Name of the camera in the rig")->required();
-    cmd->add_option("--rig", a->rig, "Rig to update (default: a new rig)")->check(CLI::ExistingFile);
+    cmd->add_option("--rig", a->rig, "Rig to update (default: a new rig)")
+        ->check(CLI::ExistingFile);
     cmd->add_option("--out", a->out, "Rig file to write")->required();
     cmd->add_option("--every", a->every, "With --video: use every n-th frame")
         ->check(CLI::Range(1, 1000));
@@ -301,8 +306,10 @@ void AddCalibrateCommand(CLI::App& app) {
   {
     auto a = std::make_shared<WandArgs>();
     CLI::App* cmd = cal->add_subcommand(
-        "wand", "Every camera's pose (and optionally focal length and distortion) from a wand wave");
-    cmd->add_option("--recording", a->recording, "Recording of the wand wave")->required()
+        "wand",
+        "Every camera's pose (and optionally focal length and distortion) from a wand wave");
+    cmd->add_option("--recording", a->recording, "Recording of the wand wave")
+        ->required()
         ->check(CLI::ExistingDirectory);
     cmd->add_option("--rig", a->rig, "Rig with every camera's intrinsics (poses ignored)")
         ->required()
@@ -329,7 +336,8 @@ void AddCalibrateCommand(CLI::App& app) {
     auto a = std::make_shared<GroundArgs>();
     CLI::App* cmd = cal->add_subcommand(
         "ground", "Set the world frame (origin, Y up) from an L-frame on the floor");
-    cmd->add_option("--recording", a->recording, "Recording of the L-frame")->required()
+    cmd->add_option("--recording", a->recording, "Recording of the L-frame")
+        ->required()
         ->check(CLI::ExistingDirectory);
     cmd->add_option("--rig", a->rig, "Wand-calibrated rig")->required()->check(CLI::ExistingFile);
     cmd->add_option("--out", a->out, "Rig file to write")->required();
@@ -338,7 +346,8 @@ void AddCalibrateCommand(CLI::App& app) {
                     "0,0,0;150,0,0;400,0,0;0,0,250)");
     cmd->add_option("--source", a->source, "2-D observations: auto | blobs | video | truth")
         ->check(CLI::IsMember({"auto", "blobs", "video", "truth"}));
-    cmd->add_option("--config", a->config, "Session config for detection and reconstruction options")
+    cmd->add_option("--config", a->config,
+                    "Session config for detection and reconstruction options")
         ->check(CLI::ExistingFile);
     cmd->add_option("--frames", a->frames, "Frame sets to average")->check(CLI::Range(1, 100000));
     cmd->add_option("--threads", a->threads, "Threads")->check(CLI::Range(1, 64));

@@ -30,7 +30,7 @@ void RunRecord(const RecordArgs& a) {
   {
     sources.world = std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
     sources.synthetic_paced = config.synthetic_paced;
-    sources.synthetic_epoch_ns = MonotonicNs() + 300000000LL;
+
   }
   CapturePipelineOptions po;
   po.keep_images = a.video != "none";
