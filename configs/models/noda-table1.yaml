@@ -1,6 +1,6 @@
-# The seed paper's table 1 exactly (Noda, "A multiple-regression model of hand-tip motion for
+# The paper's table 1 exactly (Noda, "A multiple-regression model of hand-tip motion for
 # building a 3-D interface - extension to 3-D motion"): partial regression coefficients.
-# Transcribed from /work/shared/seed/table1_coefficients.csv (copy: tests/data/table1_coefficients.csv);
+# Transcribed from the paper's table 1 (also kept as tests/data/table1_coefficients.csv);
 # model/model_test.cpp checks every value against it.
 #   x_i = a[i][1] x1 + a[i][2] y1 + a[i][3] z1 + a[i][4] txy1 + a[i][5] txz1 + a[i][6] tyz1
 #       + a[i][7] x9 + a[i][8] y9 + a[i][9] z9 + a[i][10] txy9 + a[i][11] txz9 + a[i][12] tyz9 + a[i][13]
