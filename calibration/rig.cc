@@ -12,6 +12,19 @@ int Rig::Find(const std::string& name) const {
   return -1;
 }
 
+Rig Rig::Scaled(double factor) const {
+  Rig out = *this;
+  for (PinholeCamera& c : out.cameras) {
+    c.width = static_cast<int>(c.width * factor);
+    c.height = static_cast<int>(c.height * factor);
+    c.fx *= factor;
+    c.fy *= factor;
+    c.cx = (c.cx + 0.5) * factor - 0.5;
+    c.cy = (c.cy + 0.5) * factor - 0.5;
+  }
+  return out;
+}
+
 const PinholeCamera* Rig::Get(const std::string& name) const {
   const int i = Find(name);
   return i < 0 ? nullptr : &cameras[i];

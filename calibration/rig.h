@@ -33,6 +33,10 @@ class Rig {
 
   // Index of the camera with this name, or -1.
   int Find(const std::string& name) const;
+  // The same cameras at another resolution: image sizes and focal lengths times `factor`, principal
+  // points moved so pixel centres stay at integers. Distortion (in normalised coordinates) and poses
+  // are unchanged. For small test images of a real rig's geometry.
+  Rig Scaled(double factor) const;
   const PinholeCamera* Get(const std::string& name) const;
 
   // Reads a rig from a YAML node (a rig file's root, or a `rig:` map inside another file).

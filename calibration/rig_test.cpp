@@ -104,3 +104,25 @@ TEST(Rig, UnwritablePathIsAnError) {
 
 }  // namespace
 }  // namespace yubi
+
+namespace yubi {
+namespace {
+
+TEST(Rig, ScaledKeepsTheGeometry) {
+  const Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
+  const Rig half = rig.Scaled(0.5);
+  ASSERT_EQ(half.cameras.size(), rig.cameras.size());
+  const Eigen::Vector3d p(12, 140, -30);
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    EXPECT_EQ(half.cameras[i].width, rig.cameras[i].width / 2);
+    Eigen::Vector2d a, b;
+    ASSERT_TRUE(rig.cameras[i].Project(p, &a));
+    ASSERT_TRUE(half.cameras[i].Project(p, &b));
+    // The same ray lands on the same spot of the smaller image (pixel centres at integers).
+    EXPECT_LT((b - ((a.array() + 0.5) * 0.5 - 0.5).matrix()).norm(), 1e-9);
+    EXPECT_LT((half.cameras[i].Center() - rig.cameras[i].Center()).norm(), 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace yubi

@@ -13,16 +13,7 @@ namespace {
 
 // The demo rig at a quarter of its resolution: the same geometry, small images for fast tests.
 Rig SmallDemoRig() {
-  Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
-  for (PinholeCamera& c : rig.cameras) {
-    c.width /= 4;
-    c.height /= 4;
-    c.fx /= 4;
-    c.fy /= 4;
-    c.cx = (c.cx + 0.5) / 4 - 0.5;
-    c.cy = (c.cy + 0.5) / 4 - 0.5;
-  }
-  return rig;
+  return Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml").Scaled(0.25);
 }
 
 std::string ReadAll(const fs::path& p) {

@@ -77,15 +77,7 @@ class ServeProcess {
 
 // The demo rig at half resolution (same geometry), written into dir; returns its path.
 inline std::string HalfDemoRig(const std::filesystem::path& dir) {
-  Rig rig = Rig::Load(Configs() + "/demo_rig.yaml");
-  for (PinholeCamera& c : rig.cameras) {
-    c.width /= 2;
-    c.height /= 2;
-    c.fx /= 2;
-    c.fy /= 2;
-    c.cx = (c.cx + 0.5) / 2 - 0.5;
-    c.cy = (c.cy + 0.5) / 2 - 0.5;
-  }
+  const Rig rig = Rig::Load(Configs() + "/demo_rig.yaml").Scaled(0.5);
   const std::string path = (dir / "rig.yaml").string();
   rig.Save(path);
   return path;
