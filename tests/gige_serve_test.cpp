@@ -120,9 +120,14 @@ TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
     back = s["cameras"]["gige"]["state"] == "streaming";
   }
   EXPECT_TRUE(back) << s.dump();
-  std::this_thread::sleep_for(std::chrono::seconds(1));
-  s = Status(serve.ctl());
-  EXPECT_GT(s["cameras"]["gige"]["frames"].get<int>(), gige_frames + 10) << s.dump();
+  // And its frames flow again (the new camera process may take a moment to stream).
+  bool flowing = false;
+  for (int i = 0; i < 75 && !flowing; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    s = Status(serve.ctl());
+    flowing = s["cameras"]["gige"]["frames"].get<int>() > gige_frames + 10;
+  }
+  EXPECT_TRUE(flowing) << s.dump();
   EXPECT_GE(s["cameras"]["gige"]["lost"].get<int>(), 1);
   client::Controller(serve.ctl()).Command("shutdown");
   EXPECT_EQ(serve.Wait(30), 0) << serve.Log();
