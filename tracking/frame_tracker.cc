@@ -31,6 +31,7 @@ void FrameTracker::Process(int64_t frame, int64_t timestamp_ns,
     m.position = p.position;
     m.residual_mm = p.residual_mm;
     m.cameras = p.cameras();
+    m.camera_mask = p.camera_mask;
     out->points.push_back(m);
   }
   if (labeler_) {

@@ -29,6 +29,7 @@ struct MarkerPoint {
   double residual_mm = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
   int cameras = 0;      // number of cameras that saw it; 0: unknown
   bool filled = false;  // true: interpolated / predicted by tracking, not measured this frame
+  uint32_t camera_mask = 0;  // bit c: camera c of the rig saw it (not kept in the CSV)
 };
 
 struct MarkerFrame {

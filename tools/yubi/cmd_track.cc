@@ -152,7 +152,8 @@ void RunTrack(const TrackArgs& a) {
         if (j < 0 || p.filled) continue;
         row[j].pos = p.position.cast<float>();
         row[j].residual_mm = std::isnan(p.residual_mm) ? 0.f : static_cast<float>(p.residual_mm);
-        row[j].camera_mask = 0;
+        // C3D keeps 7 camera bits.
+        row[j].camera_mask = static_cast<uint8_t>(p.camera_mask & 0x7F);
         row[j].valid = true;
       }
       data.push_back(std::move(row));
