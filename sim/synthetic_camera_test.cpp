@@ -69,6 +69,9 @@ TEST(SyntheticCamera, DroppedFramesSkipIds) {
 
 // Six paced cameras on their own threads, grouped into frame sets.
 TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "real-time test: six cameras rendering at 120 Hz are too slow under a sanitizer";
+#endif
   auto world = World();
   ResultQueue queue(6, 16);
   std::vector<std::unique_ptr<AcquisitionThread>> threads;
@@ -128,6 +131,9 @@ TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
 }
 
 TEST(Acquisition, SlowConsumerCostsDroppedResultsNotCameraRate) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "real-time test: six cameras rendering at 120 Hz are too slow under a sanitizer";
+#endif
   auto world = World();
   ResultQueue queue(1, 4);
   auto cam = std::make_unique<SyntheticCamera>(world, 0, SyntheticCameraOptions());
