@@ -1,5 +1,6 @@
 #include "sim/hand.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace yubi {
@@ -21,6 +22,34 @@ Eigen::Vector3d DorsalBisector(const Eigen::Matrix3d& a, const Eigen::Matrix3d& 
 bool In(double v, const double (&r)[2]) { return v >= r[0] - 1e-9 && v <= r[1] + 1e-9; }
 
 }  // namespace
+
+double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                              const Eigen::Vector3d& q0, const Eigen::Vector3d& q1) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0, t = 0;
+  if (a <= 1e-12 && e <= 1e-12) return r.norm();
+  if (a <= 1e-12) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 1e-12) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > 1e-12 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + s * d1) - (q0 + t * d2)).norm();
+}
 
 const std::array<std::string, kHandMarkers>& HandMarkerLabels() {
   static const std::array<std::string, kHandMarkers> labels = {"J1", "J2", "J3", "J4", "J5",
@@ -118,6 +147,87 @@ HandState ComputeHand(const HandParams& p, const HandPose& pose) {
   cap(6, 7, 9.0);   // thumb proximal phalanx
   cap(7, 8, 7.0);   // thumb distal phalanx
   return s;
+}
+
+namespace {
+
+double PointSegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 1e-12 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+}  // namespace
+
+double FingerPenetration(const HandState& s, double marker_radius) {
+  // The index finger's phalanges and markers J1–J3 against the thumb's and J7–J9. The metacarpals
+  // meet in the palm, where their capsules overlap by construction.
+  constexpr int kIndexCapsules[] = {1, 2, 3}, kThumbCapsules[] = {6, 7};
+  constexpr int kIndexMarkers[] = {0, 1, 2}, kThumbMarkers[] = {6, 7, 8};
+  double depth = -1e9;
+  for (int i : kIndexCapsules)
+    for (int j : kThumbCapsules) {
+      const Capsule& a = s.capsules[i];
+      const Capsule& b = s.capsules[j];
+      depth = std::max(depth, a.radius + b.radius - SegmentSegmentDistance(a.a, a.b, b.a, b.b));
+    }
+  auto marker_vs = [&](int m, const int* caps, size_t n_caps, const int* markers, size_t n_markers) {
+    for (size_t k = 0; k < n_caps; ++k) {
+      const Capsule& c = s.capsules[caps[k]];
+      depth = std::max(depth, marker_radius + c.radius - PointSegmentDistance(s.markers[m], c.a, c.b));
+    }
+    for (size_t k = 0; k < n_markers; ++k)
+      depth = std::max(depth, 2 * marker_radius - (s.markers[m] - s.markers[markers[k]]).norm());
+  };
+  for (int m : kIndexMarkers) marker_vs(m, kThumbCapsules, 2, kThumbMarkers, 3);
+  for (int m : kThumbMarkers) marker_vs(m, kIndexCapsules, 3, kIndexMarkers, 0);
+  return depth;
+}
+
+namespace {
+
+HandPose Blend(const HandPose& a, const HandPose& b, double t) {
+  HandPose p = b;
+  auto mix = [t](double x, double y) { return x + t * (y - x); };
+  p.index_mp_flex = mix(a.index_mp_flex, b.index_mp_flex);
+  p.index_mp_abd = mix(a.index_mp_abd, b.index_mp_abd);
+  p.index_pip = mix(a.index_pip, b.index_pip);
+  p.thumb_cm_flex = mix(a.thumb_cm_flex, b.thumb_cm_flex);
+  p.thumb_cm_abd = mix(a.thumb_cm_abd, b.thumb_cm_abd);
+  p.thumb_mp = mix(a.thumb_mp, b.thumb_mp);
+  p.thumb_ip = mix(a.thumb_ip, b.thumb_ip);
+  return p;
+}
+
+}  // namespace
+
+HandPose StopAtContact(const HandParams& params, const HandPose& open, const HandPose& target) {
+  auto depth = [&](double t) {
+    return FingerPenetration(ComputeHand(params, Blend(open, target, t)), params.marker_radius);
+  };
+  auto apart = [&](double t) { return depth(t) <= 0; };
+  // The first contact on the way from the open pose: a walk, then bisection. The walk goes all the
+  // way even when the target itself is clear, so that fingers that would pass through each other
+  // on the way stop instead of jumping across.
+  constexpr int kSteps = 4;
+  // The start may touch (a pose this returned before, moved with the wrist: rounding).
+  if (depth(0.0) > 1e-6) return open;
+  double lo = 0, hi = 1;
+  for (int k = 1; k <= kSteps; ++k) {
+    const double t = double(k) / kSteps;
+    if (!apart(t)) {
+      hi = t;
+      break;
+    }
+    lo = t;
+  }
+  if (lo == 1.0) return target;
+  for (int it = 0; it < 12; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (apart(mid) ? lo : hi) = mid;
+  }
+  return Blend(open, target, lo);
 }
 
 }  // namespace yubi

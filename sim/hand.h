@@ -90,4 +90,17 @@ struct HandState {
 
 HandState ComputeHand(const HandParams& params, const HandPose& pose);
 
+// Distance between segments p0–p1 and q0–q1.
+double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                              const Eigen::Vector3d& q0, const Eigen::Vector3d& q1);
+
+// How deep the index finger and the thumb (their phalanges and markers) cut into each other, mm;
+// zero or less when they are apart.
+double FingerPenetration(const HandState& hand, double marker_radius);
+
+// Real fingers stop where they touch. Moves the finger angles in a straight line from `open`
+// (fingers apart) toward `target` and returns the pose at the first contact on the way, or `target`
+// when there is none. The wrist pose is the target's.
+HandPose StopAtContact(const HandParams& params, const HandPose& open, const HandPose& target);
+
 }  // namespace yubi

@@ -43,14 +43,58 @@ TEST(Hand, EveryMotionKeepsSegmentLengthsAndJointLimits) {
         for (int m = 0; m < kHandMarkers; ++m) {
           for (const Capsule& c : s.capsules) {
             const double d = SegmentSegmentDistance(s.markers[m], s.markers[m], c.a, c.b);
-            if ((c.a - s.joints[m]).norm() < 1e-9 || (c.b - s.joints[m]).norm() < 1e-9)
+            if ((c.a - s.joints[m]).norm() < 1e-9 || (c.b - s.joints[m]).norm() < 1e-9) {
               EXPECT_GT(d, c.radius + params.marker_radius - 1e-6) << "J" << m + 1;
+            }
           }
         }
         if (::testing::Test::HasFailure()) return;
       }
     }
   }
+}
+
+// Thumb and index touch in a pinch but never pass through each other, and they move continuously
+// (a pose that stopped at contact catches up with its target without jumping).
+TEST(Hand, FingersTouchButNeverPassThrough) {
+  for (MotionKind kind : {MotionKind::kGrasp, MotionKind::kFree}) {
+    MotionOptions o;
+    o.kind = kind;
+    o.seed = kind == MotionKind::kGrasp ? 1 : 2;
+    const auto motion = MakeMotion(o);
+    double closest = 1e9, min_marker_gap = 1e9, max_step = 0;
+    std::array<Eigen::Vector3d, kHandMarkers> prev;
+    prev.fill(Eigen::Vector3d::Zero());
+    for (int f = 0; f < 120 * 60; ++f) {
+      const HandState s = ComputeHand(o.hand, *motion->HandPoseAt(f / 120.0));
+      const double depth = FingerPenetration(s, o.hand.marker_radius);
+      ASSERT_LE(depth, 1e-6) << MotionName(kind) << " frame " << f;
+      closest = std::min(closest, -depth);
+      for (int a : {0, 1, 2})
+        for (int b : {6, 7, 8})
+          min_marker_gap = std::min(min_marker_gap, (s.markers[a] - s.markers[b]).norm());
+      if (f > 0)
+        for (int m = 0; m < kHandMarkers; ++m)
+          max_step = std::max(max_step, (s.markers[m] - prev[m]).norm());
+      prev = s.markers;
+    }
+    EXPECT_GE(min_marker_gap, 2 * o.hand.marker_radius) << MotionName(kind);
+    EXPECT_LT(max_step, 8.0) << MotionName(kind);  // mm per 1/120 s
+    if (kind == MotionKind::kGrasp) {
+      EXPECT_LT(closest, 0.5);  // the pinch closes until they touch
+    }
+  }
+  // The pose at a time does not depend on the order of the questions.
+  MotionOptions o;
+  o.kind = MotionKind::kGrasp;
+  const auto walked = MakeMotion(o), jumped = MakeMotion(o);
+  for (int f = 0; f <= 120 * 20; ++f) walked->HandPoseAt(f / 120.0);
+  const HandPose a = *walked->HandPoseAt(20.0), b = *jumped->HandPoseAt(20.0);
+  const HandPose c = *walked->HandPoseAt(3.5), d = *jumped->HandPoseAt(3.5);
+  EXPECT_EQ(a.index_pip, b.index_pip);
+  EXPECT_EQ(a.thumb_ip, b.thumb_ip);
+  EXPECT_EQ(c.index_mp_flex, d.index_mp_flex);
+  EXPECT_EQ(c.thumb_cm_abd, d.thumb_cm_abd);
 }
 
 TEST(Hand, MotionsMoveAndStaticDoesNot) {

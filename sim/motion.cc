@@ -1,6 +1,7 @@
 #include "sim/motion.h"
 
 #include <cmath>
+#include <mutex>
 
 #include "util/error.h"
 
@@ -57,7 +58,86 @@ class HandMotion : public Motion {
     return scene;
   }
 
+  // The fingers follow the motion's target pose, but real fingers cannot pass through each other.
+  // The pose is integrated from t = 0 in steps of kStep: each step moves every joint toward its
+  // target, no faster than kMaxSpeed, and stops where thumb and index touch; blocked, they slide
+  // along each other joint by joint where that is free. Unblocked, the pose is the target exactly.
+  // States are kept once a second, so any t is reached from the one before it.
   std::optional<HandPose> HandPoseAt(double t) const override {
+    if (t <= 0) return Start();
+    const int64_t k = static_cast<int64_t>(std::floor(t / kStep + 1e-9));
+    std::lock_guard<std::mutex> lock(mu_);
+    HandPose p = StateAt(k);
+    const double rest = t - k * kStep;
+    if (rest > 1e-12) p = Step(p, TargetPose(t), rest);
+    return p;
+  }
+
+ private:
+  static constexpr double kStep = 1.0 / 960;    // s
+  static constexpr double kMaxSpeed = 200.0;    // degrees per second, any joint
+  static constexpr int64_t kKeepEvery = 960;    // steps between kept states
+
+  HandPose Start() const {
+    HandPose open;  // the default pose has the fingers apart
+    open.world_from_hand = rest_;
+    return StopAtContact(o_.hand, open, TargetPose(0));
+  }
+
+  // The state after step k (mu_ held).
+  HandPose StateAt(int64_t k) const {
+    if (kept_.empty()) {
+      kept_.push_back(Start());
+      last_k_ = 0;
+      last_ = kept_[0];
+    }
+    if (k < last_k_ || k - last_k_ > kKeepEvery) {
+      // Start again from the kept state before k (making any missing ones on the way).
+      const int64_t want = std::min<int64_t>(k / kKeepEvery, static_cast<int64_t>(kept_.size()) - 1);
+      last_k_ = want * kKeepEvery;
+      last_ = kept_[want];
+    }
+    while (last_k_ < k) {
+      ++last_k_;
+      last_ = Step(last_, TargetPose(last_k_ * kStep), kStep);
+      if (last_k_ % kKeepEvery == 0 && last_k_ / kKeepEvery == static_cast<int64_t>(kept_.size()))
+        kept_.push_back(last_);
+    }
+    return last_;
+  }
+
+  HandPose Step(const HandPose& from, const HandPose& target, double dt) const {
+    const double reach = kMaxSpeed * dt;
+    auto toward = [reach](double a, double b) { return a + std::clamp(b - a, -reach, reach); };
+    HandPose want = target;
+    want.index_mp_flex = toward(from.index_mp_flex, target.index_mp_flex);
+    want.index_mp_abd = toward(from.index_mp_abd, target.index_mp_abd);
+    want.index_pip = toward(from.index_pip, target.index_pip);
+    want.thumb_cm_flex = toward(from.thumb_cm_flex, target.thumb_cm_flex);
+    want.thumb_cm_abd = toward(from.thumb_cm_abd, target.thumb_cm_abd);
+    want.thumb_mp = toward(from.thumb_mp, target.thumb_mp);
+    want.thumb_ip = toward(from.thumb_ip, target.thumb_ip);
+    // A step is a fraction of a degree: where it ends clear, nothing lies on the way.
+    auto clear = [this](const HandPose& p) {
+      return FingerPenetration(ComputeHand(o_.hand, p), o_.hand.marker_radius) <= 0;
+    };
+    if (clear(want)) return want;
+    // Blocked: each joint on its own, where that keeps the fingers apart. The fingers stop within a
+    // step of touching.
+    HandPose p = from;
+    p.world_from_hand = target.world_from_hand;
+    for (double HandPose::*joint : {&HandPose::index_mp_flex, &HandPose::index_mp_abd,
+                                    &HandPose::index_pip, &HandPose::thumb_cm_flex,
+                                    &HandPose::thumb_cm_abd, &HandPose::thumb_mp,
+                                    &HandPose::thumb_ip}) {
+      HandPose one = p;
+      one.*joint = want.*joint;
+      if (clear(one)) p = one;
+    }
+    return p;
+  }
+
+  HandPose TargetPose(double t) const {
     const JointLimits& l = DefaultJointLimits();
     HandPose p;
     p.world_from_hand = rest_;
@@ -67,16 +147,20 @@ class HandMotion : public Motion {
       case MotionKind::kGrasp: {
         // Thumb and index close and open together (a pinch grasp), depth varying from cycle to cycle.
         const double depth = 0.75 + 0.25 * signals_[0](t);
+        auto grasp = [&](double s, double lag) {
+          HandPose g = p;
+          g.index_mp_flex = 5 + 50 * s + 4 * signals_[1](t);
+          g.index_mp_abd = 3 * signals_[2](t);
+          g.index_pip = 10 + 65 * s;
+          g.thumb_cm_flex = 5 + 35 * depth * lag;
+          g.thumb_cm_abd = 40 - 15 * s + 3 * signals_[3](t);
+          g.thumb_mp = 10 + 35 * s;
+          g.thumb_ip = 5 + 45 * depth * lag;
+          return g;
+        };
         const double s = depth * (0.5 - 0.5 * std::cos(2 * M_PI * t / period_));
         const double lag = 0.5 - 0.5 * std::cos(2 * M_PI * (t - 0.08) / period_);
-        p.index_mp_flex = 5 + 50 * s + 4 * signals_[1](t);
-        p.index_mp_abd = 3 * signals_[2](t);
-        p.index_pip = 10 + 65 * s;
-        p.thumb_cm_flex = 5 + 35 * depth * lag;
-        p.thumb_cm_abd = 40 - 15 * s + 3 * signals_[3](t);
-        p.thumb_mp = 10 + 35 * s;
-        p.thumb_ip = 5 + 45 * depth * lag;
-        break;
+        return grasp(s, lag);
       }
       case MotionKind::kIndexRotation: {
         // The index fingertip circles about the MP joint; the thumb rests.
@@ -118,7 +202,6 @@ class HandMotion : public Motion {
     return p;
   }
 
- private:
   MotionOptions o_;
   std::mt19937_64 rng_;
   std::array<SmoothSignal, 8> signals_;
@@ -126,6 +209,10 @@ class HandMotion : public Motion {
   Eigen::Isometry3d rest_;
   StrayPaths strays_;
   double period_ = 2.5;
+  mutable std::mutex mu_;
+  mutable std::vector<HandPose> kept_;  // the state every kKeepEvery steps
+  mutable int64_t last_k_ = 0;
+  mutable HandPose last_;
 };
 
 // A wand waved through the whole volume in all orientations.

@@ -82,10 +82,6 @@ class SyntheticWorld {
   std::vector<std::vector<Spot>> static_strays_;  // [camera]
 };
 
-// Distance between segments p0–p1 and q0–q1.
-double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                              const Eigen::Vector3d& q0, const Eigen::Vector3d& q1);
-
 // Adds a marker disc (centre uv, radius, peak grey level, edge blur sigma) to an 8-bit image,
 // saturating at 255. Exposed for tests and the detector's benchmarks.
 void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,

@@ -505,7 +505,22 @@ TEST(MarkerTracker, GapFillingIsFlagged) {
     for (const TrackedPoint& p : tracked[f]) n_filled += p.filled;
     EXPECT_EQ(tracked[f].size(), s.points[f].size() + n_filled);
   }
-  EXPECT_GT(filled, 50);
+  // The first 12 frames of every gap (seen before and after) are filled.
+  int gap_frames = 0;
+  for (int l = 0; l < set.size(); ++l) {
+    int last_seen = -1;
+    for (int f = 0; f < so.frames; ++f) {
+      bool seen = false;
+      for (const TruthRow& t : s.truth[f])
+        seen = seen || (t.label == set.label(l) && t.visible_cameras.size() >= 2);
+      if (!seen) continue;
+      if (last_seen >= 0) gap_frames += std::min(f - last_seen - 1, 12);
+      last_seen = f;
+    }
+  }
+  std::printf("gap frames %d, filled %d\n", gap_frames, filled);
+  EXPECT_GT(gap_frames, 20);
+  EXPECT_GE(filled, 0.9 * gap_frames);
   EXPECT_LT(worst, 15.0);  // a fingertip predicted from its finger for up to 0.1 s
   const MarkerEvaluation e = EvaluateMarkers(tracked, s.truth);
   EXPECT_EQ(e.ghosts, 0);  // filled points are not counted as ghosts
