@@ -152,21 +152,78 @@ void ExpectAccuracy(const Run& r, const char* what) {
             << " mm, yubi " << r.same_views_yubi_rms_mm << " mm\n";
   EXPECT_LE(e.rms_all_views_mm, 0.1) << what;
   EXPECT_LE(e.rms_mm, 0.2) << what;
-  // Target 99.9 %; what is left are two touching markers (the pinch) seen apart by one camera only.
-  EXPECT_GE(e.reconstructed_fraction(), 0.995) << what;
+  EXPECT_GE(e.reconstructed_fraction(), 0.999) << what;
   EXPECT_GE(e.ghost_free_fraction(), 0.999) << what;
   EXPECT_LT(r.same_views_yubi_rms_mm, r.same_views_baseline_rms_mm) << what;
 }
 
-// 3 s of each motion by default; YUBI_RECON_FRAMES=7200 gives the 60 s figures of the note.
+// 10 s of each motion by default (one ghost frame in 1000 is what the target allows);
+// YUBI_RECON_FRAMES=7200 gives the 60 s figures of the note.
 int Frames() {
   const char* env = std::getenv("YUBI_RECON_FRAMES");
-  return env ? std::atoi(env) : 360;
+  return env ? std::atoi(env) : 1200;
 }
 TEST(Reconstruction, GraspAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kGrasp, Frames(), 1), "grasp"); }
 TEST(Reconstruction, FreeAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kFree, Frames(), 2), "free"); }
 TEST(Reconstruction, IndexRotationAgainstGroundTruth) {
   ExpectAccuracy(Reconstruct(MotionKind::kIndexRotation, Frames(), 3), "index-rotation");
+}
+
+// Two markers in contact (centres 5–6 mm apart, 5 mm markers) in random places and directions. Their
+// discs touch in every camera, so every view is a merged blob: both markers come from the split
+// halves, less precisely than from clean views, and no point lies anywhere else.
+TEST(Reconstruction, TouchingMarkers) {
+  const Rig rig = DemoRig();
+  SimOptions o;
+  o.motion.kind = MotionKind::kStatic;
+  const SyntheticWorld world(rig, o, 120);
+  BlobDetector det;
+  std::vector<std::vector<uint8_t>> img(6, std::vector<uint8_t>(1280 * 1024));
+  std::vector<std::vector<Observation>> obs(6);
+  std::vector<const std::vector<Observation>*> ptrs;
+  for (auto& ob : obs) ptrs.push_back(&ob);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1), gap(5.0, 6.0);
+  constexpr int kTrials = 300;
+  int both = 0, elsewhere = 0, n = 0;
+  double sq = 0, worst = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Reconstructor rec(rig);  // each trial is one frame, with no history
+    const Eigen::Vector3d centre(80 * u(rng), 150 + 50 * u(rng), 80 * u(rng));
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const double d = gap(rng);
+    Scene scene;
+    scene.markers.push_back({"J1", centre + 0.5 * d * dir, 2.5});
+    scene.markers.push_back({"J9", centre - 0.5 * d * dir, 2.5});
+    const FrameTruth t = world.TruthOf(trial, scene);
+    for (int c = 0; c < 6; ++c) {
+      world.Render(c, t, img[c].data(), 1280);
+      det.Detect(img[c].data(), 1280, 1024, 1280, &obs[c]);
+    }
+    std::vector<Point3D> points;
+    rec.Reconstruct(ptrs, &points);
+    bool found[2] = {false, false};
+    for (const Point3D& p : points) {
+      const double d0 = (p.position - scene.markers[0].position).norm();
+      const double d1 = (p.position - scene.markers[1].position).norm();
+      const double best = std::min(d0, d1);
+      if (best > 2.5) {  // half the markers' distance: not either of them
+        ++elsewhere;
+        continue;
+      }
+      found[d0 < d1 ? 0 : 1] = true;
+      sq += best * best;
+      worst = std::max(worst, best);
+      ++n;
+    }
+    both += found[0] && found[1];
+  }
+  const double rms = std::sqrt(sq / std::max(1, n));
+  std::printf("touching markers: both reconstructed in %d of %d frames, rms %.3f mm, max %.3f mm, "
+              "%d points elsewhere\n", both, kTrials, rms, worst, elsewhere);
+  EXPECT_GE(both, 0.99 * kTrials);
+  EXPECT_EQ(elsewhere, 0);
+  EXPECT_LT(rms, 1.0);
 }
 
 TEST(Reconstruction, MissingCameraAndEmptySets) {
