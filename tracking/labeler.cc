@@ -578,6 +578,7 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (init_min_labels < 1) return fail("init_min_labels must be >= 1");
   if (search_budget < 1000) return fail("search_budget must be >= 1000");
   if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
+  if (probation_frames < 0) return fail("probation_frames must be >= 0");
   return true;
 }
 
@@ -593,6 +594,7 @@ struct MarkerTracker::Impl {
     Eigen::Vector3d pos = Eigen::Vector3d::Zero();  // last measured, mm
     Eigen::Vector3d vel = Eigen::Vector3d::Zero();  // mm per frame
     int64_t last_frame = 0;
+    int64_t found = 0;  // frame it was last found after a gap (or first)
     double err2 = 0;  // running mean of the squared prediction error, mm²
     // Where every label was when this one was last measured, for predicting it from them.
     std::vector<Eigen::Vector3d> snap;
@@ -920,6 +922,14 @@ struct MarkerTracker::Impl {
     }
   }
 
+  // Whether segment s may be d long: within the marker set's range and near its tracked length.
+  bool SegmentFits(int s, double d) const {
+    double lo, hi;
+    Range(s, &lo, &hi);
+    if (d < lo || d > hi) return false;
+    return !segs[s].valid || std::abs(d - Expected(segs[s])) <= LengthTolerance(segs[s]);
+  }
+
   // Step 2: labels whose segment lengths mostly disagree with the tracked lengths are taken back.
   void Verify(std::vector<char>* repair) {
     const int k = g.k;
@@ -930,11 +940,7 @@ struct MarkerTracker::Impl {
       const int a = set.segments[s].from, b = set.segments[s].to;
       if (label_point[a] < 0 || label_point[b] < 0) continue;
       const double d = (pts[label_point[a]] - pts[label_point[b]]).norm();
-      double lo, hi;
-      Range(static_cast<int>(s), &lo, &hi);
-      bool ok = d >= lo && d <= hi;
-      if (ok && segs[s].valid) ok = std::abs(d - Expected(segs[s])) <= LengthTolerance(segs[s]);
-      if (ok) {
+      if (SegmentFits(static_cast<int>(s), d)) {
         good[a]++;
         good[b]++;
       } else if (continuous[a] != continuous[b]) {
@@ -955,6 +961,42 @@ struct MarkerTracker::Impl {
     for (int l = 0; l < k; ++l) {
       if (label_point[l] < 0 || bad[l] == 0 || bad[l] < good[l]) continue;
       (*repair)[l] = 1;
+    }
+    // A label whose neighbours are all missing has no length to check it, and a wrong one (a
+    // reflection that took a hidden fingertip's label) keeps those neighbours from coming back, for
+    // they would not fit it. Where a missing neighbour's marker is plainly there — an unlabelled
+    // point within its gate that fits the neighbour's other measured segments — but does not fit
+    // this label, the label is taken back and searched again with it.
+    for (int l = 0; l < k; ++l) {
+      if (label_point[l] < 0 || good[l] > 0 || (*repair)[l]) continue;
+      for (const auto& [m, sg] : g.adj[l]) {
+        if (label_point[m] >= 0) continue;
+        Eigen::Vector3d p;
+        if (!Predict(m, &p)) continue;
+        const double r2 = std::pow(ReacquireGate(now - tracks[m].last_frame), 2);
+        int q = -1;
+        double best = r2;
+        for (int i = 0; i < static_cast<int>(pts.size()); ++i) {
+          if (!valid[i] || point_label[i] >= 0) continue;
+          const double d2 = (pts[i] - p).squaredNorm();
+          if (d2 <= best) {
+            best = d2;
+            q = i;
+          }
+        }
+        if (q < 0) continue;
+        bool fits = false;
+        bool misfit = false;
+        for (const auto& [n, s2] : g.adj[m]) {
+          if (n == l || label_point[n] < 0) continue;
+          (SegmentFits(s2, (pts[q] - pts[label_point[n]]).norm()) ? fits : misfit) = true;
+        }
+        if (!fits || misfit) continue;
+        if (!SegmentFits(sg, (pts[q] - pts[label_point[l]]).norm())) {
+          (*repair)[l] = 1;
+          break;
+        }
+      }
     }
     // A label that lost its lengths may have swapped with a marker that passed close by (a
     // fingertip over the other): labels on points near it are searched again with it.
@@ -1228,6 +1270,7 @@ struct MarkerTracker::Impl {
         t.vel = nv ? Eigen::Vector3d(v / nv) : Eigen::Vector3d::Zero();
         t.err2 = InitialErr2();
       }
+      if (!t.alive || now - t.last_frame > o.coast_frames) t.found = now;
       t.alive = true;
       t.last_frame = now;
       for (int m = 0; m < k; ++m)
@@ -1242,6 +1285,11 @@ struct MarkerTracker::Impl {
       if (close[a] || close[b]) continue;
       const double d = (pts[label_point[a]] - pts[label_point[b]]).norm();
       SegTrack& st = segs[s];
+      // A label just found again is judged by the lengths from before its gap: a reflection that
+      // took a hidden label's place drifts off them, where following it would let it drag them.
+      if (st.valid && (now - tracks[a].found < o.probation_frames ||
+                       now - tracks[b].found < o.probation_frames))
+        continue;
       if (!st.valid) {
         st.ref = d;
         st.rate = 0;
@@ -1250,7 +1298,7 @@ struct MarkerTracker::Impl {
       } else {
         const int64_t age = now - st.frame;
         const double e = d - Expected(st);
-        if (std::abs(e) > LengthTolerance(st)) continue;  // not trusted
+        if (std::abs(e) > LengthTolerance(segs[s])) continue;  // not trusted
         st.ref = Expected(st) + 0.5 * e;
         st.rate = age <= o.coast_frames ? st.rate + 0.1 * e / static_cast<double>(age) : 0.0;
         st.innov2 = 0.95 * st.innov2 + 0.05 * e * e;

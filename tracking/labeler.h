@@ -104,6 +104,9 @@ struct MarkerTrackerOptions {
   double length_sigmas = 5.0;
   double length_growth_mm = 0.1;
   double range_margin_mm = 1.0;  // slack on the marker set's [min_mm, max_mm] (times the scale)
+  // For this many frames after a label is found again, its segments keep the lengths tracked
+  // before its gap (it is checked against them, they do not follow it).
+  int probation_frames = 12;
   // A label taken back for its lengths is searched again together with the labels on points this
   // close to its point (a swap happens between markers that pass close to each other).
   double swap_radius_mm = 15.0;

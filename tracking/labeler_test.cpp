@@ -12,6 +12,8 @@
 #include <set>
 
 #include "sim/world.h"
+#include "tracking/blob_detector.h"
+#include "tracking/reconstruction.h"
 #include "tracking/evaluation.h"
 #include "util/error.h"
 
@@ -172,6 +174,49 @@ TEST_P(MotionTest, LabelsTheDefaultSubject) {
   ExpectGoodLabels(e);
   EXPECT_EQ(stats.initialisations, 1);
   EXPECT_EQ(stats.exhausted_searches, 0);
+}
+
+// The whole pipeline: rendered images of the demo rig (default noise, occlusion, two static
+// reflections per camera and a moving stray), detection, reconstruction, then labelling. 20 s of each
+// motion by default; YUBI_PIPELINE_FRAMES=7200 gives the 60 s figures of the note.
+TEST_P(MotionTest, LabelsThroughTheWholePipeline) {
+  const char* env = std::getenv("YUBI_PIPELINE_FRAMES");
+  const int frames = env ? std::atoi(env) : 2400;
+  const Rig rig = DemoRig();
+  SimOptions o;
+  o.motion.kind = GetParam();
+  o.motion.seed = 1;
+  o.motion.moving_strays = 1;
+  o.render.static_strays_per_camera = 2;
+  const SyntheticWorld world(rig, o, kFps);
+  BlobDetector det;
+  Reconstructor rec(rig);
+  const MarkerSet set = TwoFinger();
+  MarkerTracker tracker(set);
+  std::vector<uint8_t> img(1280 * 1024);
+  std::vector<std::vector<Observation>> obs(6);
+  std::vector<const std::vector<Observation>*> ptrs;
+  for (auto& ob : obs) ptrs.push_back(&ob);
+  std::vector<Point3D> points;
+  LabelledFrame out;
+  std::vector<std::vector<TrackedPoint>> tracked(frames);
+  std::vector<std::vector<TruthRow>> truth(frames);
+  for (int f = 0; f < frames; ++f) {
+    const FrameTruth t = world.Truth(f);
+    for (int c = 0; c < 6; ++c) {
+      world.Render(c, t, img.data(), 1280);
+      det.Detect(img.data(), 1280, 1024, 1280, &obs[c]);
+    }
+    rec.Reconstruct(ptrs, &points);
+    tracker.Update(f, points, &out);
+    tracked[f] = ToTrackedPoints(out, points, set);
+    for (size_t m = 0; m < t.scene.markers.size(); ++m)
+      truth[f].push_back({f, t.timestamp_ns, t.scene.markers[m].label, t.scene.markers[m].position,
+                          t.VisibleCameras(m, rig)});
+  }
+  const MarkerEvaluation e = EvaluateMarkers(tracked, truth);
+  Report("pipeline " + MotionName(GetParam()), e);
+  ExpectGoodLabels(e);
 }
 
 INSTANTIATE_TEST_SUITE_P(Motions, MotionTest,
