@@ -25,6 +25,11 @@ function(yubi_add_test)
   target_compile_definitions(${target} PRIVATE
       YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   add_test(NAME ${ARG_NAME} COMMAND ${target})
+  # Unit tests (not the integration tests under tests/, which run the yubi command): the target
+  # unit-tests builds just these, for the sanitizer job.
+  if(NOT ARG_NAME MATCHES "^tests/")
+    set_property(GLOBAL APPEND PROPERTY YUBI_UNIT_TEST_TARGETS ${target})
+  endif()
   if(ARG_LABELS)
     set_tests_properties(${ARG_NAME} PROPERTIES LABELS "${ARG_LABELS}")
   endif()
