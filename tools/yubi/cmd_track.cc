@@ -8,6 +8,7 @@
 #include "server/config.h"
 #include "tools/yubi/commands.h"
 #include "tracking/blob_detector.h"
+#include "tracking/calibration_input.h"
 #include "tracking/c3d_writer.h"
 #include "tracking/evaluation.h"
 #include "tracking/frame_tracker.h"
@@ -38,18 +39,7 @@ Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path) {
   } else {
     throw InputError(rec.dir() + "/session.yaml: the recording has no rig; give one with --rig");
   }
-  const std::string where = rig_path.empty() ? rec.dir() + "/session.yaml" : rig_path;
-  Rig rig;
-  for (const auto& c : info.cameras) {
-    const PinholeCamera* cam = full.Get(c.name);
-    if (cam == nullptr) throw InputError(where + ": the rig has no camera '" + c.name + "' of the recording");
-    if (cam->width != c.width || cam->height != c.height)
-      throw InputError(where + ": camera '" + c.name + "' is " + std::to_string(cam->width) + "x" +
-                       std::to_string(cam->height) + " in the rig but " + std::to_string(c.width) +
-                       "x" + std::to_string(c.height) + " in the recording");
-    rig.cameras.push_back(*cam);
-  }
-  return rig;
+  return RigOfRecordingCameras(full, info, rig_path.empty() ? rec.dir() + "/session.yaml" : rig_path);
 }
 
 void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_opt, bool from_blobs,
