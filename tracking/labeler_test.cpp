@@ -10,6 +10,7 @@
 #include <limits>
 #include <random>
 #include <set>
+#include <stdexcept>
 
 #include "sim/world.h"
 #include "tracking/blob_detector.h"
@@ -132,19 +133,6 @@ void ExpectGoodLabels(const MarkerEvaluation& e) {
   EXPECT_GT(e.strays_reconstructed, 0);  // the strays were there to be mistaken
 }
 
-// The label (or "") the tracker gave the true marker `label` in this frame.
-std::string LabelOf(const LabelledFrame& out, const std::vector<Point3D>& pts,
-                    const std::vector<TruthRow>& truth, const std::string& label,
-                    const MarkerSet& set) {
-  for (const TruthRow& t : truth) {
-    if (t.label != label) continue;
-    for (size_t i = 0; i < pts.size(); ++i)
-      if ((pts[i].position - t.position).norm() < 1 && out.point_labels[i] >= 0)
-        return set.label(out.point_labels[i]);
-  }
-  return "";
-}
-
 // Counts labels on points that are not their marker.
 int WrongLabels(const LabelledFrame& out, const std::vector<Point3D>& pts,
                 const std::vector<TruthRow>& truth, const MarkerSet& set) {
@@ -261,7 +249,7 @@ TEST(MarkerTracker, LabelsASecondSubjectAfterCalibration) {
   // The wrist-to-index-MP length against the truth of the capture (median over its frames).
   std::vector<double> truth_j4j6;
   for (const auto& rows : capture.truth) {
-    Eigen::Vector3d j4, j6;
+    Eigen::Vector3d j4 = Eigen::Vector3d::Zero(), j6 = Eigen::Vector3d::Zero();
     for (const TruthRow& r : rows) {
       if (r.label == "J4") j4 = r.position;
       if (r.label == "J6") j6 = r.position;
@@ -359,6 +347,66 @@ TEST(MarkerTracker, RepairsAnInjectedSwap) {
 }
 
 // Frames without points: every label missing, nothing invented; tracking goes on afterwards.
+// A reflection appears where a hidden fingertip is, the fingertip's neighbour hides too, and the
+// fingertip comes back beside the reflection, which drifts off. Nothing then checks the fingertip's
+// label on the reflection, and the neighbour does not fit it: once the neighbour is back in view,
+// both are labelled right again and the reflection is not labelled.
+TEST(MarkerTracker, AReflectionGivesBackAHiddenFingertip) {
+  const Rig rig = DemoRig();
+  const MarkerSet set = TwoFinger();
+  SequenceOptions so;
+  so.motion = MotionKind::kIndexRotation;
+  so.frames = 480;
+  so.stray_rate = 0;
+  Sequence s = MakeSequence(rig, so);
+  auto row = [&](int f, const std::string& label) -> TruthRow& {
+    for (TruthRow& t : s.truth[f])
+      if (t.label == label) return t;
+    throw std::runtime_error("no " + label);
+  };
+  auto hide = [&](int f, const std::string& label) {
+    TruthRow& t = row(f, label);
+    auto& pts = s.points[f];
+    const size_t before = pts.size();
+    pts.erase(std::remove_if(pts.begin(), pts.end(),
+                             [&](const Point3D& p) { return (p.position - t.position).norm() < 0.5; }),
+              pts.end());
+    ASSERT_EQ(pts.size() + 1, before) << label << " frame " << f;
+    t.visible_cameras.clear();
+  };
+  const int f0 = 300;
+  const Eigen::Vector3d start = row(f0, "J1").position;
+  // Away from the fingertip's neighbour.
+  const Eigen::Vector3d away = (row(f0, "J1").position - row(f0, "J2").position).normalized();
+  for (int f = f0; f < so.frames; ++f) {
+    if (f < f0 + 20) hide(f, "J1");
+    if (f >= f0 + 2 && f < f0 + 30) hide(f, "J2");
+    Point3D stray;
+    stray.position = start + 0.6 * (f - f0) * away;
+    stray.views = {{0, 0}, {1, 0}};
+    s.points[f].push_back(stray);
+    s.truth[f].push_back({f, 0, "S95", stray.position, {"cam0", "cam1"}});
+  }
+  MarkerTracker tracker(set);
+  LabelledFrame out;
+  std::vector<std::vector<TrackedPoint>> tracked(so.frames), late_tracked;
+  std::vector<std::vector<TruthRow>> late_truth;
+  for (int f = 0; f < so.frames; ++f) {
+    tracker.Update(f, s.points[f], &out);
+    tracked[f] = ToTrackedPoints(out, s.points[f], set);
+    // From five frames after the neighbour is back.
+    if (f >= f0 + 35) {
+      late_tracked.push_back(tracked[f]);
+      late_truth.push_back(s.truth[f]);
+    }
+  }
+  const MarkerEvaluation late = EvaluateMarkers(late_tracked, late_truth);
+  Report("reflection, after", late);
+  EXPECT_EQ(late.strays_labelled, 0);
+  EXPECT_EQ(late.labelled_wrong, 0);
+  EXPECT_EQ(late.unlabelled, 0);
+}
+
 TEST(MarkerTracker, FramesWithNoPoints) {
   const Rig rig = DemoRig();
   const MarkerSet set = TwoFinger();
@@ -471,9 +519,11 @@ TEST(MarkerTracker, PointsFarAwayAndNotFinite) {
       pts.insert(pts.begin() + (f % (pts.size() + 1)), q);
     }
     tracker.Update(f, pts, &out);
-    for (size_t i = 0; i < pts.size(); ++i)
-      if (!pts[i].position.allFinite() || pts[i].position.norm() > 2000)
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (!pts[i].position.allFinite() || pts[i].position.norm() > 2000) {
         EXPECT_EQ(out.point_labels[i], kUnlabeled);
+      }
+    }
     EXPECT_EQ(WrongLabels(out, pts, s.truth[f], set), 0);
   }
   EXPECT_GE(out.measured(), 7);
