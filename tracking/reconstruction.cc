@@ -146,6 +146,30 @@ Eigen::Vector3d Reconstructor::Triangulate(const std::vector<Point3D::View>& vie
   return X;
 }
 
+// A clean blob within explained_px of where an accepted point projects is that point's marker seen
+// less well (a reflection touching it shifts its centroid): it may not make a two-view point behind
+// that point. Two markers that close in an image would have merged into one blob, unless the nearer
+// one hides the other: a point in front is allowed.
+bool Reconstructor::ExplainedByAPoint(const std::vector<Point3D::View>& views,
+                                      const Eigen::Vector3d& X,
+                                      const std::vector<Point3D>& points) const {
+  const double r2 = o_.explained_px * o_.explained_px;
+  for (const auto& v : views) {
+    const Ray2D& ray = rays_[v.camera][v.blob];
+    if (ray.weight < 1) continue;  // a split half lies close to its partner by nature
+    const PinholeCamera& cam = rig_.cameras[v.camera];
+    const double depth = cam.CamFromWorld(X).z();
+    for (const Point3D& q : points) {
+      Eigen::Vector2d uv;
+      if (!cam.Project(q.position, &uv) || (uv - ray.uv).squaredNorm() >= r2) continue;
+      // The new point in front of the accepted one may be what hides it from this camera.
+      if (depth < cam.CamFromWorld(q.position).z()) continue;
+      return true;
+    }
+  }
+  return false;
+}
+
 bool Reconstructor::Evaluate(Candidate* c, bool extend) {
   const int n = static_cast<int>(rig_.cameras.size());
   if (c->views.size() < 2) return false;
@@ -351,6 +375,7 @@ void Reconstructor::Reconstruct(const std::vector<const std::vector<Observation>
         near = near || (q.cameras() >= 3 && (q.position - c.X).norm() <= o_.two_view_near_mm);
       if (!near) continue;
     }
+    if (c.views.size() == 2 && ExplainedByAPoint(c.views, c.X, *out)) continue;
     Point3D p;
     p.position = c.X;
     p.residual_px = c.rms_px;

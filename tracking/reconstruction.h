@@ -39,6 +39,9 @@ struct ReconstructionOptions {
   // cameras (when the frame has any). Unrelated blobs that happen to match make points elsewhere.
   double two_view_near_mm = 80;
   double min_angle_deg = 3;   // smallest angle between two rays that triangulates well
+  // A clean blob this close to where an accepted point projects belongs to that point: it makes
+  // no two-view point of its own behind it.
+  double explained_px = 1.5;
   int refine_iterations = 4;  // Gauss-Newton steps on reprojection error
   // Points must lie in this box (world mm); a ghost from unrelated blobs usually does not.
   Eigen::Vector3d volume_min{-600, -100, -600};
@@ -95,6 +98,8 @@ class Reconstructor {
   void Refine(const std::vector<Point3D::View>& views, Eigen::Vector3d* X) const;
   double ReprojError(int cam, int blob, const Eigen::Vector3d& X) const;
   bool Free(int cam, int blob) const;
+  bool ExplainedByAPoint(const std::vector<Point3D::View>& views, const Eigen::Vector3d& X,
+                         const std::vector<Point3D>& points) const;
 
   Rig rig_;
   ReconstructionOptions o_;

@@ -226,6 +226,49 @@ TEST(Reconstruction, TouchingMarkers) {
   EXPECT_LT(rms, 1.0);
 }
 
+// A marker's blob in one camera shifted by a reflection touching it (so that the marker's point does
+// without it) and a stray blob in another camera on that blob's epipolar line: the two would make a
+// two-view point behind the marker. The shifted blob belongs to the marker; no such point is made.
+TEST(Reconstruction, ABlobNextToAPointMakesNoTwoViewPointBehindIt) {
+  const Rig rig = DemoRig();
+  const Eigen::Vector3d marker(10, 160, -20);
+  for (const double shift_px : {0.0, 1.0}) {
+    Reconstructor rec(rig);
+    std::vector<std::vector<Observation>> obs(6);
+    Eigen::Vector2d uv0;
+    for (int c = 0; c < 6; ++c) {
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(rig.cameras[c].Project(marker, &uv));
+      if (c == 0) {
+        uv.x() += shift_px;
+        uv0 = uv;
+      }
+      obs[c].push_back({static_cast<float>(uv.x()), static_cast<float>(uv.y())});
+    }
+    // 30 mm further along camera 0's ray through the shifted blob, seen by camera 5 only.
+    const PinholeCamera& cam0 = rig.cameras[0];
+    const Eigen::Vector2d xy = cam0.NormalizedFromPixel(uv0);
+    const Eigen::Vector3d ray = (cam0.rotation.transpose() * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+    const Eigen::Vector3d behind = marker + 30 * ray;
+    Eigen::Vector2d uv5;
+    ASSERT_TRUE(rig.cameras[5].Project(behind, &uv5));
+    obs[5].push_back({static_cast<float>(uv5.x()), static_cast<float>(uv5.y())});
+    std::vector<const std::vector<Observation>*> ptrs;
+    for (auto& o : obs) ptrs.push_back(&o);
+    std::vector<Point3D> points;
+    rec.Reconstruct(ptrs, &points);
+    int near_marker = 0, behind_it = 0;
+    for (const Point3D& p : points) {
+      near_marker += (p.position - marker).norm() < 0.5;
+      behind_it += (p.position - behind).norm() < 2;
+    }
+    EXPECT_EQ(near_marker, 1) << shift_px;
+    // Unshifted, camera 0's blob is part of the marker's point and cannot pair with the stray.
+    EXPECT_EQ(behind_it, 0) << shift_px;
+    EXPECT_EQ(points.size(), 1u) << shift_px;
+  }
+}
+
 TEST(Reconstruction, MissingCameraAndEmptySets) {
   const Rig rig = DemoRig();
   Reconstructor rec(rig);
