@@ -51,7 +51,7 @@ void ReadDetection(const YamlNode& n, BlobDetectorOptions* d) {
 void ReadReconstruction(const YamlNode& n, ReconstructionOptions* r) {
   n.CheckKeys({"epipolar_px", "reproj_px", "split_reproj_px", "two_view_epipolar_px",
                "two_view_near_mm", "min_angle_deg", "volume_min", "volume_max", "allow_two_view",
-               "static_frames", "min_separation_mm"});
+               "static_frames", "min_separation_mm", "explained_px"});
   r->epipolar_px = n.Get("epipolar_px", r->epipolar_px, 0.01, 100);
   r->reproj_px = n.Get("reproj_px", r->reproj_px, 0.01, 100);
   r->split_reproj_px = n.Get("split_reproj_px", r->split_reproj_px, 0.01, 100);
@@ -69,6 +69,7 @@ void ReadReconstruction(const YamlNode& n, ReconstructionOptions* r) {
   r->allow_two_view = n.GetBool("allow_two_view", r->allow_two_view);
   r->static_frames = static_cast<int>(n.GetInt("static_frames", r->static_frames, 0, 1000000));
   r->min_separation_mm = n.Get("min_separation_mm", r->min_separation_mm, 0, 1000);
+  r->explained_px = n.Get("explained_px", r->explained_px, 0, 100);
 }
 
 void ReadSync(const YamlNode& n, FrameSyncOptions* s) {
