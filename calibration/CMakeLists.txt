@@ -11,7 +11,9 @@ yubi_add_test(NAME calibration/camera_test SRCS camera_test.cpp
   LINK_LIBS yubi_calibration opencv_core opencv_calib3d)
 yubi_add_test(NAME calibration/rig_test SRCS rig_test.cpp LINK_LIBS yubi_calibration)
 # Calibration is measured against the synthetic world (a higher layer) rendering what cameras see.
-yubi_add_test(NAME calibration/intrinsics_test SRCS intrinsics_test.cpp
+# Intrinsics are OpenCV's work on rendered boards; under the sanitizers the test's time (three
+# minutes) would go into instrumented board rendering.
+yubi_add_test(NAME calibration/intrinsics_test SRCS intrinsics_test.cpp NOT_SANITIZED
   LINK_LIBS yubi_calibration yubi_sim opencv_core opencv_imgproc)
 yubi_add_test(NAME calibration/wand_test SRCS wand_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)
 yubi_add_test(NAME calibration/ground_test SRCS ground_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)

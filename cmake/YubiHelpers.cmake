@@ -14,7 +14,9 @@ function(yubi_add_library)
 endfunction()
 
 function(yubi_add_test)
-  cmake_parse_arguments(ARG "" "NAME" "SRCS;LINK_LIBS;LABELS" ${ARGN})
+  # NOT_SANITIZED: left out of the sanitizer job (labelled not_sanitized), for a test whose time
+  # goes into instrumented test-only code around a library's thin layer.
+  cmake_parse_arguments(ARG "NOT_SANITIZED" "NAME" "SRCS;LINK_LIBS;LABELS" ${ARGN})
   if(NOT YUBI_BUILD_TESTS)
     return()
   endif()
@@ -27,7 +29,9 @@ function(yubi_add_test)
   add_test(NAME ${ARG_NAME} COMMAND ${target})
   # Unit tests (not the integration tests under tests/, which run the yubi command): the target
   # unit-tests builds just these, for the sanitizer job.
-  if(NOT ARG_NAME MATCHES "^tests/")
+  if(ARG_NOT_SANITIZED)
+    list(APPEND ARG_LABELS not_sanitized)
+  elseif(NOT ARG_NAME MATCHES "^tests/")
     set_property(GLOBAL APPEND PROPERTY YUBI_UNIT_TEST_TARGETS ${target})
   endif()
   if(ARG_LABELS)
