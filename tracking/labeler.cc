@@ -930,6 +930,18 @@ struct MarkerTracker::Impl {
     return !segs[s].valid || std::abs(d - Expected(segs[s])) <= LengthTolerance(segs[s]);
   }
 
+  // A chain's end (a fingertip) has one segment to tell it from a reflection beside its neighbour:
+  // found again at point p (and confirmed the next frame), that length must be within half its
+  // tolerance of the tracked length, where one is tracked. The neighbour is its labelled point, else
+  // (`searched`) the point the same search gives it, else not there to check against.
+  bool EndHoldsItsLength(int l, int p, bool searched) const {
+    if (g.adj[l].size() != 1) return true;
+    const auto& [m, sg] = g.adj[l][0];
+    const int q = label_point[m] >= 0 ? label_point[m] : searched ? search.best_point(m) : -1;
+    if (q < 0 || !segs[sg].valid) return true;
+    return std::abs((pts[p] - pts[q]).norm() - Expected(segs[sg])) <= 0.5 * LengthTolerance(segs[sg]);
+  }
+
   // Step 2: labels whose segment lengths mostly disagree with the tracked lengths are taken back.
   void Verify(std::vector<char>* repair) {
     const int k = g.k;
@@ -1117,6 +1129,7 @@ struct MarkerTracker::Impl {
     for (int l : search.free_labels) {
       const int p = search.best_point(l);
       if (p < 0 || search.ambiguous(l)) continue;
+      if (!EndHoldsItsLength(l, p, /*searched=*/true)) continue;
       chosen[l] = p;
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && before_repair[l] == p) continue;
@@ -1149,7 +1162,8 @@ struct MarkerTracker::Impl {
     for (int l = 0; l < k; ++l) {
       if (!pending[l]) continue;
       pending[l] = 0;
-      if (label_point[l] >= 0 && continuous[l]) {
+      if (label_point[l] >= 0 && continuous[l] &&
+          EndHoldsItsLength(l, label_point[l], /*searched=*/false)) {
         ++stats.reacquisitions;
         continue;
       }
