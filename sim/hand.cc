@@ -149,70 +149,53 @@ HandState ComputeHand(const HandParams& p, const HandPose& pose) {
   return s;
 }
 
-namespace {
-
-double PointSegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  const Eigen::Vector3d ab = b - a;
-  const double l2 = ab.squaredNorm();
-  const double t = l2 > 1e-12 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-  return (a + t * ab - p).norm();
-}
-
-}  // namespace
-
 double FingerPenetration(const HandState& s, double marker_radius) {
   // The index finger's phalanges and markers J1–J3 against the thumb's and J7–J9. The metacarpals
   // meet in the palm, where their capsules overlap by construction.
   constexpr int kIndexCapsules[] = {1, 2, 3}, kThumbCapsules[] = {6, 7};
   constexpr int kIndexMarkers[] = {0, 1, 2}, kThumbMarkers[] = {6, 7, 8};
+  auto capsule_depth = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, int cap) {
+    const Capsule& c = s.capsules[cap];
+    return r + c.radius - SegmentSegmentDistance(a, b, c.a, c.b);
+  };
   double depth = -1e9;
   for (int i : kIndexCapsules)
-    for (int j : kThumbCapsules) {
-      const Capsule& a = s.capsules[i];
-      const Capsule& b = s.capsules[j];
-      depth = std::max(depth, a.radius + b.radius - SegmentSegmentDistance(a.a, a.b, b.a, b.b));
-    }
-  auto marker_vs = [&](int m, const int* caps, size_t n_caps, const int* markers, size_t n_markers) {
-    for (size_t k = 0; k < n_caps; ++k) {
-      const Capsule& c = s.capsules[caps[k]];
-      depth = std::max(depth, marker_radius + c.radius - PointSegmentDistance(s.markers[m], c.a, c.b));
-    }
-    for (size_t k = 0; k < n_markers; ++k)
-      depth = std::max(depth, 2 * marker_radius - (s.markers[m] - s.markers[markers[k]]).norm());
-  };
-  for (int m : kIndexMarkers) marker_vs(m, kThumbCapsules, 2, kThumbMarkers, 3);
-  for (int m : kThumbMarkers) marker_vs(m, kIndexCapsules, 3, kIndexMarkers, 0);
+    for (int j : kThumbCapsules)
+      depth = std::max(depth, capsule_depth(s.capsules[i].a, s.capsules[i].b, s.capsules[i].radius, j));
+  for (int m : kIndexMarkers) {
+    for (int j : kThumbCapsules)
+      depth = std::max(depth, capsule_depth(s.markers[m], s.markers[m], marker_radius, j));
+    for (int n : kThumbMarkers)
+      depth = std::max(depth, 2 * marker_radius - (s.markers[m] - s.markers[n]).norm());
+  }
+  for (int m : kThumbMarkers)
+    for (int i : kIndexCapsules)
+      depth = std::max(depth, capsule_depth(s.markers[m], s.markers[m], marker_radius, i));
   return depth;
+}
+
+bool FingersApart(const HandParams& params, const HandPose& pose) {
+  return FingerPenetration(ComputeHand(params, pose), params.marker_radius) <= 0;
 }
 
 namespace {
 
 HandPose Blend(const HandPose& a, const HandPose& b, double t) {
   HandPose p = b;
-  auto mix = [t](double x, double y) { return x + t * (y - x); };
-  p.index_mp_flex = mix(a.index_mp_flex, b.index_mp_flex);
-  p.index_mp_abd = mix(a.index_mp_abd, b.index_mp_abd);
-  p.index_pip = mix(a.index_pip, b.index_pip);
-  p.thumb_cm_flex = mix(a.thumb_cm_flex, b.thumb_cm_flex);
-  p.thumb_cm_abd = mix(a.thumb_cm_abd, b.thumb_cm_abd);
-  p.thumb_mp = mix(a.thumb_mp, b.thumb_mp);
-  p.thumb_ip = mix(a.thumb_ip, b.thumb_ip);
+  for (double HandPose::*joint : kFingerJoints) p.*joint = a.*joint + t * (b.*joint - a.*joint);
   return p;
 }
 
 }  // namespace
 
 HandPose StopAtContact(const HandParams& params, const HandPose& open, const HandPose& target) {
-  auto depth = [&](double t) {
-    return FingerPenetration(ComputeHand(params, Blend(open, target, t)), params.marker_radius);
-  };
-  auto apart = [&](double t) { return depth(t) <= 0; };
+  auto apart = [&](double t) { return FingersApart(params, Blend(open, target, t)); };
   // The first contact on the way from the open pose: a walk, then bisection. The walk goes all the
   // way even when the target itself is clear, so that fingers that would pass through each other
   // on the way stop instead of jumping across.
   constexpr int kSteps = 4;
   // The start may touch (a pose this returned before, moved with the wrist: rounding).
-  if (depth(0.0) > 1e-6) return open;
+  if (FingerPenetration(ComputeHand(params, open), params.marker_radius) > 1e-6) return open;
   double lo = 0, hi = 1;
   for (int k = 1; k <= kSteps; ++k) {
     const double t = double(k) / kSteps;

@@ -81,6 +81,11 @@ struct HandPose {
   bool WithinLimits(const JointLimits& limits = DefaultJointLimits()) const;
 };
 
+// The pose's finger joint angles (not the wrist), for code that treats them alike.
+inline constexpr double HandPose::*kFingerJoints[] = {
+    &HandPose::index_mp_flex, &HandPose::index_mp_abd, &HandPose::index_pip,
+    &HandPose::thumb_cm_flex, &HandPose::thumb_cm_abd, &HandPose::thumb_mp, &HandPose::thumb_ip};
+
 // The hand computed from params and pose, in the world frame.
 struct HandState {
   std::array<Eigen::Vector3d, kHandMarkers> joints;   // joint centres (J1, J9: fingertip ends)
@@ -97,6 +102,8 @@ double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& 
 // How deep the index finger and the thumb (their phalanges and markers) cut into each other, mm;
 // zero or less when they are apart.
 double FingerPenetration(const HandState& hand, double marker_radius);
+// The hand of `pose` has its thumb and index finger apart (or just touching).
+bool FingersApart(const HandParams& params, const HandPose& pose);
 
 // Real fingers stop where they touch. Moves the finger angles in a straight line from `open`
 // (fingers apart) toward `target` and returns the pose at the first contact on the way, or `target`

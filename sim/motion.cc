@@ -108,31 +108,19 @@ class HandMotion : public Motion {
 
   HandPose Step(const HandPose& from, const HandPose& target, double dt) const {
     const double reach = kMaxSpeed * dt;
-    auto toward = [reach](double a, double b) { return a + std::clamp(b - a, -reach, reach); };
     HandPose want = target;
-    want.index_mp_flex = toward(from.index_mp_flex, target.index_mp_flex);
-    want.index_mp_abd = toward(from.index_mp_abd, target.index_mp_abd);
-    want.index_pip = toward(from.index_pip, target.index_pip);
-    want.thumb_cm_flex = toward(from.thumb_cm_flex, target.thumb_cm_flex);
-    want.thumb_cm_abd = toward(from.thumb_cm_abd, target.thumb_cm_abd);
-    want.thumb_mp = toward(from.thumb_mp, target.thumb_mp);
-    want.thumb_ip = toward(from.thumb_ip, target.thumb_ip);
+    for (double HandPose::*joint : kFingerJoints)
+      want.*joint = from.*joint + std::clamp(target.*joint - from.*joint, -reach, reach);
     // A step is a fraction of a degree: where it ends clear, nothing lies on the way.
-    auto clear = [this](const HandPose& p) {
-      return FingerPenetration(ComputeHand(o_.hand, p), o_.hand.marker_radius) <= 0;
-    };
-    if (clear(want)) return want;
+    if (FingersApart(o_.hand, want)) return want;
     // Blocked: each joint on its own, where that keeps the fingers apart. The fingers stop within a
     // step of touching.
     HandPose p = from;
     p.world_from_hand = target.world_from_hand;
-    for (double HandPose::*joint : {&HandPose::index_mp_flex, &HandPose::index_mp_abd,
-                                    &HandPose::index_pip, &HandPose::thumb_cm_flex,
-                                    &HandPose::thumb_cm_abd, &HandPose::thumb_mp,
-                                    &HandPose::thumb_ip}) {
+    for (double HandPose::*joint : kFingerJoints) {
       HandPose one = p;
       one.*joint = want.*joint;
-      if (clear(one)) p = one;
+      if (FingersApart(o_.hand, one)) p = one;
     }
     return p;
   }
