@@ -378,6 +378,36 @@ class LabelSearch {
   }
   int64_t evals() const { return evals_; }
 
+  // The solutions kept (the best among them), and the point each gives a label (-1: left out).
+  int solutions() const { return n_sol_; }
+  int best() const { return best_; }
+  int point(int s, int label) const { return sol_assign_[static_cast<size_t>(s) * g_.k + label]; }
+  // Whether solution s names a label that solution w does not name the same: a rival to w.
+  bool Disputes(int s, int w) const {
+    for (int l = 0; l < g_.k; ++l)
+      if (point(s, l) >= 0 && point(s, l) != point(w, l)) return true;
+    return false;
+  }
+  // Makes solution w the best and drops its rivals, for a decision taken on other evidence.
+  void Settle(int w) {
+    const int k = g_.k;
+    int n = 0;
+    for (int s = 0; s < n_sol_; ++s) {
+      if (s != w && Disputes(s, w)) continue;
+      if (n != s) {
+        std::copy_n(sol_assign_.begin() + static_cast<size_t>(s) * k, k,
+                    sol_assign_.begin() + static_cast<size_t>(n) * k);
+        sol_cost_[n] = sol_cost_[s];
+        sol_tag_[n] = sol_tag_[s];
+      }
+      if (s == w) best_ = n;
+      ++n;
+    }
+    n_sol_ = n;
+    sol_cost_.resize(n_sol_);
+    sol_tag_.resize(n_sol_);
+  }
+
   // Whether points p (label a) and q (label b) may be where they are together; adds the fit cost.
   bool Pair(int a, const Eigen::Vector3d& p, int b, const Eigen::Vector3d& q, double* cost) {
     ++evals_;
@@ -579,6 +609,8 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (search_budget < 1000) return fail("search_budget must be >= 1000");
   if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
   if (probation_frames < 0) return fail("probation_frames must be >= 0");
+  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1))
+    return fail("need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1 and rigid_samples >= 1");
   return true;
 }
 
@@ -650,6 +682,46 @@ struct MarkerTracker::Impl {
   std::vector<int> before_repair;  // [label] its point before Verify took it back
   std::vector<char> close;         // [label] its point is within close_mm of another label's
   std::vector<int> bad, good;      // [label] failed / passed length and angle checks
+  // A distance followed over frames: least-squares sums for its trend, t counted back from the
+  // latest frame, each older frame weighted down by kForget.
+  struct Series {
+    static constexpr double kForget = 0.9;
+    double s0 = 0, s1 = 0, s2 = 0, sd = 0, std_ = 0;  // Σw, Σwt, Σwt², Σwd, Σwtd
+    int n = 0;
+    void Age() {
+      s2 = kForget * (s2 + 2 * s1 + s0);
+      std_ = kForget * (std_ + sd);
+      s1 = kForget * (s1 + s0);
+      s0 *= kForget;
+      sd *= kForget;
+    }
+    void Add(double d) {
+      s0 += 1;
+      sd += d;
+      ++n;
+    }
+    double Sxx() const { return s2 - s1 * s1 / s0; }
+    double Slope() const { return (s0 * std_ - s1 * sd) / (s0 * s2 - s1 * s1); }  // per frame
+  };
+  // Unlabelled points followed from frame to frame, each with its distance to every label's point
+  // over the frames both were measured ([entry * k + label]). Last frame's entries and the ones
+  // being written; follow[p]: this frame's point p continues entry follow[p], or -1.
+  struct Loose {
+    std::vector<Eigen::Vector3d> pos, vel;
+    std::vector<Series> dist;
+    int size = 0;
+    int64_t frame = 0;
+  };
+  static constexpr int kMaxLoose = 32;  // entries kept (the rest of a crowded frame is not followed)
+  Loose loose, loose_next;
+  std::vector<int> follow, near_point;
+  // The noise of a measured length, from how the labelled segments' lengths change frame to frame
+  // (half the mean square change; a finger flexing adds to it, which errs on the safe side).
+  std::vector<double> seg_len;
+  std::vector<int64_t> seg_len_frame;
+  double noise2 = 0;
+  int64_t noise_samples = 0;
+  static constexpr int kNoiseSamples = 16;  // before which the noise is not known well enough
 
   Impl(MarkerSet s, MarkerTrackerOptions opt)
       : set(std::move(s)), o(opt), g(set, opt.angle_margin_deg), search(g) {
@@ -672,9 +744,17 @@ struct MarkerTracker::Impl {
     gate.assign(k, 0);
     pred.assign(k, Eigen::Vector3d::Zero());
     has_pred.assign(k, 0);
+    for (Loose* l : {&loose, &loose_next}) {
+      l->pos.resize(kMaxLoose);
+      l->vel.resize(kMaxLoose);
+      l->dist.resize(static_cast<size_t>(kMaxLoose) * k);
+    }
+    seg_len.assign(set.segments.size(), 0);
+    seg_len_frame.assign(set.segments.size(), -1);
   }
 
   void Reset() {
+    loose.size = 0;
     for (Track& t : tracks) {
       t.alive = false;
       t.snap_valid = 0;
@@ -942,6 +1022,142 @@ struct MarkerTracker::Impl {
     return std::abs((pts[p] - pts[q]).norm() - Expected(segs[sg])) <= 0.5 * LengthTolerance(segs[sg]);
   }
 
+  // Which of last frame's unlabelled points each point continues: the nearest to where it was
+  // heading, and the nearest point to that one's prediction too.
+  void FollowLoose() {
+    const int n = static_cast<int>(pts.size());
+    follow.assign(n, -1);
+    if (loose.size == 0 || now != loose.frame + 1) return;
+    const double r2 = o.follow_radius_mm * o.follow_radius_mm;
+    near_point.assign(loose.size, -1);
+    for (int e = 0; e < loose.size; ++e) {
+      const Eigen::Vector3d pr = loose.pos[e] + loose.vel[e];
+      double best = r2;
+      for (int p = 0; p < n; ++p) {
+        if (!valid[p]) continue;
+        const double d2 = (pts[p] - pr).squaredNorm();
+        if (d2 <= best) {
+          best = d2;
+          near_point[e] = p;
+        }
+      }
+    }
+    for (int e = 0; e < loose.size; ++e) {
+      const int p = near_point[e];
+      if (p < 0) continue;
+      // p's nearest prediction must be e's.
+      bool mutual = true;
+      const double d2 = (pts[p] - loose.pos[e] - loose.vel[e]).squaredNorm();
+      for (int f = 0; f < loose.size && mutual; ++f)
+        mutual = f == e || (pts[p] - loose.pos[f] - loose.vel[f]).squaredNorm() > d2;
+      if (mutual) follow[p] = e;
+    }
+  }
+
+  // Keeps this frame's unlabelled points (and those of labels held back), with their distances to
+  // the labels measured this frame; and the noise of the lengths measured.
+  void RecordLoose() {
+    const int k = g.k;
+    // A label held back last frame and followed into this one had the same point then.
+    for (size_t sg = 0; sg < segs.size(); ++sg) {
+      const int a = set.segments[sg].from, b = set.segments[sg].to;
+      if (label_point[a] < 0 || label_point[b] < 0) continue;
+      const double d = (pts[label_point[a]] - pts[label_point[b]]).norm();
+      if (seg_len_frame[sg] == now - 1 && !held[a] && !held[b]) {
+        double v = 0.5 * (d - seg_len[sg]) * (d - seg_len[sg]);
+        if (noise_samples >= 50) v = std::min(v, 9 * noise2);  // a swap is not noise
+        noise2 = noise_samples < 50 ? (noise2 * noise_samples + v) / (noise_samples + 1)
+                                    : 0.98 * noise2 + 0.02 * v;
+        ++noise_samples;
+      }
+      seg_len[sg] = d;
+      seg_len_frame[sg] = now;
+    }
+    Loose& nx = loose_next;
+    nx.size = 0;
+    nx.frame = now;
+    for (int p = 0; p < static_cast<int>(pts.size()) && nx.size < kMaxLoose; ++p) {
+      if (!valid[p] || (point_label[p] >= 0 && !held[point_label[p]])) continue;
+      const int e = follow[p];
+      const int i = nx.size++;
+      nx.pos[i] = pts[p];
+      nx.vel[i] = e >= 0 ? Eigen::Vector3d(pts[p] - loose.pos[e]) : Eigen::Vector3d::Zero();
+      for (int l = 0; l < k; ++l) {
+        Series& sr = nx.dist[static_cast<size_t>(i) * k + l];
+        sr = e >= 0 ? loose.dist[static_cast<size_t>(e) * k + l] : Series();
+        const int q = label_point[l];
+        if (q < 0 || q == p || held[l]) continue;
+        sr.Age();
+        sr.Add((pts[p] - pts[q]).norm());
+      }
+    }
+    std::swap(loose, loose_next);
+  }
+
+  // How the distances from label l at point p to its labelled neighbours trend, over the frames p
+  // has been followed (with this frame's): the largest |slope| (mm per frame) and the largest
+  // |slope| in standard errors. False where that is not known.
+  bool Trend(int l, int p, double* slope, double* z) const {
+    const int e = follow[p];
+    if (e < 0 || noise_samples < kNoiseSamples) return false;
+    *slope = *z = 0;
+    bool any = false;
+    for (const auto& [m, sg] : g.adj[l]) {
+      const int q = label_point[m];
+      if (q < 0) continue;
+      Series sr = loose.dist[static_cast<size_t>(e) * g.k + m];
+      if (sr.n < o.rigid_samples) return false;
+      sr.Age();
+      sr.Add((pts[p] - pts[q]).norm());
+      const double b = std::abs(sr.Slope());
+      // The weights are at most 1, so noise2 / Sxx bounds the slope's variance from above.
+      const double se = std::sqrt(noise2 / sr.Sxx());
+      *slope = std::max(*slope, b);
+      *z = std::max(*z, b / std::max(se, 1e-9));
+      any = true;
+    }
+    return any;
+  }
+
+  // The Trend of the labels search solution a places where solution b does not place them the
+  // same; false where one is not known or a places none.
+  bool TrendWhereDiffers(int a, int b, double* slope, double* z) const {
+    *slope = *z = 0;
+    bool any = false;
+    for (int l : search.free_labels) {
+      const int p = search.point(a, l);
+      if (p < 0 || p == search.point(b, l)) continue;
+      double sl, zl;
+      if (!Trend(l, p, &sl, &zl)) return false;
+      *slope = std::max(*slope, sl);
+      *z = std::max(*z, zl);
+      any = true;
+    }
+    return any;
+  }
+
+  // Rivals the lengths could not separate: the one that has kept its distances, where every other's
+  // have plainly changed, is taken.
+  bool PreferRigid() {
+    const int ns = search.solutions();
+    for (int w = 0; w < ns; ++w) {
+      bool wins = false;
+      for (int s = 0; s < ns; ++s) {
+        if (s == w || !search.Disputes(s, w)) continue;
+        double slope_w, z_w, slope_s, z_s;
+        wins = TrendWhereDiffers(w, s, &slope_w, &z_w) && TrendWhereDiffers(s, w, &slope_s, &z_s) &&
+               z_s >= o.rigid_z && slope_s >= o.rigid_ratio * slope_w;
+        if (!wins) break;
+      }
+      if (wins) {
+        search.Settle(w);
+        ++stats.rigid_decisions;
+        return true;
+      }
+    }
+    return false;
+  }
+
   // Step 2: labels whose segment lengths mostly disagree with the tracked lengths are taken back.
   void Verify(std::vector<char>* repair) {
     const int k = g.k;
@@ -1111,6 +1327,7 @@ struct MarkerTracker::Impl {
     stats.length_checks += search.evals();
     if (search.exhausted()) ++stats.exhausted_searches;
     if (!search.found() || search.exhausted()) return;
+    const bool rigid = PreferRigid();
     // Segments to labels fixed or placed by this solution whose length is within half the
     // tolerance of a length tracked until a few frames ago.
     auto tight = [&](int l) {
@@ -1133,7 +1350,9 @@ struct MarkerTracker::Impl {
       chosen[l] = p;
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && before_repair[l] == p) continue;
-      if (tight(l) < 2) held[l] = 1;
+      // A point its kept distances decided for has been followed for frames: no reflection of one.
+      double slope, z;
+      if (tight(l) < 2 && !(rigid && Trend(l, p, &slope, &z))) held[l] = 1;
     }
     for (int l : search.free_labels) {
       if (chosen[l] < 0) continue;
@@ -1332,6 +1551,7 @@ struct MarkerTracker::Impl {
     const int n = static_cast<int>(pts.size());
     valid.resize(n);
     for (int p = 0; p < n; ++p) valid[p] = Finite(pts[p]);
+    FollowLoose();
     point_label.assign(n, -1);
     label_point.assign(k, -1);
     std::fill(continuous.begin(), continuous.end(), 0);
@@ -1360,6 +1580,7 @@ struct MarkerTracker::Impl {
       Commit();
       last_measured = now;
     }
+    RecordLoose();
 
     out->frame = frame;
     out->point_labels.assign(point_label.begin(), point_label.end());

@@ -29,6 +29,9 @@ namespace yubi {
 //      and angle to the labelled markers (and among the searched ones) in range, scored by the
 //      length fit and the distance to the prediction. A label is placed only next to a placed
 //      neighbour or within its own prediction gate.
+//      Rivals the lengths cannot tell apart are decided, where they can be, by which of them keeps
+//      its distances to the labelled neighbours over the last frames (the disputed points are
+//      followed from frame to frame while unlabelled).
 //   4. Start. With nothing tracked (the first frame, after losing the hand), the same search over
 //      all labels and points, at each overall size in the marker set's scale range.
 // Every search keeps its rival assignments within a margin of the best: a label they dispute is
@@ -131,6 +134,17 @@ struct MarkerTrackerOptions {
   // are at least this many; the rest are then found while tracking.
   int init_min_labels = 5;
   int search_budget = 2000000;
+  // Where the lengths leave a search's rivals too close to choose, the distances of the disputed
+  // points to their labelled neighbours decide, over the frames each point has been followed
+  // unlabelled (nearest to where it was heading, within follow_radius_mm, both ways): a marker
+  // keeps its distances to its segment neighbours nearly constant as the hand moves, where a marker
+  // of the other finger or a reflection does not. An assignment wins when every rival's distances
+  // trend by at least rigid_z standard errors (from the noise of the tracked lengths) and by at
+  // least rigid_ratio times its own, with at least rigid_samples earlier frames behind each.
+  double follow_radius_mm = 3.0;
+  double rigid_z = 5.0;
+  double rigid_ratio = 3.0;
+  int rigid_samples = 2;
   // Gap filling: report missing labels at their predicted position (flagged filled) for up to
   // fill_max_frames frames.
   bool fill_gaps = false;
@@ -141,7 +155,7 @@ struct MarkerTrackerOptions {
 
 // One per session, fed the frames in order from one thread (the reconstruction thread); not
 // thread-safe. Reuses its buffers, so tracking allocates little once warmed up. Time per frame
-// (one core, -O2): ~2 µs for nine markers and a few strays, ~10 µs with 200 points; a first
+// (one core, -O2): ~2 µs for nine markers and a few strays, ~13 µs with 200 points; a first
 // labelling ~0.2 ms (11 points) to ~8 ms (200 points, bounded by search_budget).
 class MarkerTracker {
  public:
@@ -169,6 +183,7 @@ class MarkerTracker {
     int64_t repairs = 0;          // labels taken back because their segment lengths did not fit
     int64_t reacquisitions = 0;   // labels found again after being missing
     int64_t exhausted_searches = 0;  // searches stopped by search_budget
+    int64_t rigid_decisions = 0;     // searches whose rivals were decided by kept distances
     int64_t length_checks = 0;       // work done by the searches (distance checks)
   };
   const Stats& stats() const;

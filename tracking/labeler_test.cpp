@@ -407,6 +407,113 @@ TEST(MarkerTracker, AReflectionGivesBackAHiddenFingertip) {
   EXPECT_EQ(late.unlabelled, 0);
 }
 
+// The first frames of a free motion (seed 5) with the index tip hidden: the thumb tip's point is
+// about as far from the index's J2 as an index tip would be, so the lengths fit it as J1 as well as
+// as J9, and a search alone leaves it out. As the fingers move, its distance to J8 holds while its
+// distance to J2 changes. `still`: the first frame's pose held for every frame, so that nothing
+// tells the two apart. Points: every marker seen by two cameras, with Gaussian noise.
+Sequence HiddenIndexTip(const Sequence& motion, int frames, bool still, uint64_t seed,
+                        double noise_mm) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, noise_mm);
+  Sequence out;
+  for (int f = 0; f < frames; ++f) {
+    std::vector<TruthRow> truth = motion.truth[still ? 0 : f];
+    std::vector<Point3D> pts;
+    for (TruthRow& t : truth) {
+      t.frame = f;
+      if (t.label == "J1") t.visible_cameras.clear();
+      if (t.visible_cameras.size() < 2) continue;
+      Point3D p;
+      p.position = t.position + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      p.views = {{0, 0}, {1, 0}, {2, 0}};
+      pts.push_back(p);
+    }
+    out.points.push_back(std::move(pts));
+    out.truth.push_back(std::move(truth));
+  }
+  return out;
+}
+
+Sequence FreeMotionSeed5(int frames) {
+  SequenceOptions so;
+  so.seed = 5;
+  so.frames = frames;
+  so.stray_rate = 0;
+  so.noise_mm = 0;
+  return MakeSequence(DemoRig(), so);
+}
+
+// The first frame whose output names `label` (-1: none), with the wrong labels of all frames.
+int FirstLabelled(const Sequence& s, const MarkerSet& set, const MarkerTrackerOptions& options,
+                  const std::string& label, int* wrong, MarkerTracker::Stats* stats) {
+  MarkerTracker tracker(set, options);
+  LabelledFrame out;
+  int first = -1;
+  *wrong = 0;
+  for (size_t f = 0; f < s.points.size(); ++f) {
+    tracker.Update(static_cast<int64_t>(f), s.points[f], &out);
+    *wrong += WrongLabels(out, s.points[f], s.truth[f], set);
+    if (first < 0 && out.markers[set.Find(label)].state == MarkerState::kMeasured)
+      first = static_cast<int>(f);
+  }
+  *stats = tracker.stats();
+  return first;
+}
+
+TEST(MarkerTracker, KeptDistancesPlaceAFingertipTheLengthsCannot) {
+  const MarkerSet set = TwoFinger();
+  const Sequence motion = FreeMotionSeed5(60);
+  MarkerTrackerOptions off;
+  off.rigid_z = 1e9;
+  for (double noise : {0.03, 0.1}) {
+    std::vector<int> firsts;
+    for (int trial = 0; trial < 10; ++trial) {
+      const Sequence s = HiddenIndexTip(motion, 60, /*still=*/false, 100 + trial, noise);
+      int wrong = 0, wrong_off = 0;
+      MarkerTracker::Stats stats, stats_off;
+      const int first = FirstLabelled(s, set, {}, "J9", &wrong, &stats);
+      const int first_off = FirstLabelled(s, set, off, "J9", &wrong_off, &stats_off);
+      SCOPED_TRACE("noise " + std::to_string(noise) + " trial " + std::to_string(trial));
+      EXPECT_EQ(wrong, 0);
+      EXPECT_EQ(wrong_off, 0);
+      ASSERT_GE(first, 0);
+      // The lengths alone take 8 frames or more here.
+      EXPECT_GE(first_off, 8);
+      EXPECT_LE(first, first_off);
+      if (noise < 0.05) {
+        EXPECT_EQ(stats.rigid_decisions, 1);
+        EXPECT_LT(first, first_off);
+      }
+      firsts.push_back(first);
+    }
+    std::sort(firsts.begin(), firsts.end());
+    std::printf("noise %.2f mm: thumb tip first labelled at frame %d (median), %d (max)\n", noise,
+                firsts[firsts.size() / 2], firsts.back());
+    if (noise < 0.05) {
+      EXPECT_LE(firsts[firsts.size() / 2], 5);
+    }
+  }
+}
+
+// Nothing moves: the kept distances cannot decide, and must not guess.
+TEST(MarkerTracker, AStillHandLeavesTheDisputedFingertipOut) {
+  const MarkerSet set = TwoFinger();
+  const Sequence motion = FreeMotionSeed5(1);
+  for (double noise : {0.03, 0.1}) {
+    for (int trial = 0; trial < 20; ++trial) {
+      const Sequence s = HiddenIndexTip(motion, 120, /*still=*/true, 200 + trial, noise);
+      int wrong = 0;
+      MarkerTracker::Stats stats;
+      const int first = FirstLabelled(s, set, {}, "J9", &wrong, &stats);
+      SCOPED_TRACE("noise " + std::to_string(noise) + " trial " + std::to_string(trial));
+      EXPECT_EQ(wrong, 0);
+      EXPECT_EQ(first, -1);
+      EXPECT_EQ(stats.rigid_decisions, 0);
+    }
+  }
+}
+
 TEST(MarkerTracker, FramesWithNoPoints) {
   const Rig rig = DemoRig();
   const MarkerSet set = TwoFinger();
