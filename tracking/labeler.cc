@@ -715,6 +715,7 @@ struct MarkerTracker::Impl {
   static constexpr int kMaxLoose = 32;  // entries kept (the rest of a crowded frame is not followed)
   Loose loose, loose_next;
   std::vector<int> follow, near_point;
+  std::vector<char> decided;  // [label] placed by PreferRigid this frame
   // The noise of a measured length, from how the labelled segments' lengths change frame to frame
   // (half the mean square change; a finger flexing adds to it, which errs on the safe side).
   std::vector<double> seg_len;
@@ -755,6 +756,7 @@ struct MarkerTracker::Impl {
 
   void Reset() {
     loose.size = 0;
+    std::fill(follow.begin(), follow.end(), -1);
     for (Track& t : tracks) {
       t.alive = false;
       t.snap_valid = 0;
@@ -1104,7 +1106,7 @@ struct MarkerTracker::Impl {
     bool any = false;
     for (const auto& [m, sg] : g.adj[l]) {
       const int q = label_point[m];
-      if (q < 0) continue;
+      if (q < 0 || held[m]) continue;
       Series sr = loose.dist[static_cast<size_t>(e) * g.k + m];
       if (sr.n < o.rigid_samples) return false;
       sr.Age();
@@ -1137,8 +1139,9 @@ struct MarkerTracker::Impl {
   }
 
   // Rivals the lengths could not separate: the one that has kept its distances, where every other's
-  // have plainly changed, is taken.
-  bool PreferRigid() {
+  // have plainly changed, is taken. placed[l]: it places l where a rival did not.
+  void PreferRigid(std::vector<char>* placed) {
+    placed->assign(g.k, 0);
     const int ns = search.solutions();
     for (int w = 0; w < ns; ++w) {
       bool wins = false;
@@ -1146,16 +1149,19 @@ struct MarkerTracker::Impl {
         if (s == w || !search.Disputes(s, w)) continue;
         double slope_w, z_w, slope_s, z_s;
         wins = TrendWhereDiffers(w, s, &slope_w, &z_w) && TrendWhereDiffers(s, w, &slope_s, &z_s) &&
-               z_s >= o.rigid_z && slope_s >= o.rigid_ratio * slope_w;
+               z_w < o.rigid_z && z_s >= o.rigid_z && slope_s >= o.rigid_ratio * slope_w;
         if (!wins) break;
       }
-      if (wins) {
-        search.Settle(w);
-        ++stats.rigid_decisions;
-        return true;
+      if (!wins) continue;
+      for (int s = 0; s < ns; ++s) {
+        if (s == w || !search.Disputes(s, w)) continue;
+        for (int l : search.free_labels)
+          if (search.point(w, l) >= 0 && search.point(s, l) != search.point(w, l)) (*placed)[l] = 1;
       }
+      search.Settle(w);
+      ++stats.rigid_decisions;
+      return;
     }
-    return false;
   }
 
   // Step 2: labels whose segment lengths mostly disagree with the tracked lengths are taken back.
@@ -1327,7 +1333,7 @@ struct MarkerTracker::Impl {
     stats.length_checks += search.evals();
     if (search.exhausted()) ++stats.exhausted_searches;
     if (!search.found() || search.exhausted()) return;
-    const bool rigid = PreferRigid();
+    PreferRigid(&decided);
     // Segments to labels fixed or placed by this solution whose length is within half the
     // tolerance of a length tracked until a few frames ago.
     auto tight = [&](int l) {
@@ -1351,8 +1357,7 @@ struct MarkerTracker::Impl {
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && before_repair[l] == p) continue;
       // A point its kept distances decided for has been followed for frames: no reflection of one.
-      double slope, z;
-      if (tight(l) < 2 && !(rigid && Trend(l, p, &slope, &z))) held[l] = 1;
+      if (tight(l) < 2 && !decided[l]) held[l] = 1;
     }
     for (int l : search.free_labels) {
       if (chosen[l] < 0) continue;

@@ -138,9 +138,10 @@ struct MarkerTrackerOptions {
   // points to their labelled neighbours decide, over the frames each point has been followed
   // unlabelled (nearest to where it was heading, within follow_radius_mm, both ways): a marker
   // keeps its distances to its segment neighbours nearly constant as the hand moves, where a marker
-  // of the other finger or a reflection does not. An assignment wins when every rival's distances
-  // trend by at least rigid_z standard errors (from the noise of the tracked lengths) and by at
-  // least rigid_ratio times its own, with at least rigid_samples earlier frames behind each.
+  // of the other finger or a reflection does not. An assignment wins when its own distances trend
+  // by less than rigid_z standard errors (from the noise of the tracked lengths) and every rival's
+  // by at least rigid_z and by at least rigid_ratio times as much, with at least rigid_samples
+  // earlier frames behind each.
   double follow_radius_mm = 3.0;
   double rigid_z = 5.0;
   double rigid_ratio = 3.0;

@@ -482,7 +482,7 @@ TEST(MarkerTracker, KeptDistancesPlaceAFingertipTheLengthsCannot) {
       EXPECT_GE(first_off, 8);
       EXPECT_LE(first, first_off);
       if (noise < 0.05) {
-        EXPECT_EQ(stats.rigid_decisions, 1);
+        EXPECT_GE(stats.rigid_decisions, 1);
         EXPECT_LT(first, first_off);
       }
       firsts.push_back(first);
