@@ -712,10 +712,12 @@ struct MarkerTracker::Impl {
     int size = 0;
     int64_t frame = 0;
   };
-  static constexpr int kMaxLoose = 32;  // entries kept (the rest of a crowded frame is not followed)
+  // Entries kept: points within a segment's reach of the hand, the rest of a crowded frame not.
+  static constexpr int kMaxLoose = 32;
   Loose loose, loose_next;
   std::vector<int> follow, near_point;
   std::vector<char> decided;  // [label] placed by PreferRigid this frame
+  double loose_reach = 0;     // the longest segment's longest length, mm
   // The noise of a measured length, from how the labelled segments' lengths change frame to frame
   // (half the mean square change; a finger flexing adds to it, which errs on the safe side).
   std::vector<double> seg_len;
@@ -752,6 +754,8 @@ struct MarkerTracker::Impl {
     }
     seg_len.assign(set.segments.size(), 0);
     seg_len_frame.assign(set.segments.size(), -1);
+    for (const MarkerSet::Segment& seg : set.segments)
+      loose_reach = std::max(loose_reach, seg.max_mm * set.scale_max + o.range_margin_mm);
   }
 
   void Reset() {
@@ -1078,8 +1082,14 @@ struct MarkerTracker::Impl {
     Loose& nx = loose_next;
     nx.size = 0;
     nx.frame = now;
+    // Only points a segment's length from some labelled point could ever be disputed.
+    const double reach2 = loose_reach * loose_reach;
     for (int p = 0; p < static_cast<int>(pts.size()) && nx.size < kMaxLoose; ++p) {
       if (!valid[p] || (point_label[p] >= 0 && !held[point_label[p]])) continue;
+      bool near = false;
+      for (int l = 0; l < k && !near; ++l)
+        near = label_point[l] >= 0 && (pts[p] - pts[label_point[l]]).squaredNorm() <= reach2;
+      if (!near) continue;
       const int e = follow[p];
       const int i = nx.size++;
       nx.pos[i] = pts[p];
