@@ -19,16 +19,19 @@ void AcquisitionThread::SetError(const std::string& e) {
   error_ = e;
 }
 
+// Records what failed and leaves the camera closed.
+Status AcquisitionThread::Fail(Status s) {
+  SetError(s.message);
+  camera_->Close();
+  state_ = static_cast<int>(camera_->state());
+  return s;
+}
+
 Status AcquisitionThread::Prepare() {
   Status s = camera_->Open();
   if (s) s = camera_->Configure(options_.settings);
   state_ = static_cast<int>(camera_->state());
-  if (!s) {
-    SetError(s.message);
-    camera_->Close();
-    state_ = static_cast<int>(camera_->state());
-  }
-  return s;
+  return s ? s : Fail(std::move(s));
 }
 
 Status AcquisitionThread::Start() {
@@ -37,12 +40,7 @@ Status AcquisitionThread::Start() {
   if (!s) return s;
   s = camera_->Start();
   state_ = static_cast<int>(camera_->state());
-  if (!s) {
-    SetError(s.message);
-    camera_->Close();
-    state_ = static_cast<int>(camera_->state());
-    return s;
-  }
+  if (!s) return Fail(std::move(s));
   stop_ = false;
   running_ = true;
   thread_ = std::thread([this] { Run(); });

@@ -65,6 +65,7 @@ class AcquisitionThread {
  private:
   void Run();
   void SetError(const std::string& e);
+  Status Fail(Status s);
 
   std::unique_ptr<Camera> camera_;
   std::string name_;
