@@ -17,6 +17,12 @@ option(YUBI_BUILD_BENCH "Build the benchmark binary yubi-bench" ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 with optimisation warns -Wrestrict inside its own std::string (char_traits.h) on plain
+# assignments and concatenations of short string literals: a false positive of that compiler (GCC
+# bugs 105329 and 105651), with sizes of exabytes at negative offsets.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(CMAKE_BUILD_TYPE STREQUAL "Release" OR CMAKE_BUILD_TYPE STREQUAL "RelWithDebInfo")
   add_compile_options(-O3)
 endif()

@@ -108,7 +108,7 @@ TEST(Camera, UndistortInvertsDistortOverWholeImageOfDemoRig) {
       }
     }
     // The corners too.
-    for (const Eigen::Vector2d uv : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(c.width - 0.5, -0.5),
+    for (const Eigen::Vector2d& uv : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(c.width - 0.5, -0.5),
                                      Eigen::Vector2d(-0.5, c.height - 0.5),
                                      Eigen::Vector2d(c.width - 0.5, c.height - 0.5)}) {
       worst = std::max(worst, (c.PixelFromNormalized(c.NormalizedFromPixel(uv)) - uv).norm());

@@ -90,7 +90,7 @@ void WandResidual(const T* pose, const T* intr, const T* dist, const T* wand, co
       residuals[2 * k + 1] = T(1e3);
       continue;
     }
-    T px[2];
+    T px[2] = {T(0), T(0)};
     CameraModel::ImgFromCam(intr, dist, pc, px);
     residuals[2 * k] = px[0] - T(uv[2 * k]);
     residuals[2 * k + 1] = px[1] - T(uv[2 * k + 1]);

@@ -141,7 +141,9 @@ TEST(FrameSync, TimestampModeWithJitter) {
   for (int k = 0; k < 100; ++k) {
     EXPECT_EQ(out[k].present, k == 50 ? 2 : 3) << k;
     for (int c = 0; c < 3; ++c)
-      if (out[k].cameras[c]) EXPECT_EQ(out[k].cameras[c]->frame_id, 1000u + k * 7 + c * 1000);
+      if (out[k].cameras[c]) {
+        EXPECT_EQ(out[k].cameras[c]->frame_id, 1000u + k * 7 + c * 1000);
+      }
   }
 }
 

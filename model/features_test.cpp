@@ -124,7 +124,7 @@ TEST(UnitVector, ContinuousWhereThePlaneAnglesJump) {
   // past the z axis (the xy plane's normal) θxy flips between about +180° and −180°, a jump of
   // almost 360°; the unit vector moves by little more than the 1° step.
   double max_angle_jump = 0, max_unit_jump = 0;
-  Eigen::Vector3d last_angles, last_unit;
+  Eigen::Vector3d last_angles = Eigen::Vector3d::Zero(), last_unit = Eigen::Vector3d::Zero();
   for (int i = 0; i <= 179; ++i) {
     const double t = i * M_PI / 180;
     const Eigen::Vector3d d(std::cos(t), 0.02 * std::sin(7 * t), std::sin(t));

@@ -26,9 +26,15 @@ std::shared_ptr<SyntheticWorld> World(double drop = 0) {
   return std::make_shared<SyntheticWorld>(SmallRig(), o, 120);
 }
 
+SyntheticCameraOptions Unpaced() {
+  SyntheticCameraOptions o;
+  o.paced = false;
+  return o;
+}
+
 TEST(SyntheticCamera, StatesAndPixels) {
   auto world = World();
-  SyntheticCamera cam(world, 2, {.paced = false});
+  SyntheticCamera cam(world, 2, Unpaced());
   Frame f;
   EXPECT_FALSE(cam.Start().ok);  // not configured
   EXPECT_NE(cam.Start().message.find("Start not allowed while closed"), std::string::npos);
@@ -53,7 +59,7 @@ TEST(SyntheticCamera, StatesAndPixels) {
 
 TEST(SyntheticCamera, DroppedFramesSkipIds) {
   auto world = World(0.2);
-  SyntheticCamera cam(world, 0, {.paced = false});
+  SyntheticCamera cam(world, 0, Unpaced());
   ASSERT_TRUE(cam.Open() && cam.Configure(CameraSettings()) && cam.Start());
   Frame f;
   uint64_t last = 0;
@@ -168,7 +174,9 @@ TEST(Playback, ReplaysARecordingFrameExact) {
     EXPECT_EQ(f.device_timestamp_ns, t.timestamp_ns);
     world->Render(3, t, expected.data(), 320);
     EXPECT_EQ(0, std::memcmp(f.pixels, expected.data(), expected.size())) << f.frame_id;
-    if (n > 0) EXPECT_GT(f.frame_id, last);
+    if (n > 0) {
+      EXPECT_GT(f.frame_id, last);
+    }
     last = f.frame_id;
     ++n;
   }

@@ -140,8 +140,10 @@ TEST_F(Serve, ReplayStreamsTheRecordingsMarkersToCppAndPythonClients) {
     const json j = json::parse(line);
     EXPECT_EQ(j["schema"], "yubi.frame/1");
     auto it = got.find(j["frame"].get<int64_t>());
-    if (it != got.end()) EXPECT_EQ(j["markers"].size() + j["unlabeled"].size(),
-                                   it->second.markers.size() + it->second.unlabeled.size());
+    if (it != got.end()) {
+      EXPECT_EQ(j["markers"].size() + j["unlabeled"].size(),
+                it->second.markers.size() + it->second.unlabeled.size());
+    }
     ++py_frames;
   }
   EXPECT_GE(py_frames, 170);

@@ -160,6 +160,7 @@ class ParameterSection {
   static Record Begin(const std::string& name, int8_t id) {
     Record r;
     r.name_length = name.size();
+    r.bytes.reserve(4 + name.size());
     PutU8(r.bytes, static_cast<uint8_t>(name.size()));  // positive: not locked
     PutU8(r.bytes, static_cast<uint8_t>(id));
     r.bytes.insert(r.bytes.end(), name.begin(), name.end());
