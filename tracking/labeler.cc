@@ -609,8 +609,9 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (search_budget < 1000) return fail("search_budget must be >= 1000");
   if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
   if (probation_frames < 0) return fail("probation_frames must be >= 0");
-  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1))
-    return fail("need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1 and rigid_samples >= 1");
+  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1 && drift_mm > 0))
+    return fail("need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1, rigid_samples >= 1 and "
+                "drift_mm > 0");
   return true;
 }
 
@@ -1363,6 +1364,10 @@ struct MarkerTracker::Impl {
       const int p = search.best_point(l);
       if (p < 0 || search.ambiguous(l)) continue;
       if (!EndHoldsItsLength(l, p, /*searched=*/true)) continue;
+      // A point that has plainly not kept its distance to this label's neighbours (a still
+      // reflection beside a moving finger) is not the label's marker, however well it fits now.
+      double slope, z;
+      if (Trend(l, p, &slope, &z) && z >= o.rigid_z && slope >= o.drift_mm) continue;
       chosen[l] = p;
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && before_repair[l] == p) continue;

@@ -142,7 +142,11 @@ struct MarkerTrackerOptions {
   // by less than rigid_z standard errors (from the noise of the tracked lengths) and every rival's
   // by at least rigid_z and by at least rigid_ratio times as much, with at least rigid_samples
   // earlier frames behind each.
+  // And a point whose distance to a label's neighbour trends by rigid_z standard errors and by at
+  // least drift_mm per frame is not given that label (12 mm/s at 120 Hz: far more than a segment
+  // between two markers of one finger changes).
   double follow_radius_mm = 3.0;
+  double drift_mm = 0.1;
   double rigid_z = 5.0;
   double rigid_ratio = 3.0;
   int rigid_samples = 2;

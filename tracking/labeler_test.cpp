@@ -496,6 +496,57 @@ TEST(MarkerTracker, KeptDistancesPlaceAFingertipTheLengthsCannot) {
   }
 }
 
+// The same start with a reflection: `moving` rides with the index finger (fixed 12 mm off J3);
+// otherwise it stays where the hidden index tip could be (22 mm from J2 at the start, along
+// J3→J2) while the finger moves on. Returns the frame the thumb tip is first labelled.
+int WithReflection(const Sequence& motion, uint64_t seed, bool moving,
+                   const MarkerTrackerOptions& options, int* wrong, MarkerTracker::Stats* stats) {
+  Sequence s = HiddenIndexTip(motion, 60, /*still=*/false, seed, 0.03);
+  auto at = [&](size_t f, const std::string& label) {
+    for (const TruthRow& t : s.truth[f])
+      if (t.label == label) return t.position;
+    throw std::runtime_error("no " + label);
+  };
+  const Eigen::Vector3d fixed = at(0, "J2") + 22 * (at(0, "J2") - at(0, "J3")).normalized();
+  for (size_t f = 0; f < s.points.size(); ++f) {
+    Point3D p;
+    p.position = moving ? Eigen::Vector3d(at(f, "J3") + Eigen::Vector3d(0, 12, 0)) : fixed;
+    p.views = {{0, 0}, {1, 0}};
+    s.points[f].push_back(p);
+    s.truth[f].push_back({static_cast<int64_t>(f), 0, "S5", p.position, {"cam0", "cam1"}});
+  }
+  return FirstLabelled(s, TwoFinger(), options, "J9", wrong, stats);
+}
+
+TEST(MarkerTracker, KeptDistancesWithAReflection) {
+  const Sequence motion = FreeMotionSeed5(60);
+  MarkerTrackerOptions no_drift;
+  no_drift.drift_mm = 1e9;
+  for (int trial = 0; trial < 5; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    int wrong = 0;
+    MarkerTracker::Stats stats;
+    const int clean = FirstLabelled(HiddenIndexTip(motion, 60, false, 300 + trial, 0.03), TwoFinger(),
+                                    {}, "J9", &wrong, &stats);
+    ASSERT_EQ(wrong, 0);
+    // Riding with the finger, it is no rival to anything: the decision is as quick.
+    EXPECT_EQ(WithReflection(motion, 300 + trial, true, {}, &wrong, &stats), clean);
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(stats.rigid_decisions, 1);
+    // Still where the hidden tip could be: it fits J1 by length, but its distance to J2 plainly
+    // changes, so it is not given J1 (at most for a frame where the finger turns). Without that
+    // test it takes J1 for 22 frames.
+    const int still = WithReflection(motion, 300 + trial, false, {}, &wrong, &stats);
+    EXPECT_GE(still, 0);
+    EXPECT_LE(wrong, 2);
+    int wrong_no_drift = 0;
+    WithReflection(motion, 300 + trial, false, no_drift, &wrong_no_drift, &stats);
+    EXPECT_GE(wrong_no_drift, 10);
+    std::printf("still reflection: thumb tip at frame %d (%d without it), wrong labels %d (%d "
+                "without the drift test)\n", still, clean, wrong, wrong_no_drift);
+  }
+}
+
 // Nothing moves: the kept distances cannot decide, and must not guess.
 TEST(MarkerTracker, AStillHandLeavesTheDisputedFingertipOut) {
   const MarkerSet set = TwoFinger();
