@@ -378,9 +378,8 @@ class LabelSearch {
   }
   int64_t evals() const { return evals_; }
 
-  // The solutions kept (the best among them), and the point each gives a label (-1: left out).
+  // The solutions kept, and the point each gives a label (-1: left out).
   int solutions() const { return n_sol_; }
-  int best() const { return best_; }
   int point(int s, int label) const { return sol_assign_[static_cast<size_t>(s) * g_.k + label]; }
   // Whether solution s names a label that solution w does not name the same: a rival to w.
   bool Disputes(int s, int w) const {
@@ -390,22 +389,10 @@ class LabelSearch {
   }
   // Makes solution w the best and drops its rivals, for a decision taken on other evidence.
   void Settle(int w) {
-    const int k = g_.k;
-    int n = 0;
-    for (int s = 0; s < n_sol_; ++s) {
-      if (s != w && Disputes(s, w)) continue;
-      if (n != s) {
-        std::copy_n(sol_assign_.begin() + static_cast<size_t>(s) * k, k,
-                    sol_assign_.begin() + static_cast<size_t>(n) * k);
-        sol_cost_[n] = sol_cost_[s];
-        sol_tag_[n] = sol_tag_[s];
-      }
-      if (s == w) best_ = n;
-      ++n;
-    }
-    n_sol_ = n;
-    sol_cost_.resize(n_sol_);
-    sol_tag_.resize(n_sol_);
+    keep_.resize(n_sol_);
+    for (int s = 0; s < n_sol_; ++s) keep_[s] = s == w || !Disputes(s, w);
+    best_ = w;
+    Compact();
   }
 
   // Whether points p (label a) and q (label b) may be where they are together; adds the fit cost.
@@ -534,11 +521,19 @@ class LabelSearch {
     sol_cost_[slot] = cost;
     sol_tag_[slot] = tag_;
     if (best_ < 0 || cost < sol_cost_[best_]) best_ = slot;
-    // Drop what is no longer within the margin of the best (compacting the list).
+    // Drop what is no longer within the margin of the best.
     const double limit = sol_cost_[best_] + margin_;
+    keep_.resize(n_sol_);
+    for (int s = 0; s < n_sol_; ++s) keep_[s] = s == best_ || sol_cost_[s] < limit;
+    Compact();
+  }
+
+  // Keeps the solutions marked in keep_ (the best among them), in order, at the front of the list.
+  void Compact() {
+    const int k = g_.k;
     int w = 0;
     for (int s = 0; s < n_sol_; ++s) {
-      if (sol_cost_[s] >= limit && s != best_) continue;
+      if (!keep_[s]) continue;
       if (w != s) {
         std::copy_n(sol_assign_.begin() + static_cast<size_t>(s) * k, k,
                     sol_assign_.begin() + static_cast<size_t>(w) * k);
@@ -570,6 +565,7 @@ class LabelSearch {
   std::vector<int> sol_assign_;
   std::vector<double> sol_cost_;
   std::vector<int> sol_tag_;
+  std::vector<char> keep_;  // Compact's marks, [solution]
 };
 
 // How much a label's motion tells about another's, by the number of segments between them.
@@ -1061,10 +1057,8 @@ struct MarkerTracker::Impl {
     }
   }
 
-  // Keeps this frame's unlabelled points (and those of labels held back), with their distances to
-  // the labels measured this frame; and the noise of the lengths measured.
-  void RecordLoose() {
-    const int k = g.k;
+  // The noise of a measured length, from this frame's segment lengths against the last frame's.
+  void MeasureNoise() {
     // A label held back last frame and followed into this one had the same point then.
     for (size_t sg = 0; sg < segs.size(); ++sg) {
       const int a = set.segments[sg].from, b = set.segments[sg].to;
@@ -1080,6 +1074,12 @@ struct MarkerTracker::Impl {
       seg_len[sg] = d;
       seg_len_frame[sg] = now;
     }
+  }
+
+  // Keeps this frame's unlabelled points (and those of labels held back), with their distances to
+  // the labels measured this frame.
+  void RecordLoose() {
+    const int k = g.k;
     Loose& nx = loose_next;
     nx.size = 0;
     nx.frame = now;
@@ -1600,6 +1600,7 @@ struct MarkerTracker::Impl {
       Commit();
       last_measured = now;
     }
+    MeasureNoise();
     RecordLoose();
 
     out->frame = frame;

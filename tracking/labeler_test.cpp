@@ -133,6 +133,14 @@ void ExpectGoodLabels(const MarkerEvaluation& e) {
   EXPECT_GT(e.strays_reconstructed, 0);  // the strays were there to be mistaken
 }
 
+// The truth row of `label` in one frame's rows.
+template <class Rows>
+auto& RowOf(Rows& rows, const std::string& label) {
+  for (auto& t : rows)
+    if (t.label == label) return t;
+  throw std::runtime_error("no " + label);
+}
+
 // Counts labels on points that are not their marker.
 int WrongLabels(const LabelledFrame& out, const std::vector<Point3D>& pts,
                 const std::vector<TruthRow>& truth, const MarkerSet& set) {
@@ -346,7 +354,6 @@ TEST(MarkerTracker, RepairsAnInjectedSwap) {
   EXPECT_GE(e.label_accuracy(), 0.998);
 }
 
-// Frames without points: every label missing, nothing invented; tracking goes on afterwards.
 // A reflection appears where a hidden fingertip is, the fingertip's neighbour hides too, and the
 // fingertip comes back beside the reflection, which drifts off. Nothing then checks the fingertip's
 // label on the reflection, and the neighbour does not fit it: once the neighbour is back in view,
@@ -359,11 +366,7 @@ TEST(MarkerTracker, AReflectionGivesBackAHiddenFingertip) {
   so.frames = 480;
   so.stray_rate = 0;
   Sequence s = MakeSequence(rig, so);
-  auto row = [&](int f, const std::string& label) -> TruthRow& {
-    for (TruthRow& t : s.truth[f])
-      if (t.label == label) return t;
-    throw std::runtime_error("no " + label);
-  };
+  auto row = [&](int f, const std::string& label) -> TruthRow& { return RowOf(s.truth[f], label); };
   auto hide = [&](int f, const std::string& label) {
     TruthRow& t = row(f, label);
     auto& pts = s.points[f];
@@ -502,11 +505,7 @@ TEST(MarkerTracker, KeptDistancesPlaceAFingertipTheLengthsCannot) {
 int WithReflection(const Sequence& motion, uint64_t seed, bool moving,
                    const MarkerTrackerOptions& options, int* wrong, MarkerTracker::Stats* stats) {
   Sequence s = HiddenIndexTip(motion, 60, /*still=*/false, seed, 0.03);
-  auto at = [&](size_t f, const std::string& label) {
-    for (const TruthRow& t : s.truth[f])
-      if (t.label == label) return t.position;
-    throw std::runtime_error("no " + label);
-  };
+  auto at = [&](size_t f, const std::string& label) { return RowOf(s.truth[f], label).position; };
   const Eigen::Vector3d fixed = at(0, "J2") + 22 * (at(0, "J2") - at(0, "J3")).normalized();
   for (size_t f = 0; f < s.points.size(); ++f) {
     Point3D p;
@@ -565,6 +564,7 @@ TEST(MarkerTracker, AStillHandLeavesTheDisputedFingertipOut) {
   }
 }
 
+// Frames without points: every label missing, nothing invented; tracking goes on afterwards.
 TEST(MarkerTracker, FramesWithNoPoints) {
   const Rig rig = DemoRig();
   const MarkerSet set = TwoFinger();

@@ -153,15 +153,13 @@ Eigen::Vector3d Reconstructor::Triangulate(const std::vector<Point3D::View>& vie
 bool Reconstructor::ExplainedByAPoint(const std::vector<Point3D::View>& views,
                                       const Eigen::Vector3d& X,
                                       const std::vector<Point3D>& points) const {
-  const double r2 = o_.explained_px * o_.explained_px;
   for (const auto& v : views) {
-    const Ray2D& ray = rays_[v.camera][v.blob];
-    if (ray.weight < 1) continue;  // a split half lies close to its partner by nature
+    // A split half lies close to its partner by nature.
+    if (rays_[v.camera][v.blob].weight < 1) continue;
     const PinholeCamera& cam = rig_.cameras[v.camera];
     const double depth = cam.CamFromWorld(X).z();
     for (const Point3D& q : points) {
-      Eigen::Vector2d uv;
-      if (!cam.Project(q.position, &uv) || (uv - ray.uv).squaredNorm() >= r2) continue;
+      if (ReprojError(v.camera, v.blob, q.position) >= o_.explained_px) continue;
       // The new point in front of the accepted one may be what hides it from this camera.
       if (depth < cam.CamFromWorld(q.position).z()) continue;
       return true;

@@ -246,10 +246,7 @@ TEST(Reconstruction, ABlobNextToAPointMakesNoTwoViewPointBehindIt) {
       obs[c].push_back({static_cast<float>(uv.x()), static_cast<float>(uv.y())});
     }
     // 30 mm further along camera 0's ray through the shifted blob, seen by camera 5 only.
-    const PinholeCamera& cam0 = rig.cameras[0];
-    const Eigen::Vector2d xy = cam0.NormalizedFromPixel(uv0);
-    const Eigen::Vector3d ray = (cam0.rotation.transpose() * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
-    const Eigen::Vector3d behind = marker + 30 * ray;
+    const Eigen::Vector3d behind = marker + 30 * rig.cameras[0].RayThrough(uv0).direction;
     Eigen::Vector2d uv5;
     ASSERT_TRUE(rig.cameras[5].Project(behind, &uv5));
     obs[5].push_back({static_cast<float>(uv5.x()), static_cast<float>(uv5.y())});
