@@ -27,9 +27,22 @@ Status AcquisitionThread::Fail(Status s) {
   return s;
 }
 
+std::string AcquisitionThread::SizeMismatch(int width, int height) const {
+  if (options_.expected_width <= 0 || options_.expected_height <= 0) return "";
+  if (width == options_.expected_width && height == options_.expected_height) return "";
+  return name_ + ": delivers " + std::to_string(width) + "x" + std::to_string(height) +
+         " but the rig calibrates it at " + std::to_string(options_.expected_width) + "x" +
+         std::to_string(options_.expected_height) +
+         " (set the camera's width and height in the config, or calibrate it at the size it delivers)";
+}
+
 Status AcquisitionThread::Prepare() {
   Status s = camera_->Open();
   if (s) s = camera_->Configure(options_.settings);
+  if (s && camera_->actual().width > 0 && camera_->actual().height > 0) {
+    const std::string why = SizeMismatch(camera_->actual().width, camera_->actual().height);
+    if (!why.empty()) s = Status::Error(why);
+  }
   state_ = static_cast<int>(camera_->state());
   return s ? s : Fail(std::move(s));
 }
@@ -76,6 +89,10 @@ void AcquisitionThread::Run() {
     const GrabStatus g = camera_->Grab(options_.grab_timeout_ms, &frame);
     switch (g) {
       case GrabStatus::kFrame: {
+        if (const std::string why = SizeMismatch(frame.width, frame.height); !why.empty()) {
+          if (wrong_size_++ == 0) SetError(why);
+          break;
+        }
         CameraResult r;
         r.camera = camera_->index();
         r.frame_id = frame.frame_id;
@@ -129,6 +146,7 @@ CameraStats AcquisitionThread::stats() const {
   s.incomplete = incomplete_;
   s.timeouts = timeouts_;
   s.lost = lost_;
+  s.wrong_size = wrong_size_;
   s.fps = fps_;
   s.busy_ns = busy_ns_;
   std::lock_guard<std::mutex> lock(error_mu_);

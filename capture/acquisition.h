@@ -20,6 +20,11 @@ struct AcquisitionOptions {
   CameraSettings settings;
   int grab_timeout_ms = 200;    // a wait longer than this is a timeout (and a chance to stop)
   int reopen_interval_ms = 500; // how often a lost camera is tried again
+  // The image size the rig calibrates this camera at (0: any). A camera that delivers another size
+  // is refused at Prepare, and any frame of another size is discarded (counted as wrong_size): the
+  // calibration, the detection's mask and the recording all assume this size.
+  int expected_width = 0;
+  int expected_height = 0;
 };
 
 // Counters of one camera thread (a snapshot).
@@ -31,6 +36,7 @@ struct CameraStats {
   uint64_t incomplete = 0;  // damaged frames the camera delivered and we discarded
   uint64_t timeouts = 0;
   uint64_t lost = 0;        // times the camera was lost
+  uint64_t wrong_size = 0;  // frames of another size than the calibrated one, discarded
   double fps = 0;           // over the last second or so
   int64_t busy_ns = 0;      // time spent in the processor (total)
   std::string error;        // last error
@@ -66,6 +72,8 @@ class AcquisitionThread {
   void Run();
   void SetError(const std::string& e);
   Status Fail(Status s);
+  // "" when (width, height) is what the rig calibrates, else why the frame cannot be used.
+  std::string SizeMismatch(int width, int height) const;
 
   std::unique_ptr<Camera> camera_;
   std::string name_;
@@ -78,7 +86,8 @@ class AcquisitionThread {
   std::atomic<bool> ended_{false};
 
   std::atomic<int> state_{static_cast<int>(CameraState::kClosed)};
-  std::atomic<uint64_t> frames_{0}, dropped_{0}, incomplete_{0}, timeouts_{0}, lost_{0};
+  std::atomic<uint64_t> frames_{0}, dropped_{0}, incomplete_{0}, timeouts_{0}, lost_{0},
+      wrong_size_{0};
   std::atomic<int64_t> busy_ns_{0};
   std::atomic<double> fps_{0};
   mutable std::mutex error_mu_;

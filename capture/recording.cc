@@ -157,14 +157,25 @@ void RecordingWriter::WriteFrameSet(int64_t frame, const std::vector<CameraFrame
   if (frames.size() != info_.cameras.size())
     throw InputError(dir_ + ": frame set has " + std::to_string(frames.size()) +
                      " cameras, the recording " + std::to_string(info_.cameras.size()));
+  // Every camera is checked before anything of the set is written.
   for (size_t i = 0; i < frames.size(); ++i) {
     const bool dropped = frames[i].dropped;
     if (!dropped && !videos_.empty() && frames[i].image == nullptr)
       throw InputError(dir_ + ": camera '" + info_.cameras[i].name + "' frame " +
                        std::to_string(frame) + " has no image");
-    frames_csv_ << frame << ',' << info_.cameras[i].name << ',' << frames[i].timestamp_ns << ','
-                << (dropped ? "dropped" : "ok") << '\n';
+    const RecordingCamera& sc = info_.cameras[i];
+    if (!dropped && !videos_.empty() &&
+        ((frames[i].width != 0 && frames[i].width != sc.width) ||
+         (frames[i].height != 0 && frames[i].height != sc.height) ||
+         (frames[i].stride != 0 && frames[i].stride < (frames[i].width ? frames[i].width : sc.width))))
+      throw InputError(dir_ + ": camera '" + sc.name + "' frame " + std::to_string(frame) + " is " +
+                       std::to_string(frames[i].width) + "x" + std::to_string(frames[i].height) +
+                       " (stride " + std::to_string(frames[i].stride) + "), the recording's video " +
+                       std::to_string(sc.width) + "x" + std::to_string(sc.height));
   }
+  for (size_t i = 0; i < frames.size(); ++i)
+    frames_csv_ << frame << ',' << info_.cameras[i].name << ',' << frames[i].timestamp_ns << ','
+                << (frames[i].dropped ? "dropped" : "ok") << '\n';
   if (!videos_.empty()) {
     pool_->ParallelFor(static_cast<int>(frames.size()), [&](int i) {
       const CameraFrame& f = frames[i];

@@ -78,6 +78,8 @@ class RecordingWriter {
   struct CameraFrame {
     int64_t timestamp_ns = 0;
     const uint8_t* image = nullptr;
+    int width = 0;   // the image's size (0: the session's size for that camera); another size
+    int height = 0;  // than the session's is refused with the camera named
     int stride = 0;
     bool dropped = false;
   };

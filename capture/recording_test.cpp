@@ -178,5 +178,52 @@ TEST(Recording, SessionFileRejectsUnknownFormat) {
   fs::remove_all(dir);
 }
 
+TEST(Recording, AFrameOfAnotherSizeThanTheRecordingIsRefusedWithTheCameraNamed) {
+  // A camera delivering 64x48 into a recording made for 96x64: the writer must not read past the
+  // smaller image; it refuses the set, names the camera, and what was written stays readable.
+  const fs::path dir = TempDir("wrong_size");
+  const int w = 96, h = 64;
+  std::mt19937 rng(3);
+  const std::vector<uint8_t> good = Noise(rng, w, h), small = Noise(rng, 64, 48);
+  {
+    RecordingWriterOptions opt;
+    opt.codec = VideoCodec::kRaw;
+    RecordingWriter writer(dir.string(), TwoCameras(w, h), opt);
+    std::vector<RecordingWriter::CameraFrame> set(2);
+    for (int c = 0; c < 2; ++c) {
+      set[c].image = good.data();
+      set[c].width = w;
+      set[c].height = h;
+      set[c].stride = w;
+    }
+    writer.WriteFrameSet(0, set);
+    set[1].image = small.data();
+    set[1].width = 64;
+    set[1].height = 48;
+    set[1].stride = 64;
+    try {
+      writer.WriteFrameSet(1, set);
+      ADD_FAILURE() << "a 64x48 frame was accepted into a 96x64 recording";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("'right'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("64x48"), std::string::npos) << e.what();
+    }
+    // A stride shorter than the width is refused the same way.
+    set[1] = set[0];
+    set[1].stride = w / 2;
+    EXPECT_THROW(writer.WriteFrameSet(1, set), InputError);
+    writer.Finish();
+  }
+  const RecordingReader reader = RecordingReader::Open(dir.string());
+  EXPECT_EQ(reader.frame_count(), 1);
+  auto stream = reader.OpenCamera(1);
+  FrameRow row;
+  std::vector<uint8_t> img;
+  ASSERT_TRUE(stream.Next(&row, &img));
+  EXPECT_EQ(img, good);
+  EXPECT_FALSE(stream.Next(&row, &img));
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace yubi

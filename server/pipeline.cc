@@ -70,6 +70,8 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     };
     AcquisitionOptions ao;
     ao.settings = cc.settings;
+    ao.expected_width = rig_.cameras[i].width;  // the rig holds the config's cameras in order
+    ao.expected_height = rig_.cameras[i].height;
     threads_.push_back(
         std::make_unique<AcquisitionThread>(std::move(cam), std::move(process), &queue_, ao));
   }

@@ -71,6 +71,8 @@ void LiveRecorder::Write(Item& item) {
         r ? (r->device_timestamp_ns >= 0 ? r->device_timestamp_ns : r->arrival_ns) : s.timestamp_ns;
     if (!frames[c].dropped && video_) {
       frames[c].image = r->image->data();
+      frames[c].width = r->width;
+      frames[c].height = r->height;
       frames[c].stride = r->width;
     }
   }
@@ -96,8 +98,24 @@ void LiveRecorder::Run() {
       for (auto& c : item.set.cameras) had_images = had_images || (c && c->image);
       if (had_images) --queued_images_;
     }
-    Write(item);
+    try {
+      Write(item);
+    } catch (const std::exception& e) {
+      // The recording cannot go on (a full disk, a frame that does not fit it): what is written
+      // stays readable, the live session is not touched, and the reason is kept for status.
+      std::lock_guard<std::mutex> lock(mu_);
+      error_ = e.what();
+      stop_ = true;
+      queue_.clear();
+      queued_images_ = 0;
+      return;
+    }
   }
+}
+
+std::string LiveRecorder::error() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return error_;
 }
 
 void LiveRecorder::Finish() {

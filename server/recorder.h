@@ -34,6 +34,8 @@ class LiveRecorder {
   int64_t dropped_sets() const { return dropped_sets_; }
   int64_t dropped_images() const { return dropped_images_; }
   bool video() const { return video_; }
+  // Why the recording stopped by itself ("" while it runs): later sets are not written.
+  std::string error() const;
 
  private:
   struct Item {
@@ -48,7 +50,8 @@ class LiveRecorder {
   size_t cameras_;
   std::unique_ptr<RecordingWriter> writer_;
   std::unique_ptr<MarkersCsvWriter> markers_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
+  std::string error_;
   std::condition_variable cv_;
   std::deque<Item> queue_;
   size_t queued_images_ = 0;

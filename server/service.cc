@@ -22,6 +22,12 @@ namespace {
 constexpr size_t kMaxControlBytes = 64 * 1024;
 constexpr int kPubHighWaterMark = 256;  // messages per subscriber before PUB drops for it
 
+// Serialises a reply or a stream message. Text that came from outside (a request's bytes quoted in
+// an error, a camera name from a config) may not be valid UTF-8: it is replaced, never thrown on.
+std::string Dump(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 std::string Fmt(double v) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.3f", v);
@@ -241,7 +247,7 @@ void Service::Impl::ZapLoop(zmq::socket_t* zap) {
 
 std::string Service::Impl::HandleControl(const std::string& request) {
   using nlohmann::json;
-  auto error = [](const std::string& e) { return json{{"ok", false}, {"error", e}}.dump(); };
+  auto error = [](const std::string& e) { return Dump(json{{"ok", false}, {"error", e}}); };
   json req;
   try {
     req = json::parse(request);
@@ -255,7 +261,7 @@ std::string Service::Impl::HandleControl(const std::string& request) {
     std::lock_guard<std::mutex> lock(mu);
     json s = json::parse(status_json);
     s["ok"] = true;
-    return s.dump();
+    return Dump(s);
   }
   if (cmd == "record-start") {
     if (!req.contains("dir") || !req["dir"].is_string() || req["dir"].get<std::string>().empty())
@@ -271,7 +277,7 @@ std::string Service::Impl::HandleControl(const std::string& request) {
     } catch (const std::exception& e) {
       return error(e.what());
     }
-    return json{{"ok", true}, {"dir", recorder->dir()}, {"video", video}}.dump();
+    return Dump(json{{"ok", true}, {"dir", recorder->dir()}, {"video", video}});
   }
   if (cmd == "record-stop") {
     std::unique_ptr<LiveRecorder> r;
@@ -285,16 +291,15 @@ std::string Service::Impl::HandleControl(const std::string& request) {
     } catch (const std::exception& e) {
       return error(std::string("recording could not be finished: ") + e.what());
     }
-    return json{{"ok", true},
-                {"dir", r->dir()},
-                {"frames", r->frames()},
-                {"dropped_sets", r->dropped_sets()},
-                {"dropped_images", r->dropped_images()}}
-        .dump();
+    return Dump(json{{"ok", true},
+                     {"dir", r->dir()},
+                     {"frames", r->frames()},
+                     {"dropped_sets", r->dropped_sets()},
+                     {"dropped_images", r->dropped_images()}});
   }
   if (cmd == "shutdown") {
     stop = true;
-    return json{{"ok", true}}.dump();
+    return Dump(json{{"ok", true}});
   }
   return error("unknown command '" + cmd + "' (expected status, record-start, record-stop, shutdown)");
 }
@@ -318,9 +323,17 @@ void Service::Impl::ControlLoop(zmq::socket_t* rep) {
       if (!rep->recv(rest)) break;
       req = std::move(rest);
     }
-    const std::string reply =
-        multipart ? nlohmann::json{{"ok", false}, {"error", "malformed request: one frame expected"}}.dump()
-                  : HandleControl(text);
+    std::string reply;
+    if (multipart) {
+      reply = Dump({{"ok", false}, {"error", "malformed request: one frame expected"}});
+    } else {
+      // Whatever a request holds, it is answered and the service goes on.
+      try {
+        reply = HandleControl(text);
+      } catch (const std::exception& e) {
+        reply = Dump({{"ok", false}, {"error", std::string("request failed: ") + e.what()}});
+      }
+    }
     try {
       rep->send(zmq::buffer(reply), zmq::send_flags::none);
     } catch (const zmq::error_t&) {
@@ -340,6 +353,7 @@ std::string Service::Impl::StatusJson() {
                     {"dropped", s.dropped},
                     {"incomplete", s.incomplete},
                     {"lost", s.lost},
+                    {"wrong_size", s.wrong_size},
                     {"error", s.error}};
   }
   const auto p = latency.Percentiles();
@@ -352,8 +366,11 @@ std::string Service::Impl::StatusJson() {
               {"late", pipeline->sync().late_total()},
               {"latency_us", {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}}}}},
             {"endpoints", {{"pub", config.server.pub}, {"ctl", config.server.ctl}}}};
-  if (recorder) j["recording"] = {{"dir", recorder->dir()}, {"frames", recorder->frames()}};
-  return j.dump();
+  if (recorder) {
+    j["recording"] = {{"dir", recorder->dir()}, {"frames", recorder->frames()}};
+    if (const std::string e = recorder->error(); !e.empty()) j["recording"]["error"] = e;
+  }
+  return Dump(j);
 }
 
 std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m, int64_t latency_us) {
@@ -479,7 +496,7 @@ void Service::Impl::MainLoop() {
         status_json = StatusJson();
         auto j = nlohmann::json::parse(status_json);
         j["pipeline"]["fps"] = std::round(fps * 10) / 10;
-        status_json = j.dump();
+        status_json = Dump(j);
         status = status_json;
       }
       pub->send(zmq::buffer(std::string("status")), zmq::send_flags::sndmore | zmq::send_flags::dontwait);

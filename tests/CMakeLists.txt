@@ -7,7 +7,7 @@ yubi_add_test(NAME tests/record_cli_test SRCS record_cli_test.cpp LINK_LIBS yubi
 # GigE Vision over loopback: only ever inside a private network namespace of its own.
 if(YUBI_BUILD_TESTS)
   add_executable(test_tests_gige_serve_test gige_serve_test.cpp)
-  target_link_libraries(test_tests_gige_serve_test PRIVATE yubi_client yubi_calibration
+  target_link_libraries(test_tests_gige_serve_test PRIVATE yubi_client yubi_calibration yubi_capture
     nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_tests_gige_serve_test PRIVATE
     YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

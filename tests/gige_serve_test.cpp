@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "capture/recording.h"
 #include "client/yubi_client.h"
 #include "tests/serve_util.h"
 
@@ -131,6 +132,49 @@ TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
   EXPECT_GE(s["cameras"]["gige"]["lost"].get<int>(), 1);
   client::Controller(serve.ctl()).Command("shutdown");
   EXPECT_EQ(serve.Wait(30), 0) << serve.Log();
+  Stop(fake);
+  fs::remove_all(dir);
+}
+
+// A GigE camera that delivers another size than the rig calibrates it at (the fake camera's
+// default 2048x2048, or 640x480 asked for in the config, against 1280x1024): `yubi record` once
+// read past its images. It is refused with both sizes named, the synthetic cameras are recorded,
+// and nothing crashes.
+TEST(GigERecord, ACameraOfAnotherSizeThanTheRigIsRefusedByName) {
+  if (!OnlyLoopback()) GTEST_SKIP() << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
+  const fs::path dir = fs::temp_directory_path() / ("yubi_gige_size_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  testing::HalfDemoRig(dir);
+  Rig rig = Rig::Load((dir / "rig.yaml").string());
+  PinholeCamera g = rig.cameras[5];
+  g.name = "gige";
+  g.width = 1280;
+  g.height = 1024;
+  rig.cameras.push_back(g);
+  rig.Save((dir / "rig.yaml").string());
+  const pid_t fake = StartFakeCamera();
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  for (const std::string size : {"", ", width: 640, height: 480"}) {
+    const std::string cfg = (dir / "config.yaml").string();
+    std::ofstream(cfg) << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
+                       << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n"
+                       << "  - {name: gige, backend: aravis, id: 127.0.0.1, fps: 25" << size << "}\n"
+                       << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
+    for (const char* video : {"raw", "none"}) {
+      const fs::path out = dir / (std::string("rec_") + video);
+      fs::remove_all(out);
+      const auto r = testing::RunCommand(testing::Yubi() + " record --config " + cfg +
+                                         " --seconds 1 --video " + video + " --out " + out.string());
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+      EXPECT_NE(r.output.find(size.empty() ? "gige: delivers 2048x2048" : "gige: delivers 640x480"),
+                std::string::npos)
+          << r.output;
+      EXPECT_NE(r.output.find("the rig calibrates it at 1280x1024"), std::string::npos) << r.output;
+      const RecordingReader rec = RecordingReader::Open(out.string());
+      EXPECT_GT(rec.frame_count(), 10) << r.output;
+    }
+  }
   Stop(fake);
   fs::remove_all(dir);
 }

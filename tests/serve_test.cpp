@@ -165,6 +165,17 @@ TEST_F(Serve, ControlCommandsAndBadRequests) {
   EXPECT_FALSE(Ctl(serve.ctl(), R"([1,2,3])")["ok"].get<bool>());
   EXPECT_FALSE(Ctl(serve.ctl(), R"({"cmd":"record-start"})")["ok"].get<bool>());
   EXPECT_FALSE(Ctl(serve.ctl(), R"({"cmd":"record-stop"})")["ok"].get<bool>());
+  // Bytes that are not UTF-8, bare and inside a JSON string: the error reply quotes what it could
+  // not parse, and must itself be valid JSON (this once ended the service).
+  std::string garbage;
+  for (int i = 0; i < 64; ++i) garbage += std::string("\xff\xfe\x00", 3);
+  for (const std::string& bad :
+       {garbage, std::string("{\"cmd\":\"\xff\xfe\"}"),
+        std::string("{\"cmd\":\"record-start\",\"dir\":\"\xc3\x28\"}"), std::string("\xc0\xaf")}) {
+    const json reply = Ctl(serve.ctl(), bad);
+    EXPECT_FALSE(reply["ok"].get<bool>()) << reply;
+    EXPECT_FALSE(reply["error"].get<std::string>().empty());
+  }
   {
     // An oversized request is dropped by the socket; the client hears nothing, the service lives.
     client::Controller big(serve.ctl());

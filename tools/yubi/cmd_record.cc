@@ -77,6 +77,8 @@ void RunRecord(const RecordArgs& a) {
             r ? (r->device_timestamp_ns >= 0 ? r->device_timestamp_ns : r->arrival_ns) : s.timestamp_ns;
         if (!frames[c].dropped && wo.video) {
           frames[c].image = r->image->data();
+          frames[c].width = r->width;
+          frames[c].height = r->height;
           frames[c].stride = r->width;
         }
       }
