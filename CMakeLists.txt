@@ -13,6 +13,10 @@ option(YUBI_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(YUBI_TSAN "Build with ThreadSanitizer" OFF)
 option(YUBI_BUILD_TESTS "Build the unit and integration tests" ON)
 option(YUBI_BUILD_BENCH "Build the benchmark binary yubi-bench" ON)
+# Real captures from other systems that tests check yubi against (absent: those tests skip).
+get_filename_component(_yubi_realdata_default "${PROJECT_SOURCE_DIR}/../shared/realdata" ABSOLUTE)
+set(YUBI_REALDATA_DIR "${_yubi_realdata_default}" CACHE PATH
+    "Folder of real captures from other systems used by tests (skipped when absent)")
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -37,7 +41,7 @@ endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio OPTIONAL_COMPONENTS aruco)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio features2d OPTIONAL_COMPONENTS aruco)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)

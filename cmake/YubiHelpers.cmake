@@ -25,7 +25,8 @@ function(yubi_add_test)
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} GTest::gtest GTest::gtest_main)
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   target_compile_definitions(${target} PRIVATE
-      YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+      YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+      YUBI_REALDATA_DIR="${YUBI_REALDATA_DIR}")
   add_test(NAME ${ARG_NAME} COMMAND ${target})
   # Unit tests (not the integration tests under tests/, which run the yubi command): the target
   # unit-tests builds just these, for the sanitizer job.
