@@ -44,7 +44,7 @@ SynthSummary WriteSyntheticRecording(const SyntheticWorld& world, const std::str
     }
     std::vector<RecordingWriter::CameraFrame> set(n_cam);
     for (size_t c = 0; c < n_cam; ++c) {
-      set[c].timestamp_ns = truth.timestamp_ns;
+      set[c].timestamp_ns = truth.camera_timestamp_ns[c];
       set[c].dropped = truth.dropped[c];
       set[c].image = (options.video && !truth.dropped[c]) ? images[c].data() : nullptr;
       set[c].stride = rig.cameras[c].width;

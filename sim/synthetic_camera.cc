@@ -79,7 +79,6 @@ GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
     std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
     return GrabStatus::kTimeout;
   }
-  const double fps = world_->fps();
   // Skip the frames this camera drops.
   const FrameTruth* truth_ptr = nullptr;
   FrameTruth truth;
@@ -101,7 +100,7 @@ GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
     break;
   }
   if (options_.paced) {
-    const int64_t due = start_ns_ + static_cast<int64_t>(std::llround(next_frame_ * 1e9 / fps));
+    const int64_t due = start_ns_ + world_->CameraTimeNs(cam_, next_frame_);
     const int64_t now = MonotonicNs();
     if (due - now > static_cast<int64_t>(timeout_ms) * 1000000) {
       std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
@@ -123,7 +122,7 @@ GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
   }
   frame->camera = index_;
   frame->frame_id = static_cast<uint64_t>(next_frame_);
-  frame->device_timestamp_ns = static_cast<int64_t>(std::llround(next_frame_ * 1e9 / fps));
+  frame->device_timestamp_ns = world_->CameraTimeNs(cam_, next_frame_);
   frame->arrival_ns = MonotonicNs();
   frame->width = c.width;
   frame->height = c.height;

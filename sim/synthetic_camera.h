@@ -30,7 +30,8 @@ struct SyntheticCameraOptions {
 
 // A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed
 // pool of buffers, and delivers the frames the world does not drop (frame ids then skip, as a real
-// camera's do). Frame k's device timestamp is k / fps.
+// camera's do). Frame k's device timestamp is k / fps plus the camera's time offset (when the world
+// gives it one), and it is delivered at that time.
 class SyntheticCamera : public Camera {
  public:
   SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, int rig_camera,

@@ -73,6 +73,74 @@ TEST(SyntheticCamera, DroppedFramesSkipIds) {
   EXPECT_GT(gaps, 5);
 }
 
+// A camera with a time offset exposes each frame that much later: its timestamps say so, and it
+// sees the motion where it is then.
+TEST(SyntheticCamera, TimeOffsetShiftsExposureAndTimestamps) {
+  SimOptions o;
+  o.motion.kind = MotionKind::kWand;
+  o.time_offsets_ms["cam3"] = 4.0;
+  auto world = std::make_shared<SyntheticWorld>(SmallRig(), o, 120);
+  SimOptions plain = o;
+  plain.time_offsets_ms.clear();
+  const SyntheticWorld still(SmallRig(), plain, 120);
+  SyntheticCamera cam(world, 3, Unpaced());
+  ASSERT_TRUE(cam.Open() && cam.Configure(CameraSettings()) && cam.Start());
+  Frame f;
+  for (int64_t k = 0; k < 4; ++k) {
+    ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+    EXPECT_EQ(f.device_timestamp_ns, std::llround(k * 1e9 / 120) + 4000000);
+    const FrameTruth t = world->Truth(k);
+    EXPECT_EQ(t.camera_timestamp_ns[3], f.device_timestamp_ns);
+    EXPECT_EQ(t.camera_timestamp_ns[0], t.timestamp_ns);
+    // cam3's views are the motion at its own time; the others' and the truth's at the frame's.
+    const FrameTruth at = still.TruthOf(k, world->motion().At(f.device_timestamp_ns * 1e-9));
+    const FrameTruth nominal = still.Truth(k);
+    for (size_t m = 0; m < t.scene.markers.size(); ++m) {
+      EXPECT_EQ(t.scene.markers[m].position, nominal.scene.markers[m].position);
+      EXPECT_EQ(t.views[3][m].uv, at.views[3][m].uv);
+      EXPECT_EQ(t.views[0][m].uv, nominal.views[0][m].uv);
+      EXPECT_NE(t.views[3][m].uv, nominal.views[3][m].uv);
+    }
+  }
+  // Offsets name rig cameras and stay within a frame period.
+  SimOptions bad = o;
+  bad.time_offsets_ms["cam9"] = 1.0;
+  EXPECT_THROW(SyntheticWorld(SmallRig(), bad, 120), InputError);
+  bad = o;
+  bad.time_offsets_ms["cam1"] = 8.4;
+  try {
+    SyntheticWorld w(SmallRig(), bad, 120);
+    ADD_FAILURE() << "an offset of more than a frame period was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("time_offsets_ms.cam1"), std::string::npos) << e.what();
+  }
+}
+
+// A synthetic recording of free-running cameras carries each camera's own timestamps.
+TEST(SyntheticRecording, FramesCarryTheCamerasTimeOffsets) {
+  SimOptions o;
+  o.motion.kind = MotionKind::kWand;
+  o.time_offsets_ms["cam1"] = 2.5;
+  const SyntheticWorld world(SmallRig(), o, 120);
+  const std::string dir = fs::temp_directory_path() / ("yubi_offsets_" + std::to_string(getpid()));
+  SynthOptions so;
+  so.seconds = 0.05;
+  so.video = false;
+  so.overwrite = true;
+  WriteSyntheticRecording(world, dir, so);
+  const RecordingReader rec = RecordingReader::Open(dir);
+  int checked = 0;
+  for (const FrameRow& r : rec.rows()) {
+    const int64_t nominal = std::llround(r.frame * 1e9 / 120);
+    EXPECT_EQ(r.timestamp_ns, nominal + (r.camera == 1 ? 2500000 : 0)) << r.frame << " " << r.camera;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 6 * 6);
+  for (const auto& frame : rec.ReadTruth())
+    for (const TruthRow& t : frame) EXPECT_EQ(t.timestamp_ns, std::llround(t.frame * 1e9 / 120));
+  fs::remove_all(dir);
+}
+
 // Six paced cameras on their own threads, grouped into frame sets.
 TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)

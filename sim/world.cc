@@ -5,6 +5,8 @@
 #include <cstring>
 #include <random>
 
+#include "util/error.h"
+
 namespace yubi {
 namespace {
 
@@ -56,7 +58,7 @@ std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) co
 SimOptions SimOptions::FromYaml(const YamlNode& n) {
   // paced and prerender describe the synthetic cameras, not the world: the session config reads them.
   n.CheckKeys({"motion", "seed", "subject", "render", "occlusion", "stray_reflections",
-               "dropped_frames", "wand", "volume", "paced", "prerender"});
+               "dropped_frames", "wand", "volume", "paced", "prerender", "time_offsets_ms"});
   SimOptions o;
   if (n.Has("motion")) {
     try {
@@ -100,6 +102,14 @@ SimOptions SimOptions::FromYaml(const YamlNode& n) {
     if (!(v[0] < v[1] && v[1] < v[2])) p.Fail("wand marker positions must increase");
     if (std::abs((v[1] - v[0]) - (v[2] - v[1])) < 10)
       p.Fail("wand spacing must be unequal (by at least 10 mm) so its ends can be told apart");
+  }
+  if (n.Has("time_offsets_ms")) {
+    const YamlNode t = n["time_offsets_ms"];
+    t.RequireMap();
+    for (const auto& kv : t.raw()) {
+      const std::string name = kv.first.as<std::string>();
+      o.time_offsets_ms[name] = t[name].AsDouble(0, 1000);
+    }
   }
   if (n.Has("volume")) {
     const YamlNode v = n["volume"];
@@ -147,10 +157,42 @@ SyntheticWorld::SyntheticWorld(Rig rig, SimOptions options, double fps)
     for (int i = 0; i < r.static_strays_per_camera; ++i)
       static_strays_[c].push_back({{ux(rng), uy(rng)}, ur(rng), up(rng)});
   }
+  offset_ns_.assign(rig_.cameras.size(), 0);
+  for (const auto& [name, ms] : options_.time_offsets_ms) {
+    const int c = rig_.Find(name);
+    if (c < 0)
+      throw InputError("synthetic.time_offsets_ms: the rig has no camera '" + name + "'");
+    if (!(ms >= 0 && ms * 1e-3 * fps_ < 1))
+      throw InputError("synthetic.time_offsets_ms." + name + ": " + std::to_string(ms) +
+                       " ms is not within one frame period [0, " + std::to_string(1e3 / fps_) +
+                       ") ms");
+    offset_ns_[c] = std::llround(ms * 1e6);
+    any_offset_ = any_offset_ || offset_ns_[c] != 0;
+  }
+}
+
+int64_t SyntheticWorld::CameraTimeNs(int cam, int64_t frame) const {
+  return static_cast<int64_t>(std::llround(frame * 1e9 / fps_)) + offset_ns_[cam];
 }
 
 FrameTruth SyntheticWorld::Truth(int64_t frame, int only_camera) const {
-  return TruthOf(frame, motion_->At(frame / fps_), only_camera);
+  FrameTruth t = TruthOf(frame, motion_->At(frame / fps_), only_camera);
+  if (!any_offset_) return t;
+  // Each offset camera sees the motion where it is at that camera's exposure.
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    if (offset_ns_[c] == 0 || (only_camera >= 0 && static_cast<size_t>(only_camera) != c))
+      continue;
+    const Scene at = motion_->At(t.camera_timestamp_ns[c] * 1e-9);
+    std::vector<MarkerView> views;
+    ComputeViews(c, at, &views);
+    // Views are per marker of the frame's scene: carry them over by label.
+    for (size_t m = 0; m < t.scene.markers.size(); ++m) {
+      t.views[c][m] = MarkerView();
+      for (size_t k = 0; k < at.markers.size(); ++k)
+        if (at.markers[k].label == t.scene.markers[m].label) t.views[c][m] = views[k];
+    }
+  }
+  return t;
 }
 
 FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene, int only_camera) const {
@@ -161,38 +203,46 @@ FrameTruth SyntheticWorld::TruthOf(int64_t frame, Scene scene, int only_camera) 
   const size_t n_cam = rig_.cameras.size();
   t.views.assign(n_cam, std::vector<MarkerView>(t.scene.markers.size()));
   t.dropped.assign(n_cam, false);
+  t.camera_timestamp_ns.resize(n_cam);
   for (size_t c = 0; c < n_cam; ++c) {
-    const PinholeCamera& cam = rig_.cameras[c];
+    t.camera_timestamp_ns[c] = CameraTimeNs(static_cast<int>(c), frame);
     if (options_.render.drop_probability > 0) {
       const double u = (Hash3(options_.motion.seed, frame, c + 1000) >> 11) * 0x1.0p-53;
       t.dropped[c] = u < options_.render.drop_probability;
     }
     if (only_camera >= 0 && static_cast<size_t>(only_camera) != c) continue;
-    const Eigen::Vector3d centre = cam.Center();
-    for (size_t m = 0; m < t.scene.markers.size(); ++m) {
-      const SceneMarker& mk = t.scene.markers[m];
-      MarkerView& v = t.views[c][m];
-      const Eigen::Vector3d p_cam = cam.CamFromWorld(mk.position);
-      if (p_cam.z() <= mk.radius * 2 || !cam.Project(mk.position, &v.uv)) continue;
-      const double d2 = p_cam.squaredNorm() - mk.radius * mk.radius;
-      v.radius_px = 0.5 * (cam.fx + cam.fy) * mk.radius / std::sqrt(std::max(d2, 1e-9));
-      if (!cam.InImage(v.uv, v.radius_px + 1)) continue;
-      bool hidden = false;
-      if (options_.render.occlusion) {
-        // The ray from the camera to the near side of the marker passes through a finger.
-        const Eigen::Vector3d to_cam = (centre - mk.position).normalized();
-        const Eigen::Vector3d near = mk.position + mk.radius * to_cam;
-        for (const Capsule& cap : t.scene.occluders) {
-          if (SegmentSegmentDistance(centre, near, cap.a, cap.b) < cap.radius) {
-            hidden = true;
-            break;
-          }
-        }
-      }
-      v.visible = !hidden;
-    }
+    ComputeViews(c, t.scene, &t.views[c]);
   }
   return t;
+}
+
+void SyntheticWorld::ComputeViews(size_t c, const Scene& scene,
+                                  std::vector<MarkerView>* views) const {
+  const PinholeCamera& cam = rig_.cameras[c];
+  const Eigen::Vector3d centre = cam.Center();
+  views->assign(scene.markers.size(), MarkerView());
+  for (size_t m = 0; m < scene.markers.size(); ++m) {
+    const SceneMarker& mk = scene.markers[m];
+    MarkerView& v = (*views)[m];
+    const Eigen::Vector3d p_cam = cam.CamFromWorld(mk.position);
+    if (p_cam.z() <= mk.radius * 2 || !cam.Project(mk.position, &v.uv)) continue;
+    const double d2 = p_cam.squaredNorm() - mk.radius * mk.radius;
+    v.radius_px = 0.5 * (cam.fx + cam.fy) * mk.radius / std::sqrt(std::max(d2, 1e-9));
+    if (!cam.InImage(v.uv, v.radius_px + 1)) continue;
+    bool hidden = false;
+    if (options_.render.occlusion) {
+      // The ray from the camera to the near side of the marker passes through a finger.
+      const Eigen::Vector3d to_cam = (centre - mk.position).normalized();
+      const Eigen::Vector3d near = mk.position + mk.radius * to_cam;
+      for (const Capsule& cap : scene.occluders) {
+        if (SegmentSegmentDistance(centre, near, cap.a, cap.b) < cap.radius) {
+          hidden = true;
+          break;
+        }
+      }
+    }
+    v.visible = !hidden;
+  }
 }
 
 void SyntheticWorld::Render(int cam_index, const FrameTruth& truth, uint8_t* out,

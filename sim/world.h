@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,9 @@ struct RenderOptions {
 struct SimOptions {
   MotionOptions motion;
   RenderOptions render;
+  // Free-running cameras: camera name → when it exposes after the frame's nominal time (ms, in
+  // [0, one frame period)). Cameras not named expose at the nominal time.
+  std::map<std::string, double> time_offsets_ms;
   // Reads a `synthetic:` section; every key optional. Relative subject paths resolve against the
   // file. Throws InputError naming file, line and key.
   static SimOptions FromYaml(const YamlNode& node);
@@ -41,9 +45,10 @@ struct MarkerView {
 // The ground truth of one frame set.
 struct FrameTruth {
   int64_t frame = 0;
-  int64_t timestamp_ns = 0;
+  int64_t timestamp_ns = 0;                    // the frame's nominal time; `scene` is at it
   Scene scene;
-  std::vector<std::vector<MarkerView>> views;  // [camera][scene marker]
+  std::vector<int64_t> camera_timestamp_ns;    // [camera] when each camera exposed the frame
+  std::vector<std::vector<MarkerView>> views;  // [camera][scene marker], each at its camera's time
   std::vector<bool> dropped;                   // [camera]
   // The cameras that see marker m (dropped cameras excluded).
   std::vector<std::string> VisibleCameras(size_t m, const Rig& rig) const;
@@ -55,10 +60,15 @@ class SyntheticWorld {
  public:
   SyntheticWorld(Rig rig, SimOptions options, double fps);
 
-  // With only_camera >= 0 only that camera's views are computed (a camera thread's need).
+  // With only_camera >= 0 only that camera's views are computed (a camera thread's need). A camera
+  // with a time offset sees the motion at its own exposure time.
   FrameTruth Truth(int64_t frame, int only_camera = -1) const;
-  // The truth of an arbitrary scene at a frame: what each camera sees of it.
+  // The truth of an arbitrary scene at a frame: what each camera sees of it (the scene holds still,
+  // so time offsets do not change the views).
   FrameTruth TruthOf(int64_t frame, Scene scene, int only_camera = -1) const;
+  // When camera `cam` exposes `frame` (ns since frame 0's nominal time).
+  int64_t CameraTimeNs(int cam, int64_t frame) const;
+  int64_t time_offset_ns(int cam) const { return offset_ns_[cam]; }
   // Draws camera `cam`'s image of the frame into out (height rows of `stride` bytes). A dropped
   // frame is drawn too (the caller decides not to deliver it).
   void Render(int cam, const FrameTruth& truth, uint8_t* out, int stride) const;
@@ -80,6 +90,10 @@ class SyntheticWorld {
   std::vector<uint8_t> noise_bank_;  // background + noise, twice the largest image
   size_t bank_frame_ = 0;            // pixels of the largest image
   std::vector<std::vector<Spot>> static_strays_;  // [camera]
+  std::vector<int64_t> offset_ns_;                // [camera] exposure time offset
+  bool any_offset_ = false;
+
+  void ComputeViews(size_t cam, const Scene& scene, std::vector<MarkerView>* views) const;
 };
 
 // Adds a marker disc (centre uv, radius, peak grey level, edge blur sigma) to an 8-bit image,
