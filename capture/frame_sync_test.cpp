@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "capture/result_queue.h"
@@ -144,6 +145,134 @@ TEST(FrameSync, TimestampModeWithJitter) {
       if (out[k].cameras[c]) {
         EXPECT_EQ(out[k].cameras[c]->frame_id, 1000u + k * 7 + c * 1000);
       }
+  }
+}
+
+// Free-running cameras up to half a frame apart, results arriving in any order within 1.5 ms:
+// every set holds frame k of each camera, and its time is its earliest member's.
+TEST(FrameSync, TimestampModeWithCamerasUpToHalfAFrameApart) {
+  const int64_t period = 8333333;
+  const int n = 6;
+  FrameSyncOptions o;
+  o.mode = FrameSyncOptions::Mode::kTimestamp;
+  o.use_device_timestamps = true;
+  o.tolerance_ns = period * 3 / 4;
+  FrameSync sync(n, o);
+  struct In {
+    int64_t at;
+    CameraResult r;
+  };
+  std::vector<In> in;
+  std::mt19937 rng(2);
+  std::uniform_int_distribution<int64_t> delay(0, 3 * kMs / 2);
+  for (int k = 0; k < 60; ++k)
+    for (int c = 0; c < n; ++c) {
+      const int64_t t = 1000 * kMs + k * period + c * period / 10;  // 0 … 0.5 frame
+      in.push_back({t + 2 * kMs + delay(rng), R(c, k, 0, t)});
+    }
+  std::stable_sort(in.begin(), in.end(), [](const In& a, const In& b) { return a.at < b.at; });
+  std::vector<FrameSet> out;
+  for (In& x : in) {
+    x.r.arrival_ns = x.at;
+    sync.Add(std::move(x.r), x.at);
+    sync.Collect(x.at, &out);
+  }
+  sync.Flush(&out);
+  ASSERT_EQ(out.size(), 60u);
+  for (int k = 0; k < 60; ++k) {
+    EXPECT_EQ(out[k].present, n) << k;
+    EXPECT_EQ(out[k].timestamp_ns, 1000 * kMs + k * period) << k;
+    for (int c = 0; c < n; ++c) {
+      if (out[k].cameras[c]) {
+        EXPECT_EQ(out[k].cameras[c]->frame_id, static_cast<uint64_t>(k));
+      }
+    }
+  }
+  EXPECT_EQ(sync.late_total(), 0u);
+  EXPECT_EQ(sync.incomplete_sets(), 0u);
+}
+
+// A frame that belongs with a set already sent is counted late, not made the start of a new set.
+TEST(FrameSync, TimestampModeLateMemberOfASentSet) {
+  FrameSyncOptions o;
+  o.mode = FrameSyncOptions::Mode::kTimestamp;
+  o.use_device_timestamps = true;
+  o.tolerance_ns = 6 * kMs;
+  o.deadline_ns = 5 * kMs;
+  FrameSync sync(2, o);
+  std::vector<FrameSet> out;
+  sync.Add(R(0, 1, 100 * kMs, 100 * kMs), 100 * kMs);
+  sync.Collect(106 * kMs, &out);  // past the deadline: sent without camera 1
+  ASSERT_EQ(out.size(), 1u);
+  sync.Add(R(1, 1, 107 * kMs, 104 * kMs), 107 * kMs);
+  EXPECT_EQ(sync.late(1), 1u);
+  sync.Add(R(0, 2, 109 * kMs, 108 * kMs), 109 * kMs);
+  sync.Add(R(1, 2, 113 * kMs, 112 * kMs), 113 * kMs);
+  sync.Collect(113 * kMs, &out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[1].present, 2);
+  EXPECT_EQ(out[1].timestamp_ns, 108 * kMs);
+}
+
+Observation Blob(float x, float y) {
+  Observation o;
+  o.x = x;
+  o.y = y;
+  return o;
+}
+
+TEST(InterpolateObservations, MovesMatchedBlobsLinearlyAndKeepsTheRest) {
+  // Two blobs move 10 px right between t = 0 and t = 10; a third appears only in the later frame.
+  const std::vector<Observation> a = {Blob(100, 100), Blob(300, 200)};
+  const std::vector<Observation> b = {Blob(310, 200), Blob(110, 100), Blob(500, 500)};
+  std::vector<Observation> out;
+  InterpolateObservations(a, 0, b, 10, 7, 30, &out);
+  ASSERT_EQ(out.size(), 3u);  // the later frame is nearer: its blobs, in its order
+  EXPECT_FLOAT_EQ(out[0].x, 307);
+  EXPECT_FLOAT_EQ(out[1].x, 107);
+  EXPECT_FLOAT_EQ(out[2].x, 500);
+  InterpolateObservations(a, 0, b, 10, 7, 30, &out, /*keep_unmatched=*/false);
+  EXPECT_EQ(out.size(), 2u);
+  InterpolateObservations(a, 0, b, 10, 2, 30, &out);
+  ASSERT_EQ(out.size(), 2u);  // the earlier frame is nearer
+  EXPECT_FLOAT_EQ(out[0].x, 102);
+  EXPECT_FLOAT_EQ(out[1].x, 302);
+  // Too far apart to be the same marker, or ambiguous: left where they are.
+  InterpolateObservations({Blob(100, 100)}, 0, {Blob(150, 100)}, 10, 7, 30, &out);
+  EXPECT_FLOAT_EQ(out[0].x, 150);
+  InterpolateObservations({Blob(100, 100)}, 0, {Blob(110, 100), Blob(90, 101)}, 10, 7, 30, &out);
+  EXPECT_FLOAT_EQ(out[0].x, 110);
+  EXPECT_FLOAT_EQ(out[1].x, 90);
+}
+
+// With interpolation each camera's blobs come out at the set's time.
+TEST(FrameSync, InterpolatesEachCameraToTheSetsTime) {
+  const int64_t period = 8 * kMs;
+  FrameSyncOptions o;
+  o.mode = FrameSyncOptions::Mode::kTimestamp;
+  o.use_device_timestamps = true;
+  o.tolerance_ns = 6 * kMs;
+  o.interpolate = true;
+  FrameSync sync(2, o);
+  std::vector<FrameSet> out;
+  // A marker moving 1 px per ms; camera 1 exposes 4 ms after camera 0.
+  for (int k = 0; k < 5; ++k) {
+    for (int c = 0; c < 2; ++c) {
+      const int64_t t = 100 * kMs + k * period + c * 4 * kMs;
+      CameraResult r = R(c, k, t + kMs, t);
+      r.blobs = {Blob(static_cast<float>(t / kMs), 50)};
+      sync.Add(std::move(r), t + kMs);
+    }
+    sync.Collect(100 * kMs + k * period + 5 * kMs, &out);
+  }
+  ASSERT_EQ(out.size(), 5u);
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_EQ(out[k].timestamp_ns, 100 * kMs + k * period);
+    const float at = static_cast<float>(out[k].timestamp_ns / kMs);
+    EXPECT_FLOAT_EQ(out[k].cameras[0]->blobs[0].x, at);
+    // Its first frame has no previous one to interpolate from.
+    EXPECT_FLOAT_EQ(out[k].cameras[1]->blobs[0].x, k == 0 ? at + 4 : at) << k;
+    EXPECT_EQ(out[k].cameras[1]->device_timestamp_ns, out[k].timestamp_ns + 4 * kMs);
   }
 }
 
