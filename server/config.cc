@@ -72,17 +72,32 @@ void ReadReconstruction(const YamlNode& n, ReconstructionOptions* r) {
   r->explained_px = n.Get("explained_px", r->explained_px, 0, 100);
 }
 
-void ReadSync(const YamlNode& n, FrameSyncOptions* s) {
+void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
   n.CheckKeys({"mode", "frame_id_bits", "tolerance_ms", "deadline_ms", "absent_after_ms",
-               "device_timestamps"});
+               "device_timestamps", "match_px"});
   if (n.Has("mode")) {
     const std::string m = n["mode"].AsString();
-    if (m == "frame_id") s->mode = FrameSyncOptions::Mode::kFrameId;
-    else if (m == "timestamp") s->mode = FrameSyncOptions::Mode::kTimestamp;
-    else n["mode"].Fail("unknown sync mode '" + m + "' (expected frame_id or timestamp)");
+    if (m == "frame_id") {
+      s->mode = FrameSyncOptions::Mode::kFrameId;
+    } else if (m == "timestamp") {
+      s->mode = FrameSyncOptions::Mode::kTimestamp;
+    } else if (m == "interpolate") {
+      s->mode = FrameSyncOptions::Mode::kTimestamp;
+      s->interpolate = true;
+      // Free-running cameras are up to half a frame apart from the nearest frame of any other.
+      s->tolerance_ns = static_cast<int64_t>(0.75e9 / fps);
+    } else {
+      n["mode"].Fail("unknown sync mode '" + m + "' (expected frame_id, timestamp or interpolate)");
+    }
   }
+  if (n.Has("match_px") && !s->interpolate)
+    n["match_px"].Fail("only the interpolate mode matches blobs between frames");
+  s->interpolate_match_px = n.Get("match_px", s->interpolate_match_px, 0.5, 1000);
   s->frame_id_bits = static_cast<int>(n.GetInt("frame_id_bits", s->frame_id_bits, 8, 64));
   s->tolerance_ns = static_cast<int64_t>(n.Get("tolerance_ms", s->tolerance_ns / 1e6, 0, 1e4) * 1e6);
+  if (s->interpolate && s->tolerance_ns * fps >= 1e9)
+    n["tolerance_ms"].Fail("a frame set must span less than one frame period (" +
+                           std::to_string(1e3 / fps) + " ms) to hold one frame of each camera");
   s->deadline_ns = static_cast<int64_t>(n.Get("deadline_ms", s->deadline_ns / 1e6, 0, 1e4) * 1e6);
   s->absent_after_ns =
       static_cast<int64_t>(n.Get("absent_after_ms", s->absent_after_ns / 1e6, 0, 1e6) * 1e6);
@@ -208,7 +223,7 @@ Config Config::Load(const std::string& path) {
   if (root.Has("detection")) ReadDetection(root["detection"], &c.detection);
   if (root.Has("reconstruction")) ReadReconstruction(root["reconstruction"], &c.reconstruction);
   if (root.Has("sync")) {
-    ReadSync(root["sync"], &c.sync);
+    ReadSync(root["sync"], c.fps, &c.sync);
     c.sync_set = true;
   }
   if (root.Has("server")) ReadServer(root["server"], &c.server);

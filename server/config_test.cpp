@@ -56,6 +56,29 @@ TEST(Config, ExampleRigsOfRealCamerasLoad) {
   EXPECT_EQ(g.sync.frame_id_bits, 16);
 }
 
+TEST(Config, SyncModes) {
+  const std::string head = "format: yubi.config/1\nrig: demo_rig.yaml\nfps: 100\n";
+  const fs::path p = fs::path(kConfigs) / ("test_sync_" + std::to_string(getpid()) + ".yaml");
+  std::ofstream(p) << head << "sync: {mode: interpolate, device_timestamps: true, match_px: 20}\n";
+  const Config c = Config::Load(p.string());
+  fs::remove(p);
+  EXPECT_EQ(c.sync.mode, FrameSyncOptions::Mode::kTimestamp);
+  EXPECT_TRUE(c.sync.interpolate);
+  EXPECT_EQ(c.sync.tolerance_ns, 7500000);  // 3/4 of a frame by default
+  EXPECT_EQ(c.sync.interpolate_match_px, 20);
+  EXPECT_NE(LoadError(head + "sync: {mode: interpolate, tolerance_ms: 10}\n")
+                .find("sync.tolerance_ms: a frame set must span less than one frame period"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "sync: {mode: timestamp, match_px: 20}\n")
+                .find("sync.match_px: only the interpolate mode"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "sync: {mode: other}\n").find("expected frame_id, timestamp or interpolate"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "synthetic: {time_offsets_ms: {cam1: -1}}\n")
+                .find("synthetic.time_offsets_ms.cam1"),
+            std::string::npos);
+}
+
 TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(LoadError("rig: demo_rig.yaml\nfps: fast\n").find(":2:6: fps: expected a number"),
             std::string::npos);

@@ -17,3 +17,5 @@ yubi_add_bench(SRCS reconstruction_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/marker_set_test SRCS marker_set_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/labeler_test SRCS labeler_test.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_bench(SRCS labeler_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
+yubi_add_test(NAME tracking/time_alignment_test SRCS time_alignment_test.cpp
+  LINK_LIBS yubi_tracking yubi_sim)

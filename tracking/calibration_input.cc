@@ -41,6 +41,102 @@ Rig RigOfRecordingCameras(const Rig& full, const SessionInfo& info, const std::s
   return rig;
 }
 
+void SetTimeAlignmentFromSync(const FrameSyncOptions& sync, RecordingObservationOptions* o) {
+  if (sync.mode == FrameSyncOptions::Mode::kFrameId) {
+    o->time_alignment = TimeAlignment::kNone;
+    return;
+  }
+  o->time_alignment = sync.interpolate ? TimeAlignment::kInterpolate : TimeAlignment::kTolerance;
+  if (!sync.interpolate) o->time_tolerance_ns = sync.tolerance_ns;
+  o->match_px = sync.interpolate_match_px;
+  o->max_gap_ns = sync.interpolate_max_gap_ns;
+}
+
+namespace {
+
+// Brings the cameras of each used frame set to the set's time and hands it on. Raw frames come in
+// frame order; with interpolation the frame before each used one comes too, and is kept.
+class TimeAligner {
+ public:
+  TimeAligner(const RecordingObservationOptions& o, std::vector<std::vector<int64_t>> ts,
+              const RecordingFrameFn& fn)
+      : o_(o), ts_(std::move(ts)), fn_(fn), n_(ts_.size()), prev_(n_), out_(n_), ptrs_(n_) {}
+
+  bool Needs(int64_t f, bool used) const {
+    return used || (o_.time_alignment == TimeAlignment::kInterpolate && UsedNext(f));
+  }
+  std::function<bool(int64_t)> UsedNext;  // is frame f + 1 used
+
+  void Raw(int64_t f, bool used, const std::vector<const std::vector<Observation>*>& obs) {
+    if (used) Align(f, obs);
+    if (o_.time_alignment == TimeAlignment::kInterpolate) {
+      prev_frame_ = f;
+      for (size_t c = 0; c < n_; ++c) {
+        prev_ok_[c] = obs[c] != nullptr;
+        if (obs[c]) prev_[c] = *obs[c];
+      }
+    }
+  }
+
+ private:
+  void Align(int64_t f, const std::vector<const std::vector<Observation>*>& obs) {
+    if (o_.time_alignment == TimeAlignment::kNone) {
+      fn_(f, obs);
+      return;
+    }
+    int64_t t0 = INT64_MAX;
+    for (size_t c = 0; c < n_; ++c)
+      if (obs[c] && ts_[c][f] >= 0) t0 = std::min(t0, ts_[c][f]);
+    for (size_t c = 0; c < n_; ++c) {
+      ptrs_[c] = nullptr;
+      if (!obs[c] || ts_[c][f] < 0) continue;
+      const int64_t t = ts_[c][f];
+      if (t == t0) {
+        ptrs_[c] = obs[c];
+        continue;
+      }
+      if (o_.time_alignment == TimeAlignment::kInterpolate && prev_frame_ == f - 1 &&
+          prev_ok_[c] && f > 0 && ts_[c][f - 1] >= 0 && ts_[c][f - 1] <= t0 &&
+          t - ts_[c][f - 1] <= o_.max_gap_ns) {
+        InterpolateObservations(prev_[c], ts_[c][f - 1], *obs[c], t, t0, o_.match_px, &out_[c],
+                                /*keep_unmatched=*/false);
+        ptrs_[c] = &out_[c];
+      } else if (t - t0 <= o_.time_tolerance_ns) {
+        ptrs_[c] = obs[c];
+      }
+    }
+    fn_(f, ptrs_);
+  }
+
+  const RecordingObservationOptions& o_;
+  std::vector<std::vector<int64_t>> ts_;  // [camera][frame], −1: no row
+  const RecordingFrameFn& fn_;
+  size_t n_;
+  int64_t prev_frame_ = -2;
+  std::vector<std::vector<Observation>> prev_, out_;
+  std::vector<uint8_t> prev_ok_ = std::vector<uint8_t>(n_, 0);
+  std::vector<const std::vector<Observation>*> ptrs_;
+};
+
+// Linear interpolation of the true markers (by label) to time t, from frame f and its neighbour.
+std::vector<TruthRow> TruthAt(const std::vector<std::vector<TruthRow>>& truth, int64_t f,
+                              int64_t t) {
+  std::vector<TruthRow> rows = truth[f];
+  if (rows.empty()) return rows;
+  const int64_t tf = rows[0].timestamp_ns;
+  const int64_t g = t > tf ? f + 1 : f - 1;
+  if (t == tf || g < 0 || g >= static_cast<int64_t>(truth.size()) || truth[g].empty()) return rows;
+  const int64_t tg = truth[g][0].timestamp_ns;
+  if (tg == tf) return rows;
+  const double w = static_cast<double>(t - tf) / static_cast<double>(tg - tf);
+  for (TruthRow& r : rows)
+    for (const TruthRow& q : truth[g])
+      if (q.label == r.label) r.position += w * (q.position - r.position);
+  return rows;
+}
+
+}  // namespace
+
 ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& rig,
                                         const RecordingObservationOptions& o,
                                         const RecordingFrameFn& fn) {
@@ -72,27 +168,40 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
 
   const int step = std::max(1, o.frame_step);
   const int64_t n_frames = rec.frame_count();
-  int64_t used = 0;
+  // The used frame sets: every step-th, at most max_frames of them.
+  int64_t last_used = n_frames <= 0 ? -1 : ((n_frames - 1) / step) * step;
+  if (o.max_frames >= 0) last_used = std::min(last_used, (o.max_frames - 1) * step);
+  auto used = [&](int64_t f) { return f >= 0 && f <= last_used && f % step == 0; };
+  const int64_t end = std::min(n_frames, last_used + 1);
   std::vector<std::vector<Observation>> obs(n);
   std::vector<const std::vector<Observation>*> ptrs(n);
-  // Which frames each camera delivered.
+  // Which frames each camera delivered, and when.
   std::vector<std::vector<uint8_t>> ok(n, std::vector<uint8_t>(n_frames, 0));
+  std::vector<std::vector<int64_t>> ts(n, std::vector<int64_t>(n_frames, -1));
   for (const FrameRow& r : rec.rows())
     for (size_t c = 0; c < n; ++c)
-      if (r.camera == rec_cam[c] && r.frame >= 0 && r.frame < n_frames) ok[c][r.frame] = r.ok;
+      if (r.camera == rec_cam[c] && r.frame >= 0 && r.frame < n_frames) {
+        ok[c][r.frame] = r.ok;
+        ts[c][r.frame] = r.timestamp_ns;
+      }
+  TimeAligner aligner(o, o.time_alignment == TimeAlignment::kNone
+                             ? std::vector<std::vector<int64_t>>(n)
+                             : ts,
+                      fn);
+  aligner.UsedNext = [&](int64_t f) { return used(f + 1); };
   Progress progress("calibration input " + rec.dir(), n_frames);
 
   if (src == ObservationSource::kBlobs) {
     const auto blobs = rec.ReadBlobs();
-    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); f += step) {
+    for (int64_t f = 0; f < end; ++f) {
+      if (!aligner.Needs(f, used(f))) continue;
       for (size_t c = 0; c < n; ++c) {
         ptrs[c] = nullptr;
         if (!ok[c][f] || static_cast<size_t>(f) >= blobs.size()) continue;
         obs[c] = blobs[f][rec_cam[c]];
         ptrs[c] = &obs[c];
       }
-      fn(f, ptrs);
-      ++used;
+      aligner.Raw(f, used(f), ptrs);
       progress.Update(f + 1);
     }
   } else if (src == ObservationSource::kTruth) {
@@ -107,15 +216,19 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
     }
     std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 5);
     std::normal_distribution<double> noise(0.0, o.truth_noise_px);
-    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); f += step) {
+    for (int64_t f = 0; f < end; ++f) {
+      if (!aligner.Needs(f, used(f))) continue;
       for (size_t c = 0; c < n; ++c) {
         obs[c].clear();
         ptrs[c] = ok[c][f] ? &obs[c] : nullptr;
       }
       if (static_cast<size_t>(f) < truth.size()) {
-        for (const TruthRow& row : truth[f]) {
-          for (size_t c = 0; c < n; ++c) {
-            if (ptrs[c] == nullptr) continue;
+        for (size_t c = 0; c < n; ++c) {
+          if (ptrs[c] == nullptr) continue;
+          // What camera c saw: the markers at its own frame time.
+          const std::vector<TruthRow> rows =
+              ts[c][f] >= 0 ? TruthAt(truth, f, ts[c][f]) : truth[f];
+          for (const TruthRow& row : rows) {
             bool visible = false;
             for (const auto& name : row.visible_cameras)
               visible = visible || name == rig.cameras[c].name;
@@ -130,8 +243,7 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
           }
         }
       }
-      fn(f, ptrs);
-      ++used;
+      aligner.Raw(f, used(f), ptrs);
       progress.Update(f + 1);
     }
   } else {
@@ -142,11 +254,11 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
     std::vector<std::vector<uint8_t>> images(n);
     std::vector<BlobDetector> detectors(n, BlobDetector(o.detector));
     ThreadPool pool(std::max(1, o.threads));
-    for (int64_t f = 0; f < n_frames && (o.max_frames < 0 || used < o.max_frames); ++f) {
-      const bool use = f % step == 0;
+    for (int64_t f = 0; f < end; ++f) {
+      const bool use = aligner.Needs(f, used(f));
       pool.ParallelFor(static_cast<int>(n), [&](int c) {
         ptrs[c] = nullptr;
-        // Every frame is decoded (the videos are sequential); only used ones are detected.
+        // Every frame is decoded (the videos are sequential); only needed ones are detected.
         while (!done[c] && (!have[c] || pending[c].frame < f)) {
           have[c] = streams[c].Next(&pending[c], &images[c]);
           if (!have[c]) done[c] = 1;
@@ -161,8 +273,7 @@ ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& r
         }
       });
       if (!use) continue;
-      fn(f, ptrs);
-      ++used;
+      aligner.Raw(f, used(f), ptrs);
       progress.Update(f + 1);
     }
   }

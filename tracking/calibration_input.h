@@ -8,6 +8,7 @@
 
 #include "calibration/rig.h"
 #include "calibration/wand.h"
+#include "capture/frame_sync.h"
 #include "capture/observation.h"
 #include "capture/recording.h"
 #include "tracking/blob_detector.h"
@@ -27,8 +28,22 @@ enum class ObservationSource {
 };
 const char* ObservationSourceName(ObservationSource s);
 
+// How the cameras of one frame set are brought to one time. A frame set's time is its earliest
+// camera's (frames.csv timestamps), as the live sync has it.
+enum class TimeAlignment {
+  kNone,         // the cameras of a frame set are taken as simultaneous (triggered rigs)
+  kTolerance,    // a camera more than `time_tolerance_ns` after the set's time is left out
+  kInterpolate,  // each camera's blobs are moved to the set's time, linearly from its previous
+                 // frame (blobs matched by nearest neighbour; blobs without a partner left out);
+                 // a camera without a usable previous frame is paired within the tolerance
+};
+
 struct RecordingObservationOptions {
   ObservationSource source = ObservationSource::kAuto;
+  TimeAlignment time_alignment = TimeAlignment::kNone;
+  int64_t time_tolerance_ns = 1000000;  // kTolerance, and kInterpolate's fallback
+  double match_px = 30;                 // kInterpolate: farthest a blob moves between frames
+  int64_t max_gap_ns = 50000000;        // kInterpolate: no interpolation across a longer gap
   BlobDetectorOptions detector;  // for kVideo
   int frame_step = 1;            // use every n-th frame set
   int64_t max_frames = -1;       // stop after this many used frame sets (−1: all)
@@ -37,10 +52,15 @@ struct RecordingObservationOptions {
   int threads = 2;               // decoding and detection
 };
 
+// The time alignment a session's sync implies: frame_id → none, timestamp → within its tolerance,
+// interpolate → interpolate (with its blob matching distance).
+void SetTimeAlignmentFromSync(const FrameSyncOptions& sync, RecordingObservationOptions* options);
+
 // Calls fn(frame, observations) for every used frame set, in order. observations[c] belongs to
 // rig camera c (matched to the recording's cameras by name), nullptr when that camera dropped the
-// frame. Throws InputError naming the recording when a rig camera is not in it or the chosen
-// source is missing. Returns the source used.
+// frame (or was left out by the time alignment). kTruth projects the true markers at each camera's
+// own frame time (linearly between the truth's frames). Throws InputError naming the recording when
+// a rig camera is not in it or the chosen source is missing. Returns the source used.
 using RecordingFrameFn =
     std::function<void(int64_t frame, const std::vector<const std::vector<Observation>*>& obs)>;
 ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& rig,

@@ -191,7 +191,11 @@ void RunWand(const WandArgs& a) {
   ro.frame_step = a.step;
   ro.threads = a.threads;
   ro.truth_noise_px = a.truth_noise;
-  if (!a.config.empty()) ro.detector = Config::Load(a.config).detection;
+  if (!a.config.empty()) {
+    const Config c = Config::Load(a.config);
+    ro.detector = c.detection;
+    if (c.sync_set) SetTimeAlignmentFromSync(c.sync, &ro);
+  }
   const WandFinderOptions finder;
   const WandCollection wc = CollectWandSamples(rec, rig, o.wand, finder, ro);
   std::printf("%lld frame sets (%s): the wand seen by two or more cameras in %zu\n",
@@ -252,6 +256,7 @@ void RunGround(const GroundArgs& a) {
     const Config c = Config::Load(a.config);
     ro.detector = c.detection;
     recon = c.reconstruction;
+    if (c.sync_set) SetTimeAlignmentFromSync(c.sync, &ro);
   }
   ObservationSource used;
   const auto points = ReconstructRecordingPoints(rec, rig, recon, ro, &used);
