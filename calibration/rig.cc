@@ -32,11 +32,18 @@ const PinholeCamera* Rig::Get(const std::string& name) const {
 
 namespace {
 
-std::map<std::string, double> ReadQuality(const YamlNode& q) {
+// Numbers; with `text`, lists of strings go there.
+std::map<std::string, double> ReadQuality(
+    const YamlNode& q, std::map<std::string, std::vector<std::string>>* text = nullptr) {
   std::map<std::string, double> out;
   q.RequireMap();
   for (const auto& kv : q.raw()) {
     const std::string key = kv.first.Scalar();
+    if (text != nullptr && q[key].IsSequence()) {
+      auto& lines = (*text)[key];
+      for (size_t i = 0; i < q[key].size(); ++i) lines.push_back(q[key][i].AsString());
+      continue;
+    }
     out[key] = q[key].AsDouble();
   }
   return out;
@@ -97,7 +104,7 @@ Rig Rig::FromYaml(const YamlNode& node) {
     if (cams[i].Has("quality")) rig.camera_quality[cam.name] = ReadQuality(cams[i]["quality"]);
     rig.cameras.push_back(std::move(cam));
   }
-  if (node.Has("quality")) rig.quality = ReadQuality(node["quality"]);
+  if (node.Has("quality")) rig.quality = ReadQuality(node["quality"], &rig.quality_text);
   return rig;
 }
 
@@ -109,9 +116,16 @@ void EmitDoubles(YAML::Emitter& out, const double* v, int n) {
   for (int i = 0; i < n; ++i) out << v[i];
   out << YAML::EndSeq;
 }
-void EmitQuality(YAML::Emitter& out, const std::map<std::string, double>& q) {
-  out << YAML::Flow << YAML::BeginMap;
+void EmitQuality(YAML::Emitter& out, const std::map<std::string, double>& q,
+                 const std::map<std::string, std::vector<std::string>>& text = {}) {
+  if (text.empty()) out << YAML::Flow;
+  out << YAML::BeginMap;
   for (const auto& [k, v] : q) out << YAML::Key << k << YAML::Value << v;
+  for (const auto& [k, lines] : text) {
+    out << YAML::Key << k << YAML::Value << YAML::BeginSeq;
+    for (const std::string& line : lines) out << line;
+    out << YAML::EndSeq;
+  }
   out << YAML::EndMap;
 }
 }  // namespace
@@ -147,9 +161,9 @@ void Rig::ToYaml(YAML::Emitter& out) const {
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;
-  if (!quality.empty()) {
+  if (!quality.empty() || !quality_text.empty()) {
     out << YAML::Key << "quality" << YAML::Value;
-    EmitQuality(out, quality);
+    EmitQuality(out, quality, quality_text);
   }
   out << YAML::EndMap;
 }

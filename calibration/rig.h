@@ -24,12 +24,14 @@ namespace yubi {
 //         rotation_vector: [rx, ry, rz]        # or rotation_matrix: [9 values, row-major]
 //         translation: [tx, ty, tz]            # mm
 //       quality: {reprojection_rms_px: 0.05}   # optional, per camera
-//   quality: {...}                             # optional, whole rig
+//   quality: {...}                             # optional, whole rig; a list value is text
 class Rig {
  public:
   std::vector<PinholeCamera> cameras;
   std::map<std::string, double> quality;                             // whole-rig figures
   std::map<std::string, std::map<std::string, double>> camera_quality;  // per camera name
+  // Whole-rig notes, lists of text in the same `quality` section (e.g. wand_reasons).
+  std::map<std::string, std::vector<std::string>> quality_text;
 
   // Index of the camera with this name, or -1.
   int Find(const std::string& name) const;

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <numeric>
 #include <opencv2/calib3d.hpp>
+#include <sstream>
 
 namespace yubi {
 namespace {
@@ -28,6 +29,12 @@ void SpacingWindow(double f, double k_max, double* lo, double* hi) {
 
 double Mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
 }
 
 double Std(const std::vector<double>& v) {
@@ -278,8 +285,15 @@ std::string WandCalibrationOptions::Check() const {
   if (min_camera_samples < 5) return "min_camera_samples must be at least 5";
   if (min_pair_samples < 8) return "min_pair_samples must be at least 8";
   if (max_samples < min_samples) return "max_samples must be at least min_samples";
-  if (!(huber_px > 0) || !(outlier_px > 0)) return "huber_px and outlier_px must be positive";
+  if (!(huber_px > 0) || !(min_outlier_px > 0) || !(outlier_px >= min_outlier_px) ||
+      !(outlier_sigmas > 0))
+    return "huber_px, outlier_sigmas and min_outlier_px must be positive, outlier_px at least "
+           "min_outlier_px";
   if (threads < 1) return "threads must be at least 1";
+  if (max_passes < 1 || max_iterations < 1) return "max_passes and max_iterations must be positive";
+  if (!(excellent_length_std_mm <= good_length_std_mm &&
+        good_length_std_mm <= acceptable_length_std_mm))
+    return "the wand length std limits must increase: excellent <= good <= acceptable";
   return "";
 }
 
@@ -513,7 +527,7 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
     usable[i] = 1;
   }
 
-  // Shared by all blocks and outliving the problem (declared first, destroyed last).
+  // Shared by all blocks and outliving every problem (declared first, destroyed last).
   WandManifold wand_manifold;
   ceres::HuberLoss loss(o.huber_px);
   // Refining intrinsics: fx, fy free, cx, cy held (a wand barely constrains the principal point);
@@ -523,57 +537,11 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
   ceres::Problem::Options popt;
   popt.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(popt);
-  std::vector<std::vector<ceres::ResidualBlockId>> blocks(samples.size());
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (!usable[i]) continue;
-    for (const WandView& v : samples[i].views) {
-      std::array<double, 6> uv;
-      for (int m = 0; m < 3; ++m) {
-        uv[2 * m] = v.uv[m].x();
-        uv[2 * m + 1] = v.uv[m].y();
-      }
-      const int c = v.camera;
-      ceres::ResidualBlockId id;
-      if (o.refine_intrinsics) {
-        auto* cost = new ceres::AutoDiffCostFunction<WandCostIntrinsics, 6, 6, 4, 5, 6>(
-            new WandCostIntrinsics{s, uv});
-        id = problem.AddResidualBlock(cost, &loss, pose[c].data(), intr[c].data(), dist[c].data(),
-                                      wand[i].data());
-      } else {
-        auto* cost = new ceres::AutoDiffCostFunction<WandCostFixed, 6, 6, 6>(
-            new WandCostFixed{intr[c], dist[c], s, uv});
-        id = problem.AddResidualBlock(cost, &loss, pose[c].data(), wand[i].data());
-      }
-      blocks[i].push_back(id);
-    }
-    problem.SetManifold(wand[i].data(), &wand_manifold);
-  }
-  if (problem.HasParameterBlock(pose[0].data())) problem.SetParameterBlockConstant(pose[0].data());
-  if (o.refine_intrinsics) {
-    for (int c = 0; c < n_cam; ++c) {
-      if (!problem.HasParameterBlock(intr[c].data())) continue;
-      problem.SetManifold(intr[c].data(), &intr_manifold);
-      problem.SetManifold(dist[c].data(), &dist_manifold);
-    }
-  }
 
   ceres::Solver::Options sopt;
   // Few cameras, many wand samples: eliminate the wands (Schur) and solve the small dense camera
   // system.
   sopt.linear_solver_type = ceres::DENSE_SCHUR;
-  auto* ordering = new ceres::ParameterBlockOrdering;
-  for (size_t i = 0; i < samples.size(); ++i)
-    if (usable[i]) ordering->AddElementToGroup(wand[i].data(), 0);
-  for (int c = 0; c < n_cam; ++c) {
-    if (!problem.HasParameterBlock(pose[c].data())) continue;
-    ordering->AddElementToGroup(pose[c].data(), 1);
-    if (o.refine_intrinsics) {
-      ordering->AddElementToGroup(intr[c].data(), 1);
-      ordering->AddElementToGroup(dist[c].data(), 1);
-    }
-  }
-  sopt.linear_solver_ordering.reset(ordering);
   sopt.num_threads = o.threads;
   sopt.max_num_iterations = o.max_iterations;
   sopt.function_tolerance = 1e-10;
@@ -581,9 +549,64 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
   sopt.minimizer_progress_to_stdout = o.verbose;
   sopt.logging_type = o.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
 
+  // Per view: in use, dropped as an outlier, or unused (its sample has under two views in use).
+  constexpr uint8_t kOutlier = 1, kUnused = 2;
   std::vector<std::vector<uint8_t>> outlier(samples.size());
   for (size_t i = 0; i < samples.size(); ++i)
-    outlier[i].assign(samples[i].views.size(), usable[i] ? 0 : 1);
+    outlier[i].assign(samples[i].views.size(), usable[i] ? 0 : kUnused);
+
+  // One solve on the views still in use. The problem, its Schur ordering and its constant block
+  // are made afresh from those views each time: removing blocks from a solved problem would leave
+  // the ordering naming parameter blocks that are gone, which Ceres refuses to solve.
+  auto solve = [&](ceres::Solver::Summary* summary) {
+    ceres::Problem problem(popt);
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    std::vector<uint8_t> camera_used(n_cam, 0);
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (!usable[i]) continue;
+      for (size_t j = 0; j < samples[i].views.size(); ++j) {
+        if (outlier[i][j]) continue;
+        const WandView& v = samples[i].views[j];
+        std::array<double, 6> uv;
+        for (int m = 0; m < 3; ++m) {
+          uv[2 * m] = v.uv[m].x();
+          uv[2 * m + 1] = v.uv[m].y();
+        }
+        const int c = v.camera;
+        camera_used[c] = 1;
+        if (o.refine_intrinsics) {
+          auto* cost = new ceres::AutoDiffCostFunction<WandCostIntrinsics, 6, 6, 4, 5, 6>(
+              new WandCostIntrinsics{s, uv});
+          problem.AddResidualBlock(cost, &loss, pose[c].data(), intr[c].data(), dist[c].data(),
+                                   wand[i].data());
+        } else {
+          auto* cost = new ceres::AutoDiffCostFunction<WandCostFixed, 6, 6, 6>(
+              new WandCostFixed{intr[c], dist[c], s, uv});
+          problem.AddResidualBlock(cost, &loss, pose[c].data(), wand[i].data());
+        }
+      }
+      problem.SetManifold(wand[i].data(), &wand_manifold);
+      ordering->AddElementToGroup(wand[i].data(), 0);
+    }
+    // The gauge: camera 0 (or, should it have lost every view, the first camera left).
+    bool gauge = false;
+    for (int c = 0; c < n_cam; ++c) {
+      if (!camera_used[c]) continue;
+      ordering->AddElementToGroup(pose[c].data(), 1);
+      if (!gauge) problem.SetParameterBlockConstant(pose[c].data());
+      gauge = true;
+      if (o.refine_intrinsics) {
+        problem.SetManifold(intr[c].data(), &intr_manifold);
+        problem.SetManifold(dist[c].data(), &dist_manifold);
+        ordering->AddElementToGroup(intr[c].data(), 1);
+        ordering->AddElementToGroup(dist[c].data(), 1);
+      }
+    }
+    ceres::Solver::Options pass_options = sopt;
+    pass_options.linear_solver_ordering = ordering;
+    ceres::Solve(pass_options, &problem, summary);
+    if (o.verbose) std::fprintf(stderr, "%s\n", summary->FullReport().c_str());
+  };
   auto view_error = [&](size_t i, size_t j, double* sq) {
     const WandView& v = samples[i].views[j];
     const int c = v.camera;
@@ -602,50 +625,100 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
     }
     return std::sqrt(worst);
   };
+
   ceres::Solver::Summary summary;
-  for (int pass = 0; pass < 2; ++pass) {
-    ceres::Solve(sopt, &problem, &summary);
-    stats.iterations += static_cast<int>(summary.iterations.size());
-    if (pass == 1) break;
+  for (int pass = 0; pass < o.max_passes; ++pass) {
+    if (std::none_of(usable.begin(), usable.end(), [](uint8_t u) { return u != 0; })) {
+      stats.failed = true;
+      stats.message = "no wand sample is left with two views to solve for";
+      break;
+    }
+    // A failed solve may leave its parameters anywhere: keep what the last good one found.
+    const auto pose0 = pose;
+    const auto intr0 = intr;
+    const auto dist0 = dist;
+    const auto wand0 = wand;
+    solve(&summary);
+    ++stats.passes;
+    const int iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+    stats.iterations += iterations;
+    stats.message = summary.message;
+    char line[160];
+    if (summary.termination_type == ceres::FAILURE || !summary.IsSolutionUsable()) {
+      pose = pose0;
+      intr = intr0;
+      dist = dist0;
+      wand = wand0;
+      stats.failed = true;
+      std::snprintf(line, sizeof line, "pass %d: Ceres ended with %s: ", pass + 1,
+                    ceres::TerminationTypeToString(summary.termination_type));
+      stats.summary += line + summary.message + "\n";
+      break;
+    }
+    std::snprintf(line, sizeof line, "pass %d: %d iterations, cost %.6g -> %.6g, %s: ", pass + 1,
+                  iterations, summary.initial_cost, summary.final_cost,
+                  ceres::TerminationTypeToString(summary.termination_type));
+    stats.summary += line + summary.message + "\n";
+    stats.converged = summary.termination_type == ceres::CONVERGENCE;
+    // How fast the cost was still falling at the end (largest relative decrease of the last few
+    // steps): tells a solve cut short by the iteration limit that had settled from one that had
+    // not.
+    stats.last_relative_decrease = 0;
+    int steps = 0;
+    for (auto it = summary.iterations.rbegin(); it != summary.iterations.rend() && steps < 5;
+         ++it) {
+      if (it->iteration == 0 || !it->step_is_successful) continue;
+      stats.last_relative_decrease =
+          std::max(stats.last_relative_decrease,
+                   it->cost_change / std::max(it->cost + it->cost_change, 1e-300));
+      ++steps;
+    }
+    if (pass + 1 == o.max_passes) break;
     // Drop views that do not fit (a stray blob taken for a marker, two markers merged) and solve
-    // again without them.
+    // again without them. The limit follows the blob noise the fit shows: a marker error's length
+    // is Rayleigh distributed, and the median of a view's worst of three is 1.777 σ.
+    std::vector<double> errors;
+    for (size_t i = 0; i < samples.size(); ++i)
+      for (size_t j = 0; j < samples[i].views.size(); ++j) {
+        double sq;
+        if (!outlier[i][j]) errors.push_back(view_error(i, j, &sq));
+      }
+    const double sigma = Median(errors) / 1.777;
+    const double limit = std::clamp(o.outlier_sigmas * sigma, o.min_outlier_px, o.outlier_px);
+    stats.outlier_limit_px = limit;
     int dropped = 0;
     for (size_t i = 0; i < samples.size(); ++i) {
       if (!usable[i]) continue;
       int left = 0;
       for (size_t j = 0; j < samples[i].views.size(); ++j) {
         double sq;
-        if (!outlier[i][j] && view_error(i, j, &sq) > o.outlier_px) {
-          outlier[i][j] = 1;
-          problem.RemoveResidualBlock(blocks[i][j]);
+        if (!outlier[i][j] && view_error(i, j, &sq) > limit) {
+          outlier[i][j] = kOutlier;
           ++dropped;
         }
         left += outlier[i][j] ? 0 : 1;
       }
-      if (left < 2 && left > 0) {
-        // One view cannot place a wand; it would only pull on its camera.
+      // One view cannot place a wand; it would only pull on its camera.
+      if (left < 2) {
         for (size_t j = 0; j < samples[i].views.size(); ++j)
-          if (!outlier[i][j]) {
-            outlier[i][j] = 1;
-            problem.RemoveResidualBlock(blocks[i][j]);
-            ++dropped;
-          }
-        left = 0;
-      }
-      if (left == 0) {
-        problem.RemoveParameterBlock(wand[i].data());
+          if (!outlier[i][j]) outlier[i][j] = kUnused;
         usable[i] = 0;
       }
     }
     if (dropped == 0) break;
   }
+  if (!stats.summary.empty()) stats.summary.pop_back();
   double sq_sum = 0;
   std::vector<std::vector<double>> view_sq(samples.size());
   for (size_t i = 0; i < samples.size(); ++i) {
     view_sq[i].assign(samples[i].views.size(), -1.0);
     for (size_t j = 0; j < samples[i].views.size(); ++j) {
       if (outlier[i][j]) {
-        if (usable[i]) ++stats.outliers;
+        if (outlier[i][j] == kOutlier) ++stats.outliers;
+        if (outlier[i][j] == kUnused) {
+          view_sq[i][j] = -2;
+          ++stats.unused;
+        }
         continue;
       }
       view_error(i, j, &view_sq[i][j]);
@@ -654,8 +727,6 @@ WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& sample
     }
   }
   stats.rms_px = stats.observations ? std::sqrt(sq_sum / stats.observations) : 0;
-  stats.summary = summary.BriefReport();
-  stats.converged = summary.termination_type == ceres::CONVERGENCE;
   for (int c = 0; c < n_cam; ++c) {
     PinholeCamera& cam = rig->cameras[c];
     cam.SetRotationVector(Eigen::Vector3d(pose[c][0], pose[c][1], pose[c][2]));
@@ -760,6 +831,13 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
   r.iterations = bs.iterations;
   r.solve_seconds = bs.seconds;
   r.solver_summary = bs.summary;
+  r.converged = bs.converged;
+  if (bs.failed) {
+    verdict.Add(Verdict::kBad, "the bundle adjustment failed: " + bs.message);
+    r.verdict = verdict.verdict;
+    r.reasons = verdict.reasons;
+    return r;
+  }
 
   // Per camera figures, and the wand measured without its geometry: each marker triangulated on
   // its own from the views the bundle kept.
@@ -767,15 +845,16 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
   std::vector<std::vector<uint8_t>> cells(n_cam, std::vector<uint8_t>(kGrid * kGrid, 0));
   std::vector<double> sq(n_cam, 0);
   std::vector<double> length_err, middle_err;
-  std::vector<std::vector<double>> camera_length_err(n_cam);
+  std::vector<std::vector<double>> camera_length_err(n_cam), camera_noise(n_cam);
   const std::array<double, 3> off = Offsets(o.wand);
+  int64_t views_used = 0;
   for (size_t i = 0; i < samples.size(); ++i) {
     std::vector<int> cams;
     std::array<std::vector<Eigen::Vector2d>, 3> px;
     for (size_t j = 0; j < samples[i].views.size(); ++j) {
       const WandView& v = samples[i].views[j];
       if (view_sq[i][j] < 0) {
-        ++r.cameras[v.camera].outliers;
+        if (view_sq[i][j] == -1) ++r.cameras[v.camera].outliers;
         continue;
       }
       CameraWandQuality& q = r.cameras[v.camera];
@@ -789,9 +868,21 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
         const int gy = std::clamp(static_cast<int>(v.uv[m].y() * kGrid / cam.height), 0, kGrid - 1);
         cells[v.camera][gy * kGrid + gx] = 1;
       }
+      // A straight bar images to a straight line whatever the poses: the middle marker's distance
+      // from the line through the outer two is blob noise (and uncorrected distortion) alone. Its
+      // variance is σ²·(1 + t² + (1 − t)²) for the middle marker at t along the line.
+      const Eigen::Vector2d a = cam.UndistortPixel(v.uv[0]), b = cam.UndistortPixel(v.uv[2]);
+      const Eigen::Vector2d am = cam.UndistortPixel(v.uv[1]) - a, ab = b - a;
+      const double len2 = ab.squaredNorm();
+      if (len2 > 1) {
+        const double t = am.dot(ab) / len2;
+        const double d = (am.x() * ab.y() - am.y() * ab.x()) / std::sqrt(len2);
+        camera_noise[v.camera].push_back(std::abs(d) / std::sqrt(1 + t * t + (1 - t) * (1 - t)));
+      }
     }
     if (cams.size() < 2) continue;
     ++r.samples_used;
+    views_used += static_cast<int64_t>(cams.size());
     std::array<Eigen::Vector3d, 3> X;
     bool ok = true;
     for (int m = 0; m < 3 && ok; ++m) {
@@ -805,6 +896,12 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
     middle_err.push_back((X[1] - X[0]).dot(axis.normalized()) - off[1]);
     for (int c : cams) camera_length_err[c].push_back(length_err.back());
   }
+  // Reprojection RMS (per marker, 2-D) that blob noise of σ per axis leaves after the fit: each
+  // sample's wand takes 5 of its 6·views residuals.
+  const double views_per_sample =
+      r.samples_used ? static_cast<double>(views_used) / r.samples_used : 2.0;
+  const double noise_to_rms = std::sqrt(2 * std::max(0.0, 1 - 5 / (6 * views_per_sample)));
+  std::vector<double> noises;
   for (int c = 0; c < n_cam; ++c) {
     CameraWandQuality& q = r.cameras[c];
     q.rms_px = q.samples ? std::sqrt(sq[c] / (3.0 * q.samples)) : 0;
@@ -812,52 +909,86 @@ WandCalibrationResult CalibrateWand(const Rig& initial, const std::vector<WandSa
     q.length_error_std_mm = Std(camera_length_err[c]);
     q.coverage =
         static_cast<double>(std::count(cells[c].begin(), cells[c].end(), 1)) / cells[c].size();
+    q.blob_noise_px = 1.4826 * Median(camera_noise[c]);  // robust: a few bad views do not count
+    q.expected_rms_px = noise_to_rms * q.blob_noise_px;
+    if (!camera_noise[c].empty()) noises.push_back(q.blob_noise_px);
   }
+  r.blob_noise_px = Median(noises);
+  r.expected_rms_px = noise_to_rms * r.blob_noise_px;
   r.length_error_mean_mm = Mean(length_err);
   r.length_error_std_mm = Std(length_err);
   r.middle_error_mean_mm = Mean(middle_err);
+  r.point_error_mm = std::sqrt(1.5) * r.length_error_std_mm;
 
-  // Verdict.
-  if (!bs.converged && bs.rms_px > o.good_rms_px)
-    verdict.Add(Verdict::kMarginal, "the bundle adjustment did not converge: " + bs.summary);
+  // Verdict. Bad only for what cannot be used; the rest says what it means for tracking.
+  for (int c = 0; c < n_cam; ++c) {
+    const CameraWandQuality& q = r.cameras[c];
+    if (q.samples < o.min_camera_samples)
+      verdict.Add(Verdict::kBad, q.name + " kept only " + std::to_string(q.samples) +
+                                     " wand samples after outlier rejection (need " +
+                                     std::to_string(o.min_camera_samples) +
+                                     "): it cannot be placed; wave the wand where it looks");
+  }
   if (std::abs(r.middle_error_mean_mm) > o.max_middle_error_mm) {
     verdict.Add(Verdict::kBad,
                 Fmt("the middle marker sits %.1f mm from where the configured wand puts it "
                     "(%.0f mm from W1): the wand's spacing does not match its configuration",
                     r.middle_error_mean_mm, off[1]));
   }
-  if (r.rms_px > o.marginal_rms_px) {
-    verdict.Add(Verdict::kBad, Fmt("reprojection RMS %.3f px exceeds %.2f px: wrong intrinsics, "
-                                   "unsynchronised cameras or a different wand",
-                                   r.rms_px, o.marginal_rms_px));
-  } else if (r.rms_px > o.good_rms_px) {
+  if (!bs.converged) {
+    // Stopped by the iteration limit: usable only if the cost had stopped falling.
+    const bool settled = bs.last_relative_decrease < 1e-6;
+    verdict.Add(settled ? Verdict::kMarginal : Verdict::kBad,
+                Fmt("the bundle adjustment stopped at its iteration limit (%.0f) with the cost "
+                    "still falling by %.1e of itself per iteration",
+                    o.max_iterations, bs.last_relative_decrease) +
+                    (settled ? " (settled enough to use)" : ": not converged") + "; " + bs.message);
+  }
+  const double std_mm = r.length_error_std_mm;
+  r.rating = std_mm <= o.excellent_length_std_mm    ? "excellent"
+             : std_mm <= o.good_length_std_mm       ? "good"
+             : std_mm <= o.acceptable_length_std_mm ? "acceptable"
+                                                    : "poor";
+  if (std_mm > o.acceptable_length_std_mm) {
     verdict.Add(Verdict::kMarginal,
-                Fmt("reprojection RMS %.3f px exceeds %.2f px", r.rms_px, o.good_rms_px));
+                Fmt("the wand's length varies by %.2f mm (std) over the volume (acceptable up to "
+                    "%.1f mm): expect 3-D points off by about %.1f mm",
+                    std_mm, o.acceptable_length_std_mm, r.point_error_mm));
   }
-  if (r.length_error_std_mm > o.marginal_length_std_mm) {
-    verdict.Add(Verdict::kBad, Fmt("the wand's length varies by %.2f mm (std) over the volume "
-                                   "(limit %.2f mm)",
-                                   r.length_error_std_mm, o.marginal_length_std_mm));
-  } else if (r.length_error_std_mm > o.good_length_std_mm) {
-    verdict.Add(Verdict::kMarginal, Fmt("the wand's length varies by %.2f mm (std) over the "
-                                        "volume",
-                                        r.length_error_std_mm));
+  if (std::abs(r.length_error_mean_mm) > o.max_length_bias_mm) {
+    verdict.Add(Verdict::kMarginal,
+                Fmt("the wand measures %+.2f mm against its configured length on average: "
+                    "distances in the volume are off by %.2f %%; check the focal lengths and the "
+                    "wand's positions",
+                    r.length_error_mean_mm, 100 * r.length_error_mean_mm / off[2]));
   }
+  auto check_rms = [&](const std::string& who, double rms, double noise, double expected) {
+    if (rms <= o.max_reprojection_px || rms <= o.max_noise_ratio * expected) return;
+    verdict.Add(Verdict::kMarginal,
+                who + Fmt("reprojection RMS %.2f px is %.1f× what the blob noise (%.2f px) "
+                          "explains: unsynchronised cameras, wrong intrinsics or distortion",
+                          rms, expected > 0 ? rms / expected : 0.0, noise));
+  };
+  check_rms("", r.rms_px, r.blob_noise_px, r.expected_rms_px);
   for (int c = 0; c < n_cam; ++c) {
     const CameraWandQuality& q = r.cameras[c];
-    if (q.samples < o.min_camera_samples) {
-      verdict.Add(Verdict::kBad, q.name + " kept only " + std::to_string(q.samples) +
-                                     " wand samples after outlier rejection");
-    } else if (q.rms_px > o.marginal_rms_px) {
-      verdict.Add(Verdict::kBad, q.name + Fmt(": reprojection RMS %.3f px", q.rms_px));
-    } else if (q.rms_px > o.good_rms_px) {
-      verdict.Add(Verdict::kMarginal, q.name + Fmt(": reprojection RMS %.3f px", q.rms_px));
-    }
+    if (q.samples < o.min_camera_samples) continue;
+    check_rms(q.name + ": ", q.rms_px, q.blob_noise_px, q.expected_rms_px);
+    // The outlier limit follows the rig's noise, so one camera that fits worse than the rest
+    // loses its views instead of raising its RMS.
+    const double dropped = static_cast<double>(q.outliers) / (q.outliers + q.samples);
+    if (dropped > o.max_outlier_fraction)
+      verdict.Add(
+          Verdict::kMarginal,
+          q.name + Fmt(": %.0f %% of its wand views did not fit the others (beyond %.2f px):"
+                       " wrong intrinsics, a camera out of sync or stray reflections",
+                       100 * dropped, bs.outlier_limit_px));
     const double coverage = o.refine_intrinsics ? o.good_coverage_refine : o.good_coverage;
     if (q.coverage < coverage)
       verdict.Add(Verdict::kMarginal,
                   q.name + Fmt(": the wand visited only %.0f %% of the image", 100 * q.coverage) +
-                      (o.refine_intrinsics ? " (too little to refine its distortion)" : ""));
+                      (o.refine_intrinsics ? " (too little to refine its distortion)"
+                                           : ": points elsewhere in its view are extrapolated"));
   }
   r.verdict = verdict.verdict;
   r.reasons = verdict.reasons;
@@ -869,23 +1000,35 @@ std::string WandCalibrationResult::ToText() const {
   std::string s;
   char buf[512];
   if (samples_used > 0)
-    s += "camera      samples  outliers  rms_px   length_error_mm (mean ± std)  coverage\n";
+    s += "camera      samples  outliers  rms_px  noise_px  length_error_mm (mean ± std)  "
+         "coverage\n";
   for (const CameraWandQuality& q : cameras) {
     if (samples_used == 0) break;
-    std::snprintf(buf, sizeof buf, "%-10s  %7d  %8d  %7.4f  %+9.4f ± %7.4f            %5.0f %%\n",
-                  q.name.c_str(), q.samples, q.outliers, q.rms_px, q.length_error_mean_mm,
-                  q.length_error_std_mm, 100 * q.coverage);
+    std::snprintf(buf, sizeof buf,
+                  "%-10s  %7d  %8d  %6.3f  %8.3f  %+9.4f ± %7.4f            %5.0f %%\n",
+                  q.name.c_str(), q.samples, q.outliers, q.rms_px, q.blob_noise_px,
+                  q.length_error_mean_mm, q.length_error_std_mm, 100 * q.coverage);
     s += buf;
   }
-  std::snprintf(buf, sizeof buf,
-                "overall: %d samples, reprojection RMS %.4f px, wand length error %+.4f ± %.4f mm "
-                "(mean ± std), middle marker %+.3f mm\n",
-                samples_used, rms_px, length_error_mean_mm, length_error_std_mm,
-                middle_error_mean_mm);
-  s += buf;
+  if (samples_used > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "overall: %d samples, reprojection RMS %.3f px (blob noise %.3f px explains "
+                  "%.3f px), wand length error %+.3f ± %.3f mm (mean ± std), middle marker "
+                  "%+.3f mm\n",
+                  samples_used, rms_px, blob_noise_px, expected_rms_px, length_error_mean_mm,
+                  length_error_std_mm, middle_error_mean_mm);
+    s += buf;
+    std::snprintf(buf, sizeof buf, "3-D point error implied: about %.2f mm RMS (%s)\n",
+                  point_error_mm, rating.c_str());
+    s += buf;
+  }
   if (!solver_summary.empty()) {
-    std::snprintf(buf, sizeof buf, "solver: %d iterations, %.2f s: ", iterations, solve_seconds);
-    s += buf + solver_summary + "\n";
+    std::snprintf(buf, sizeof buf, "solver: %d iterations, %.2f s, %s\n", iterations, solve_seconds,
+                  converged ? "converged" : "NOT converged");
+    s += buf;
+    std::string line;
+    std::stringstream ss(solver_summary);
+    while (std::getline(ss, line)) s += "  " + line + "\n";
   }
   s += std::string("verdict: ") + VerdictName(verdict) + "\n";
   for (const auto& reason : reasons) s += "  - " + reason + "\n";
@@ -897,13 +1040,28 @@ void WandCalibrationResult::StoreQuality() {
   rig.quality["wand_samples"] = samples_used;
   rig.quality["wand_length_error_mean_mm"] = length_error_mean_mm;
   rig.quality["wand_length_std_mm"] = length_error_std_mm;
+  rig.quality["wand_point_error_mm"] = point_error_mm;
+  rig.quality["wand_blob_noise_px"] = blob_noise_px;
   rig.quality["wand_verdict"] = static_cast<double>(static_cast<int>(verdict));
+  rig.quality_text["wand_summary"] = {
+      std::string(VerdictName(verdict)) + " (" + rating + ")" +
+      Fmt(": wand length %+.2f ± %.2f mm against its configured one, ", length_error_mean_mm,
+          length_error_std_mm) +
+      Fmt("3-D points within about %.2f mm RMS, reprojection %.2f px ", point_error_mm, rms_px) +
+      Fmt("(blob noise %.2f px explains %.2f px)", blob_noise_px, expected_rms_px)};
+  if (reasons.empty()) {
+    rig.quality_text.erase("wand_reasons");
+  } else {
+    rig.quality_text["wand_reasons"] = reasons;
+  }
   for (const CameraWandQuality& q : cameras) {
     auto& cq = rig.camera_quality[q.name];
     cq["reprojection_rms_px"] = q.rms_px;
     cq["wand_samples"] = q.samples;
+    cq["wand_outliers"] = q.outliers;
     cq["wand_coverage"] = q.coverage;
     cq["wand_length_std_mm"] = q.length_error_std_mm;
+    cq["wand_blob_noise_px"] = q.blob_noise_px;
   }
 }
 

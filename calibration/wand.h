@@ -89,13 +89,30 @@ struct WandCalibrationOptions {
   int min_pair_samples = 20;       // shared by two cameras to link them in the camera graph
   int max_samples = 6000;          // more are thinned evenly (a wave at 120 Hz repeats itself)
   double huber_px = 1.0;           // robust loss: quadratic within, linear beyond
-  double outlier_px = 2.0;  // views (per marker) beyond this after the first solve are dropped
-  int max_iterations = 100;
+  // Views with a marker error beyond `outlier_sigmas` times the blob noise the fit shows (worst
+  // marker of the view; the limit kept within [min_outlier_px, outlier_px]) are dropped.
+  double outlier_sigmas = 6.0;
+  double min_outlier_px = 0.1, outlier_px = 2.0;
+  double max_outlier_fraction = 0.1;  // of one camera's views; more: marginal
+  // Solves: the first on every view, each further one on the views the previous one kept (a
+  // fresh problem each time), until no view is dropped.
+  int max_passes = 3;
+  int max_iterations = 200;  // per solve
   int threads = 2;
-  bool verbose = false;  // Ceres progress to stderr
-  // Verdict thresholds: reprojection RMS (px) and the free-triangulated wand length's std (mm).
-  double good_rms_px = 0.3, marginal_rms_px = 1.0;
-  double good_length_std_mm = 0.3, marginal_length_std_mm = 1.0;
+  bool verbose = false;  // Ceres progress and its full report to stderr
+  // Verdict, by what the result means for tracking. The wand triangulated marker by marker
+  // (without its geometry): the std of its length over the volume rates the rig — excellent up to
+  // `excellent_length_std_mm`, good up to `good_length_std_mm`, acceptable (what commercial
+  // systems accept) up to `acceptable_length_std_mm`, beyond that marginal.
+  double excellent_length_std_mm = 0.3;
+  double good_length_std_mm = 1.0;
+  double acceptable_length_std_mm = 2.0;
+  double max_length_bias_mm = 1.0;  // |mean length error| beyond this: marginal (scale is off)
+  // Reprojection: marginal only when the RMS exceeds both `max_reprojection_px` and
+  // `max_noise_ratio` times what the measured blob noise explains (something the camera model
+  // lacks: unsynchronised cameras, wrong intrinsics or distortion).
+  double max_reprojection_px = 0.5;
+  double max_noise_ratio = 2.0;
   // The middle marker, triangulated freely, must sit within this of where the wand puts it; a
   // wand with other spacing than configured misses it.
   double max_middle_error_mm = 2.0;
@@ -110,8 +127,12 @@ struct CameraWandQuality {
   std::string name;
   int samples = 0;      // wand samples this camera saw (after outlier rejection)
   int outliers = 0;     // its views dropped as outliers
-  double rms_px = 0;    // reprojection RMS of its views
+  double rms_px = 0;    // reprojection RMS of its views (per marker, 2-D)
   double coverage = 0;  // fraction of an 8×8 image grid holding wand markers
+  // Blob noise (px, per axis) measured from the wand's straightness in this camera's images,
+  // independent of the calibration, and the reprojection RMS that noise alone explains.
+  double blob_noise_px = 0;
+  double expected_rms_px = 0;
   // The free-triangulated wand length's error over the samples this camera took part in (mm).
   double length_error_mean_mm = 0;
   double length_error_std_mm = 0;
@@ -120,20 +141,28 @@ struct CameraWandQuality {
 struct WandCalibrationResult {
   Verdict verdict = Verdict::kBad;
   std::vector<std::string> reasons;  // why not good; each names the camera where it is one's
+  std::string rating;                // excellent | good | acceptable | poor (wand length std)
   Rig rig;                           // the calibrated rig (meaningful unless kBad)
   std::vector<CameraWandQuality> cameras;
   int samples_used = 0;
   double rms_px = 0;
+  double blob_noise_px = 0;    // over all cameras (median of theirs)
+  double expected_rms_px = 0;  // what that noise explains
   // The wand triangulated without its geometry (each marker on its own, all cameras): length
   // W1–W3 minus the true length, mean and std, and the middle marker's offset from its place.
   double length_error_mean_mm = 0;
   double length_error_std_mm = 0;
   double middle_error_mean_mm = 0;
+  // The 3-D error of one triangulated point (RMS, mm) that the length's spread implies: the length
+  // error is the difference of two points' errors along the wand, so √(3/2) × its std.
+  double point_error_mm = 0;
+  bool converged = false;  // the last solve ended by Ceres' convergence tests
   int iterations = 0;
   double solve_seconds = 0;
   std::string solver_summary;
   std::string ToText() const;
-  // Quality figures into rig.quality and rig.camera_quality.
+  // Quality figures, verdict and reasons into rig.quality, rig.quality_text and
+  // rig.camera_quality.
   void StoreQuality();
 };
 
@@ -146,17 +175,26 @@ bool InitializeWandRig(const Rig& intrinsics, const std::vector<WandSample>& sam
 
 struct WandBundleStats {
   double rms_px = 0;
-  int observations = 0;  // marker views used
-  int outliers = 0;
-  int iterations = 0;
+  int observations = 0;         // marker views used
+  int outliers = 0;             // views dropped as not fitting
+  double outlier_limit_px = 0;  // the last limit they were dropped by
+  int unused = 0;               // views of samples left with fewer than two
+  int iterations = 0;           // over all passes
+  int passes = 0;               // solves run
   double seconds = 0;
-  std::string summary;  // Ceres' brief report
+  std::string summary;  // one line per pass: iterations, cost, how Ceres ended and why
+  // The last solve ended by Ceres' convergence tests (not by the iteration limit, not a failure).
   bool converged = false;
+  double last_relative_decrease = 0;  // of the cost, at the last solve's final steps
+  // Ceres refused or failed a solve: why (its message); the poses are those before that solve.
+  bool failed = false;
+  std::string message;  // Ceres' own words on how the last solve ended
 };
 
 // Bundle adjustment of `rig` (in place) on the samples; camera 0 stays fixed. `view_sq_px`, when
-// given, receives every view's sum of squared marker errors (px²), or −1 for a view dropped as an
-// outlier or unusable ([sample][view]).
+// given, receives every view's sum of squared marker errors (px²), −1 for a view dropped as an
+// outlier, −2 for a view left unused because its sample kept fewer than two ([sample][view]).
+// Each solve is a fresh Ceres problem of the views still in use.
 WandBundleStats BundleAdjustWand(Rig* rig, const std::vector<WandSample>& samples,
                                  const WandCalibrationOptions& options,
                                  std::vector<std::vector<double>>* view_sq_px = nullptr);

@@ -5,9 +5,12 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <memory>
+#include <random>
 
 #include "calibration/calibration_testing.h"
 #include "calibration/ground.h"
+#include "sim/motion.h"
 #include "tracking/evaluation.h"
 
 namespace yubi {
@@ -189,6 +192,254 @@ TEST(WandCalibration, RefinesFocalLengthsAndDistortion) {
   EXPECT_LE(e.max_rotation_deg, 0.05);
 }
 
+// --- The conditions of a real two-camera wand wave.
+
+// Two cameras like the real rig's: 960×720, zero distortion (blob centroids come undistorted),
+// `distance_mm` from the volume's centre and `apart_deg` apart around it, looking at it from a
+// little above.
+Rig TwoCameraRig(double distance_mm, double apart_deg, double focal_px,
+                 const Eigen::Vector3d& target) {
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    PinholeCamera cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = 960;
+    cam.height = 720;
+    cam.fx = focal_px;
+    cam.fy = focal_px;
+    cam.cx = 479.5;
+    cam.cy = 359.5;
+    const double a = (c == 0 ? -0.5 : 0.5) * apart_deg * M_PI / 180;
+    const Eigen::Vector3d centre =
+        target + distance_mm * Eigen::Vector3d(std::sin(a), 0.35, std::cos(a)).normalized();
+    // Camera axes: z toward the target, y down (against world Y), x = y × z.
+    const Eigen::Vector3d z = (target - centre).normalized();
+    const Eigen::Vector3d x = (-Eigen::Vector3d::UnitY()).cross(z).normalized();
+    const Eigen::Vector3d y = z.cross(x);
+    cam.rotation.row(0) = x;
+    cam.rotation.row(1) = y;
+    cam.rotation.row(2) = z;
+    cam.translation = -cam.rotation * centre;
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+struct WaveOptions {
+  double fps = 40;
+  double seconds = 60;
+  double noise_px = 0.15;  // blob centroid noise per axis
+  // Cameras clock-synchronised, not triggered: every camera after the first captures this much
+  // later (uniform, per frame).
+  double min_offset_ms = 0.02, max_offset_ms = 0.2;
+  double wrong_fraction = 0;  // views with a wrong blob: one marker moved 3–8 px along the wand
+  uint64_t seed = 31;
+};
+
+struct Wave {
+  std::vector<WandSample> samples;
+  std::vector<double> image_fraction;  // per camera: the wand's bounding box over the image area
+  int wrong_views = 0;                 // views found by the finder with a wrong blob
+};
+
+// The wand as each camera sees it at its own capture time, through the wand finder (as from a
+// recording's blobs.csv).
+Wave WaveSamples(const Rig& truth, const MotionOptions& motion, const WandGeometry& wand,
+                 const WaveOptions& w) {
+  const std::unique_ptr<Motion> m = MakeMotion(motion);
+  std::mt19937_64 rng(w.seed);
+  std::normal_distribution<double> noise(0, w.noise_px);
+  std::uniform_real_distribution<double> offset(w.min_offset_ms, w.max_offset_ms), unit(0, 1);
+  const size_t n = truth.cameras.size();
+  std::vector<Eigen::AlignedBox2d> box(n);
+  Wave out;
+  const int frames = static_cast<int>(w.fps * w.seconds);
+  for (int f = 0; f < frames; ++f) {
+    WandSample s;
+    s.frame = f;
+    for (size_t c = 0; c < n; ++c) {
+      const PinholeCamera& cam = truth.cameras[c];
+      const double t = f / w.fps + (c == 0 ? 0.0 : 1e-3 * offset(rng));
+      const Scene scene = m->At(t);
+      std::vector<Eigen::Vector2d> blobs;
+      for (const SceneMarker& marker : scene.markers) {
+        Eigen::Vector2d uv;
+        if (!cam.Project(marker.position, &uv) || uv.x() < 0 || uv.y() < 0 ||
+            uv.x() > cam.width - 1 || uv.y() > cam.height - 1)
+          break;
+        blobs.push_back(uv);
+      }
+      if (blobs.size() != 3) continue;
+      for (const Eigen::Vector2d& b : blobs) box[c].extend(b);
+      for (Eigen::Vector2d& b : blobs) b += Eigen::Vector2d(noise(rng), noise(rng));
+      const bool wrong = unit(rng) < w.wrong_fraction;
+      if (wrong) {
+        // A stray blob taken for a marker, or two blobs merged: one marker moved along the wand.
+        const Eigen::Vector2d along = (blobs[2] - blobs[0]).normalized();
+        const int which = static_cast<int>(unit(rng) * 3);
+        const double shift = (unit(rng) < 0.5 ? -1 : 1) * (3 + 5 * unit(rng));
+        blobs[std::min(which, 2)] += shift * along;
+      }
+      const auto found = FindWand(blobs, cam, wand, WandFinderOptions());
+      if (!found) continue;
+      s.views.push_back({static_cast<int>(c), *found});
+      out.wrong_views += wrong ? 1 : 0;
+    }
+    if (s.views.size() >= 2) out.samples.push_back(std::move(s));
+  }
+  for (size_t c = 0; c < n; ++c)
+    out.image_fraction.push_back(
+        box[c].isEmpty() ? 0.0
+                         : box[c].volume() / (truth.cameras[c].width * truth.cameras[c].height));
+  return out;
+}
+
+// The real wave's rig and motion: wand 0 / 55 / 157 mm in a volume that fills 12–19 % of each
+// image.
+struct RealLikeSetup {
+  Rig truth;
+  MotionOptions motion;
+  WandCalibrationOptions options;
+};
+RealLikeSetup RealLikeWaveSetup(uint64_t seed = 41) {
+  RealLikeSetup r;
+  const Eigen::Vector3d target(0, 300, 0);
+  r.truth = TwoCameraRig(2000, 50, 900, target);
+  r.motion.kind = MotionKind::kWand;
+  r.motion.seed = seed;
+  r.motion.wand.positions_mm = {0, 55, 157};
+  r.motion.volume.centre = target;
+  r.motion.volume.half_size = {490, 350, 490};
+  r.options.wand.positions_mm = {0, 55, 157};
+  return r;
+}
+
+// `est` (in its first camera's frame, as the wand calibration leaves it) carried into `truth`'s
+// world through that camera's true pose: what remains is the error of the others relative to it.
+Rig InTruthWorldByFirstCamera(const Rig& est, const Rig& truth) {
+  const PinholeCamera& first = truth.cameras[0];
+  Rig out = est;
+  for (PinholeCamera& c : out.cameras) {
+    // x_cam = R_c x_est + t_c and x_est = R_0 x_world + t_0.
+    c.translation = c.rotation * first.translation + c.translation;
+    c.rotation = c.rotation * first.rotation;
+  }
+  return out;
+}
+
+// The real wave's conditions: two unsynchronised cameras at 40 Hz, 960×720, the wand in 12–19 % of
+// each image, 0.15 px of blob noise and 2 % of views with a wrong blob. Every view the first solve
+// drops leaves its sample with one view; the second solve must run on what is left and converge.
+TEST(WandCalibrationRealWave, TwoCamerasSmallCoverageConverges) {
+  const RealLikeSetup setup = RealLikeWaveSetup();
+  WaveOptions w;
+  w.wrong_fraction = 0.02;
+  const Wave wave = WaveSamples(setup.truth, setup.motion, setup.options.wand, w);
+  for (double f : wave.image_fraction) {
+    EXPECT_GE(f, 0.11);
+    EXPECT_LE(f, 0.19);
+  }
+  const WandCalibrationResult r =
+      CalibrateWand(IntrinsicsOnly(setup.truth), wave.samples, setup.options);
+  const testing::RigError e =
+      CompareRigs(InTruthWorldByFirstCamera(r.rig, setup.truth), setup.truth);
+  std::printf("%zu samples, %d wrong views, wand in %.1f %% / %.1f %% of the images\n%s",
+              wave.samples.size(), wave.wrong_views, 100 * wave.image_fraction[0],
+              100 * wave.image_fraction[1], r.ToText().c_str());
+  std::printf(
+      "converged %s; wand length %.3f ± %.3f mm; cam1 centre error %.3f mm, rotation "
+      "error %.4f deg\n",
+      r.converged ? "yes" : "no", 157 + r.length_error_mean_mm, r.length_error_std_mm,
+      e.centre_mm[1], e.rotation_deg[1]);
+  ASSERT_NE(r.verdict, Verdict::kBad) << r.ToText();
+  EXPECT_TRUE(r.converged) << r.solver_summary;
+  EXPECT_NE(r.solver_summary.find("pass 2:"), std::string::npos) << r.solver_summary;
+  EXPECT_EQ(r.solver_summary.find("FAILURE"), std::string::npos) << r.solver_summary;
+  EXPECT_EQ(r.verdict, Verdict::kGood) << r.ToText();
+  // The wrong views are found: most of them, and not many more.
+  const int outliers = r.cameras[0].outliers + r.cameras[1].outliers;
+  EXPECT_GE(outliers, 0.8 * wave.wrong_views);
+  EXPECT_LE(outliers, 1.2 * wave.wrong_views + 5);
+  // Blob noise measured from the images, and a fit that it explains.
+  EXPECT_NEAR(r.blob_noise_px, w.noise_px, 0.2 * w.noise_px);
+  EXPECT_LE(r.rms_px, 1.2 * r.expected_rms_px);
+  EXPECT_LE(std::abs(r.length_error_mean_mm), 0.1);
+  EXPECT_LE(r.length_error_std_mm, 0.8);
+  EXPECT_EQ(r.rating, "good");
+  EXPECT_LE(e.centre_mm[1], 2.0);
+  EXPECT_LE(e.rotation_deg[1], 0.05);
+}
+
+// Two cameras and wrong views: each outlier leaves its sample with one view, which must go too;
+// one-view samples given to the bundle adjustment are left out. Every solve runs (a problem made
+// afresh from the views left) and converges.
+TEST(WandBundleAdjustment, OutliersLeavingOneViewSamples) {
+  const RealLikeSetup setup = RealLikeWaveSetup(42);
+  WaveOptions w;
+  w.seconds = 20;
+  w.wrong_fraction = 0.05;
+  Wave wave = WaveSamples(setup.truth, setup.motion, setup.options.wand, w);
+  // A few samples seen by one camera only.
+  for (int k = 0; k < 5; ++k) {
+    WandSample s = wave.samples[10 * k];
+    s.views.resize(1);
+    wave.samples.push_back(s);
+  }
+  Rig rig;
+  std::vector<std::string> reasons;
+  ASSERT_TRUE(
+      InitializeWandRig(IntrinsicsOnly(setup.truth), wave.samples, setup.options, &rig, &reasons));
+  std::vector<std::vector<double>> view_sq;
+  const WandBundleStats st = BundleAdjustWand(&rig, wave.samples, setup.options, &view_sq);
+  std::printf("%d wrong views: %d outliers, %d views left alone; %s\n", wave.wrong_views,
+              st.outliers, st.unused, st.summary.c_str());
+  EXPECT_FALSE(st.failed) << st.message;
+  EXPECT_TRUE(st.converged) << st.summary;
+  EXPECT_GE(st.passes, 2);
+  EXPECT_GE(st.outliers, 0.8 * wave.wrong_views);
+  EXPECT_LE(st.outliers, 1.2 * wave.wrong_views + 3);
+  int minus1 = 0, minus2 = 0;
+  for (const auto& v : view_sq)
+    for (double x : v) {
+      minus1 += x == -1 ? 1 : 0;
+      minus2 += x == -2 ? 1 : 0;
+    }
+  EXPECT_EQ(minus1, st.outliers);
+  EXPECT_EQ(minus2, st.unused);
+  // The five one-view samples, and the partner of each outlier that was its sample's only one.
+  EXPECT_GE(st.unused, 5);
+  EXPECT_LE(st.unused, 5 + st.outliers);
+  const testing::RigError e = CompareRigs(InTruthWorldByFirstCamera(rig, setup.truth), setup.truth);
+  EXPECT_LE(e.centre_mm[1], 3.0);
+  EXPECT_LE(st.rms_px, 0.25);
+}
+
+// The robust loss keeps one solve over 10 % wrong views near the truth; a plain quadratic loss is
+// pulled away by them.
+TEST(WandBundleAdjustment, RobustLossResistsWrongViews) {
+  const RealLikeSetup setup = RealLikeWaveSetup(43);
+  WaveOptions w;
+  w.seconds = 20;
+  w.wrong_fraction = 0.10;
+  const Wave wave = WaveSamples(setup.truth, setup.motion, setup.options.wand, w);
+  auto centre_error = [&](double huber_px) {
+    WandCalibrationOptions o = setup.options;
+    o.huber_px = huber_px;
+    o.max_passes = 1;  // no outlier rejection: the loss alone
+    Rig rig;
+    std::vector<std::string> reasons;
+    EXPECT_TRUE(InitializeWandRig(IntrinsicsOnly(setup.truth), wave.samples, o, &rig, &reasons));
+    const WandBundleStats st = BundleAdjustWand(&rig, wave.samples, o);
+    EXPECT_FALSE(st.failed) << st.message;
+    return CompareRigs(InTruthWorldByFirstCamera(rig, setup.truth), setup.truth).centre_mm[1];
+  };
+  const double robust = centre_error(1.0), quadratic = centre_error(1e4);
+  std::printf("%d wrong views: cam1 centre error %.3f mm with the Huber loss, %.3f mm without\n",
+              wave.wrong_views, robust, quadratic);
+  EXPECT_LE(robust, 0.5 * quadratic);
+  EXPECT_LE(robust, 3.0);
+}
+
 // --- Bad input: a report that names the problem, and no rig to write.
 
 bool HasReason(const std::vector<std::string>& reasons, const std::string& a,
@@ -209,6 +460,69 @@ SimOptions WandSim(uint64_t seed) {
   sim.motion.kind = MotionKind::kWand;
   sim.motion.seed = seed;
   return sim;
+}
+
+// What is usable is written with its verdict and reasons; each reason says what it means.
+TEST(WandCalibrationVerdict, UsableButPoorRigsAreMarginalWithReasons) {
+  const RealLikeSetup setup = RealLikeWaveSetup(44);
+  const Rig start = IntrinsicsOnly(setup.truth);
+  auto calibrate = [&](const WaveOptions& w, const MotionOptions& motion, const Rig& from) {
+    const Wave wave = WaveSamples(setup.truth, motion, setup.options.wand, w);
+    WandCalibrationResult r = CalibrateWand(from, wave.samples, setup.options);
+    std::printf("%s", r.ToText().c_str());
+    return r;
+  };
+  WaveOptions w;
+  w.seconds = 20;
+  {
+    // Noisy blobs: a wand length spread beyond what commercial systems accept.
+    WaveOptions noisy = w;
+    noisy.noise_px = 0.7;
+    const WandCalibrationResult r = calibrate(noisy, setup.motion, start);
+    EXPECT_EQ(r.verdict, Verdict::kMarginal);
+    EXPECT_EQ(r.rating, "poor");
+    EXPECT_GT(r.length_error_std_mm, 2.0);
+    EXPECT_TRUE(HasReason(r.reasons, "length varies", "expect 3-D points off by"))
+        << Joined(r.reasons);
+    // The noise is the blobs': the fit explains it, so reprojection is no reason.
+    EXPECT_FALSE(HasReason(r.reasons, "reprojection")) << Joined(r.reasons);
+    // Verdict and reasons travel in the rig file.
+    const Rig back = Rig::FromYaml(YamlNode::LoadString(r.rig.ToYamlString(), "rig"));
+    EXPECT_EQ(back.quality.at("wand_verdict"), 1.0);
+    ASSERT_EQ(back.quality_text.count("wand_reasons"), 1u);
+    EXPECT_EQ(back.quality_text.at("wand_reasons"), r.reasons);
+    ASSERT_EQ(back.quality_text.count("wand_summary"), 1u);
+    EXPECT_NE(back.quality_text.at("wand_summary")[0].find("marginal (poor)"), std::string::npos);
+  }
+  {
+    // The demo rig's six cameras, cam1's focal length 2 % off in x only: their redundancy shows
+    // cam1's views fitting far worse than the blob noise explains (the wand still images straight,
+    // so the measured noise does not grow). Two cameras would absorb much of it into their poses.
+    const Rig demo = ConfigRig("demo_rig.yaml");
+    const auto samples =
+        testing::ProjectedWandSamples(demo, WandSim(45), 20 * 120, 2, 0.15, WandGeometry());
+    Rig wrong = IntrinsicsOnly(demo);
+    wrong.cameras[1].fx *= 1.02;
+    const WandCalibrationResult r = CalibrateWand(wrong, samples, {});
+    std::printf("%s", r.ToText().c_str());
+    EXPECT_EQ(r.verdict, Verdict::kMarginal);
+    EXPECT_TRUE(HasReason(r.reasons, "cam1: ", "wrong intrinsics")) << Joined(r.reasons);
+    for (const std::string& reason : r.reasons) EXPECT_EQ(reason.find("cam0"), std::string::npos);
+  }
+  {
+    // The wand kept in a small corner of the volume: little of each image visited.
+    MotionOptions small = setup.motion;
+    small.volume.half_size = {90, 80, 90};
+    WandCalibrationOptions o = setup.options;
+    o.good_coverage = 0.1;
+    const Wave wave = WaveSamples(setup.truth, small, o.wand, w);
+    const WandCalibrationResult r = CalibrateWand(start, wave.samples, o);
+    std::printf("%s", r.ToText().c_str());
+    ASSERT_LT(r.cameras[0].coverage, o.good_coverage);
+    EXPECT_EQ(r.verdict, Verdict::kMarginal);
+    EXPECT_TRUE(HasReason(r.reasons, "cam0: the wand visited only", "extrapolated"))
+        << Joined(r.reasons);
+  }
 }
 
 TEST(WandCalibrationBadInput, TooFewSamples) {

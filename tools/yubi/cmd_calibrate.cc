@@ -173,6 +173,7 @@ struct WandArgs {
   int max_samples = 6000;
   double truth_noise = 0;
   int threads = 2;
+  bool verbose = false;
 };
 
 void RunWand(const WandArgs& a) {
@@ -186,6 +187,7 @@ void RunWand(const WandArgs& a) {
   o.refine_intrinsics = a.refine_intrinsics;
   o.max_samples = a.max_samples;
   o.threads = a.threads;
+  o.verbose = a.verbose;
   RecordingObservationOptions ro;
   ro.source = ParseSource(a.source);
   ro.frame_step = a.step;
@@ -209,10 +211,13 @@ void RunWand(const WandArgs& a) {
     r.reasons.insert(r.reasons.begin(), problems.begin(), problems.end());
   }
   std::printf("%s", r.ToText().c_str());
+  // Only a result that cannot be used is refused; anything else is written with its verdict and
+  // reasons in the rig's quality section.
   if (r.verdict == Verdict::kBad) FailNoRig("wand", a.out);
   r.rig.Save(a.out);
-  std::printf("wrote %s (world: %s's frame; set the floor with yubi calibrate ground)%s\n",
-              a.out.c_str(), r.rig.cameras[0].name.c_str(),
+  std::printf("wrote %s (%s, %s; world: %s's frame; set the floor with yubi calibrate ground)%s\n",
+              a.out.c_str(), VerdictName(r.verdict), r.rating.c_str(),
+              r.rig.cameras[0].name.c_str(),
               r.verdict == Verdict::kMarginal ? " — marginal, see above" : "");
 }
 
@@ -335,6 +340,7 @@ void AddCalibrateCommand(CLI::App& app) {
                     "With --source truth: Gaussian noise added to the projections (px)")
         ->check(CLI::Range(0.0, 10.0));
     cmd->add_option("--threads", a->threads, "Threads")->check(CLI::Range(1, 64));
+    cmd->add_flag("--verbose", a->verbose, "Ceres' progress and full report of every solve");
     cmd->callback([a] { RunWand(*a); });
   }
   {
