@@ -118,14 +118,17 @@ class TimeAligner {
   std::vector<const std::vector<Observation>*> ptrs_;
 };
 
-// Linear interpolation of the true markers (by label) to time t, from frame f and its neighbour.
+// The true markers (by label) at time t, linearly from frame f and its neighbour.
 std::vector<TruthRow> TruthAt(const std::vector<std::vector<TruthRow>>& truth, int64_t f,
                               int64_t t) {
   std::vector<TruthRow> rows = truth[f];
   if (rows.empty()) return rows;
   const int64_t tf = rows[0].timestamp_ns;
-  const int64_t g = t > tf ? f + 1 : f - 1;
-  if (t == tf || g < 0 || g >= static_cast<int64_t>(truth.size()) || truth[g].empty()) return rows;
+  const int64_t last = static_cast<int64_t>(truth.size()) - 1;
+  // The neighbour on t's side, or (at either end of the recording) the other one, extrapolating.
+  int64_t g = t > tf ? f + 1 : f - 1;
+  if (g < 0 || g > last || truth[g].empty()) g = 2 * f - g;
+  if (t == tf || g < 0 || g > last || truth[g].empty()) return rows;
   const int64_t tg = truth[g][0].timestamp_ns;
   if (tg == tf) return rows;
   const double w = static_cast<double>(t - tf) / static_cast<double>(tg - tf);

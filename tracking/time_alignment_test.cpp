@@ -12,6 +12,7 @@
 
 #include "calibration/calibration_testing.h"
 #include "capture/frame_sync.h"
+#include "sim/synth.h"
 #include "tracking/calibration_input.h"
 #include "tracking/reconstruction.h"
 
@@ -162,6 +163,68 @@ TEST(TimeAlignment, WandCalibrationFromInterpolatedObservationsRecoversTheRig) {
 // The same wave four times as fast between frames (about 1 m/s at its fastest at 120 Hz).
 TEST(TimeAlignment, FastWandWave) {
   ExpectInterpolationRecoversTheRig(CalibrateEveryWay(30, 1, 33));
+}
+
+// The ground truth of a synthetic recording of free-running cameras, projected for calibration:
+// each camera sees the markers where they were at its own exposure, and interpolation brings them
+// back to the frame's time.
+TEST(TimeAlignment, TruthOfASyntheticRecordingIsSeenAtEachCamerasTime) {
+  const Rig truth = testing::ConfigRig("demo_rig.yaml");
+  SimOptions sim;
+  sim.motion.kind = MotionKind::kWand;
+  sim.motion.seed = 34;
+  const SyntheticWorld world(truth, WithOffsets(sim, truth, 0.5), kFps);
+  const std::string dir =
+      ::testing::TempDir() + "/yubi_time_alignment_truth_" + std::to_string(getpid());
+  SynthOptions so;
+  so.seconds = 0.5;
+  so.video = false;
+  so.overwrite = true;
+  WriteSyntheticRecording(world, dir, so);
+  const RecordingReader rec = RecordingReader::Open(dir);
+  // The largest distance from each observation to the nearest of the given projections (px).
+  auto worst = [&](const std::vector<const std::vector<Observation>*>& obs,
+                   const std::vector<std::vector<MarkerView>>& views, int* compared) {
+    double w = 0;
+    for (size_t c = 0; c < obs.size(); ++c) {
+      if (!obs[c]) continue;
+      for (const Observation& o : *obs[c]) {
+        double best = 1e300;
+        for (const MarkerView& v : views[c])
+          if (v.visible) best = std::min(best, (v.uv - Eigen::Vector2d(o.x, o.y)).norm());
+        w = std::max(w, best);
+        ++*compared;
+      }
+    }
+    return w;
+  };
+  RecordingObservationOptions ro;
+  ro.source = ObservationSource::kTruth;
+  double own = 0, own_vs_nominal = 0, aligned = 0;
+  int n_own = 0, n_aligned = 0, n_dummy = 0;
+  ForEachRecordingFrame(rec, truth, ro, [&](int64_t f, const auto& obs) {
+    const FrameTruth t = world.Truth(f);
+    own = std::max(own, worst(obs, t.views, &n_own));
+    // What the cameras would see of the frame's own scene (triggered together).
+    own_vs_nominal =
+        std::max(own_vs_nominal, worst(obs, world.TruthOf(f, t.scene).views, &n_dummy));
+  });
+  ro.time_alignment = TimeAlignment::kInterpolate;
+  ForEachRecordingFrame(rec, truth, ro, [&](int64_t f, const auto& obs) {
+    if (f == 0) return;  // no previous frame to interpolate from
+    aligned =
+        std::max(aligned, worst(obs, world.TruthOf(f, world.Truth(f).scene).views, &n_aligned));
+  });
+  std::printf(
+      "truth projected at each camera's time: %.4f px from its own view, %.3f px from the "
+      "frame's; interpolated to the frame's time: %.4f px from it\n",
+      own, own_vs_nominal, aligned);
+  EXPECT_GT(n_own, 1000);
+  EXPECT_GT(n_aligned, 1000);
+  EXPECT_LE(own, 0.02);
+  EXPECT_GE(own_vs_nominal, 0.3);  // the offsets matter at this speed
+  EXPECT_LE(aligned, 0.02);
+  std::filesystem::remove_all(dir);
 }
 
 // Reconstruction of a moving wand seen by free-running cameras: frame sets from the timestamps
