@@ -15,6 +15,12 @@ yubi_add_test(NAME calibration/rig_test SRCS rig_test.cpp LINK_LIBS yubi_calibra
 # minutes) would go into instrumented board rendering.
 yubi_add_test(NAME calibration/intrinsics_test SRCS intrinsics_test.cpp NOT_SANITIZED
   LINK_LIBS yubi_calibration yubi_sim opencv_core opencv_imgproc)
+# Real boards filmed by other people (skipped when the real data is absent): no simulator.
+yubi_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.cpp
+  LINK_LIBS yubi_calibration opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+if(TARGET opencv_aruco)
+  target_link_libraries(test_calibration_intrinsics_real_test PRIVATE opencv_aruco)
+endif()
 yubi_add_test(NAME calibration/wand_test SRCS wand_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)
 yubi_add_test(NAME calibration/ground_test SRCS ground_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)
 yubi_add_bench(SRCS camera_bench.cpp LINK_LIBS yubi_calibration)

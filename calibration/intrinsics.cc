@@ -1,5 +1,8 @@
 #include "calibration/intrinsics.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -72,6 +75,147 @@ double Bilinear(const uint8_t* img, int w, int h, int stride, double x, double y
   const uint8_t* r0 = img + static_cast<size_t>(y0) * stride + x0;
   const uint8_t* r1 = r0 + stride;
   return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+// Why `ids` (with their image positions `px`) make no well-conditioned view, or "": fewer than
+// `min_corners`, all on one line of the board (no plane, no pose: OpenCV's pose initialisation
+// fails on them), or on nearly one line in the image (the board seen edge-on).
+std::string SpreadProblem(const BoardSpec& board, const std::vector<int>& ids,
+                          const std::vector<Eigen::Vector2d>& px, int min_corners,
+                          double min_ratio) {
+  if (static_cast<int>(ids.size()) < min_corners)
+    return "only " + std::to_string(ids.size()) + " usable corners (need " +
+           std::to_string(min_corners) + ")";
+  const std::vector<Eigen::Vector3d> where = board.CornerPositions();
+  // Eigenvalues of the points' 2-D scatter: the smaller one is their spread across their line.
+  auto scatter = [](const std::vector<Eigen::Vector2d>& p) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto& q : p) mean += q;
+    mean /= static_cast<double>(p.size());
+    Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
+    for (const auto& q : p) c += (q - mean) * (q - mean).transpose();
+    return Eigen::Vector2d(
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(c / p.size()).eigenvalues());  // ascending
+  };
+  std::vector<Eigen::Vector2d> on_board;
+  for (int id : ids) on_board.push_back(where[id].head<2>() / board.square_mm);
+  // Lattice points off one line spread at least ~0.1 square across it.
+  if (scatter(on_board)[0] < 0.01) return "its corners lie on one line of the board: no pose";
+  const Eigen::Vector2d e = scatter(px);
+  if (!(e[0] >= min_ratio * min_ratio * e[1]))
+    return "the board is seen edge-on (its corners nearly on one line in the image)";
+  return "";
+}
+
+// One board corner seen in one view: its reprojection error (px) through the intrinsics
+// {fx, fy, cx, cy, k1, k2, p1, p2, k3} and the view's pose {angle-axis, t} (cam_from_board).
+struct BoardCornerCost {
+  BoardCornerCost(const cv::Point3f& board, const cv::Point2f& px)
+      : x(board.x), y(board.y), u(px.x), v(px.y) {}
+  template <typename T>
+  bool operator()(const T* intr, const T* pose, T* residual) const {
+    const T p[3] = {T(x), T(y), T(0)};
+    T uv[2];
+    if (!CameraModel::ImgFromWorld(intr, intr + 4, pose, pose + 3, p, uv)) return false;
+    residual[0] = uv[0] - T(u);
+    residual[1] = uv[1] - T(v);
+    return true;
+  }
+  double x, y, u, v;
+};
+
+struct Solution {
+  double rms_px = 1e300;
+  std::array<double, 9> intr{};  // fx fy cx cy k1 k2 p1 p2 k3
+  std::array<double, 9> std_dev{};
+  std::vector<std::array<double, 6>> poses;
+  std::vector<double> view_rms_px;
+};
+
+// The least-squares calibration OpenCV's calibrateCamera solves (fx, fy, cx, cy, k1, k2, p1, p2,
+// k3 and every view's pose), from the start `intr` with every pose from solvePnP through it. Ceres
+// keeps each pose's corners to themselves (Schur complement), where calibrateCamera decomposes the
+// whole normal matrix by SVD on every step: seconds for a few dozen views, minutes for hundreds.
+// Throws cv::Exception when a view gives no pose.
+Solution SolveIntrinsics(const std::vector<std::vector<cv::Point3f>>& obj,
+                         const std::vector<std::vector<cv::Point2f>>& img,
+                         const std::array<double, 9>& start) {
+  Solution s;
+  s.intr = start;
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << start[0], 0, start[2], 0, start[1], start[3], 0, 0, 1);
+  const cv::Mat D = (cv::Mat_<double>(5, 1) << start[4], start[5], start[6], start[7], start[8]);
+  ceres::Problem problem;
+  s.poses.resize(obj.size());
+  int corners = 0;
+  for (size_t v = 0; v < obj.size(); ++v) {
+    // A pose to start from: planar PnP, else OpenCV's iterative one, else the board straight
+    // ahead (the solve moves it).
+    cv::Mat rvec, tvec;
+    bool posed = false;
+    for (const int method : {cv::SOLVEPNP_IPPE, cv::SOLVEPNP_ITERATIVE}) {
+      rvec.release();
+      tvec.release();
+      posed = cv::solvePnP(obj[v], img[v], K, D, rvec, tvec, false, method) && rvec.total() == 3 &&
+              tvec.total() == 3 && cv::checkRange(rvec) && cv::checkRange(tvec) &&
+              tvec.at<double>(2) > 0;
+      if (posed) break;
+    }
+    for (int i = 0; i < 3; ++i) {
+      s.poses[v][i] = posed ? rvec.at<double>(i) : 0.0;
+      s.poses[v][3 + i] = posed ? tvec.at<double>(i) : (i == 2 ? start[0] : 0.0);
+    }
+    for (size_t i = 0; i < obj[v].size(); ++i)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BoardCornerCost, 2, 9, 6>(
+                                   new BoardCornerCost(obj[v][i], img[v][i])),
+                               nullptr, s.intr.data(), s.poses[v].data());
+    corners += static_cast<int>(obj[v].size());
+  }
+  ceres::Solver::Options opt;
+  opt.linear_solver_type = ceres::DENSE_SCHUR;
+  opt.max_num_iterations = 200;
+  opt.function_tolerance = 1e-15;
+  opt.gradient_tolerance = 1e-15;
+  opt.parameter_tolerance = 1e-13;
+  opt.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return s;
+  double sq = 0;
+  for (size_t v = 0; v < obj.size(); ++v) {
+    double view_sq = 0;
+    for (size_t i = 0; i < obj[v].size(); ++i) {
+      double r[2] = {0, 0};
+      BoardCornerCost(obj[v][i], img[v][i])(s.intr.data(), s.poses[v].data(), r);
+      view_sq += r[0] * r[0] + r[1] * r[1];
+    }
+    s.view_rms_px.push_back(std::sqrt(view_sq / obj[v].size()));
+    sq += view_sq;
+  }
+  s.rms_px = std::sqrt(sq / corners);
+  // One sigma as OpenCV reports it: the intrinsics' block of (JᵀJ)⁻¹ (poses marginalised),
+  // scaled by the residual variance.
+  // OpenCV divides by the corner count, not the residual count (2 per corner): its sigmas are
+  // √2 larger than the textbook ones. Kept, so the figures and thresholds read as OpenCV's.
+  const int dof = corners - 9 - 6 * static_cast<int>(obj.size());
+  const std::vector<std::pair<const double*, const double*>> blocks = {
+      {s.intr.data(), s.intr.data()}};
+  // Sparse QR first (fast for many views); a rank-deficient problem (too little data) gets the
+  // pseudo-inverse's figures, as OpenCV's SVD gives.
+  for (const auto algorithm : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
+    if (dof <= 0) break;
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = algorithm;
+    copt.null_space_rank = -1;
+    ceres::Covariance cov(copt);
+    double c[81];
+    if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(s.intr.data(), s.intr.data(), c)) {
+      const double sigma2 = sq / dof;
+      for (int i = 0; i < 9; ++i) s.std_dev[i] = std::sqrt(std::max(0.0, c[i * 9 + i] * sigma2));
+      break;
+    }
+  }
+  return s;
 }
 
 }  // namespace
@@ -231,7 +375,8 @@ double MeasureEdgeWidth(const uint8_t* image, int width, int height, int stride,
 }
 
 BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stride,
-                           const BoardSpec& board, const IntrinsicsOptions& options) {
+                           const BoardSpec& board, const IntrinsicsOptions& options,
+                           bool inverted_first) {
   BoardDetection det;
   const cv::Mat img(height, width, CV_8UC1, const_cast<uint8_t*>(image), stride);
   if (board.kind == BoardSpec::Kind::kCheckerboard) {
@@ -262,7 +407,9 @@ BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stri
         double spacing = 1e9;
         for (const auto& p : board.AdjacentCorners())
           spacing = std::min(spacing, static_cast<double>(cv::norm(pts[p[0]] - pts[p[1]])));
-        const int half = std::clamp(static_cast<int>(0.3 * spacing), 2, 8);
+        const int half = options.subpix_half_window > 0
+                             ? options.subpix_half_window
+                             : std::clamp(static_cast<int>(0.3 * spacing), 2, 8);
         // Refining on a slightly smoothed copy averages sensor noise (~35 % less corner noise in
         // simulation) without moving the saddle point of a symmetric corner.
         // (Into a new buffer: `img` wraps the caller's pixels.)
@@ -288,16 +435,35 @@ BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stri
   } else {
 #ifdef YUBI_HAVE_ARUCO
     const auto cboard = MakeCharucoBoard(board);
-    std::vector<std::vector<cv::Point2f>> marker_corners;
-    std::vector<int> marker_ids;
-    cv::aruco::detectMarkers(img, cboard->dictionary, marker_corners, marker_ids);
-    if (marker_ids.size() < 2) {
-      det.problem = "no ChArUco markers found";
-      return det;
-    }
+    // Markers and their interpolated corners in one polarity: OpenCV's detector reads black
+    // markers on white, so an inverted board is looked for in the inverted image.
     std::vector<cv::Point2f> pts;
     std::vector<int> ids;
-    cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, img, cboard, pts, ids);
+    int markers = 0;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      const bool inverted = (attempt == 0) == inverted_first;
+      cv::Mat in = img;
+      if (inverted) cv::bitwise_not(img, in);
+      std::vector<std::vector<cv::Point2f>> marker_corners;
+      std::vector<int> marker_ids;
+      cv::aruco::detectMarkers(in, cboard->dictionary, marker_corners, marker_ids);
+      std::vector<cv::Point2f> p;
+      std::vector<int> i;
+      // A corner needs its two neighbouring markers (OpenCV's minMarkers = 2).
+      if (marker_ids.size() >= 2)
+        cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, in, cboard, p, i);
+      if (i.size() > ids.size() || (ids.empty() && static_cast<int>(marker_ids.size()) > markers)) {
+        pts = std::move(p);
+        ids = std::move(i);
+        markers = static_cast<int>(marker_ids.size());
+        det.inverted = inverted;
+      }
+      if (static_cast<int>(ids.size()) >= options.min_charuco_corners) break;
+    }
+    if (markers < 2) {
+      det.problem = "no ChArUco markers found (in either polarity)";
+      return det;
+    }
     if (static_cast<int>(ids.size()) < options.min_charuco_corners) {
       det.problem = "only " + std::to_string(ids.size()) + " ChArUco corners (need " +
                     std::to_string(options.min_charuco_corners) + ")";
@@ -342,8 +508,9 @@ BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stri
       det.corners.emplace_back(one[0].x, one[0].y);
       det.ids.push_back(ids[i]);
     }
-    if (static_cast<int>(det.ids.size()) < options.min_charuco_corners) {
-      det.problem = "only " + std::to_string(det.ids.size()) + " connected ChArUco corners";
+    det.problem = SpreadProblem(board, det.ids, det.corners, options.min_charuco_corners,
+                                options.min_spread_ratio);
+    if (!det.problem.empty()) {
       det.corners.clear();
       det.ids.clear();
       return det;
@@ -413,7 +580,8 @@ IntrinsicsCalibrator::ViewStatus IntrinsicsCalibrator::AddImage(const uint8_t* i
                                                                 int height, int stride,
                                                                 const std::string& name,
                                                                 BoardDetection* detection) {
-  const BoardDetection d = DetectBoard(image, width, height, stride, board_, o_);
+  const BoardDetection d = DetectBoard(image, width, height, stride, board_, o_, inverted_);
+  if (d.found) inverted_ = d.inverted;
   if (detection != nullptr) *detection = d;
   return AddDetection(d, width, height, name);
 }
@@ -470,7 +638,7 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
   // refined onto a marker's edge, say) as well as whole views.
   std::vector<std::vector<uint8_t>> keep_corner(views_.size());
   for (size_t v = 0; v < views_.size(); ++v) keep_corner[v].assign(views_[v].ids.size(), 1);
-  cv::Mat K, D, std_intr, std_extr, per_view;
+  Solution sol_prev;
   for (int pass = 0; pass < 2; ++pass) {
     std::vector<std::vector<cv::Point3f>> obj;
     std::vector<std::vector<cv::Point2f>> img;
@@ -485,24 +653,61 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
                                 static_cast<float>(views_[v].corners[i].y()));
       }
     }
-    std::vector<cv::Mat> rvecs, tvecs;
-    // flags 0: fx, fy, cx, cy and k1, k2, p1, p2, k3 all free.
-    r.rms_px = cv::calibrateCamera(
-        obj, img, cv::Size(width_, height_), K, D, rvecs, tvecs, std_intr, std_extr, per_view, 0,
-        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
-    if (pass == 1) break;
+    Solution sol;
+    try {
+      if (pass == 0) {
+        // OpenCV's own start (Zhang's closed form from the views' homographies, no distortion).
+        const cv::Mat K0 = cv::initCameraMatrix2D(obj, img, cv::Size(width_, height_), 0);
+        sol = SolveIntrinsics(obj, img,
+                              {K0.at<double>(0, 0), K0.at<double>(1, 1), K0.at<double>(0, 2),
+                               K0.at<double>(1, 2), 0, 0, 0, 0, 0});
+        // Nearly fronto-parallel or small partial views can throw that start far off (a focal
+        // length of a few dozen pixels). Then start again from a plain lens (a 53° horizontal
+        // view, centred, no distortion) and keep the better fit.
+        const double f_lo = 0.2 * std::max(width_, height_),
+                     f_hi = 10.0 * std::max(width_, height_);
+        const double fx = sol.intr[0], fy = sol.intr[1];
+        if (!(fx > f_lo && fx < f_hi && fy > f_lo && fy < f_hi) ||
+            !(sol.rms_px <= o_.marginal_rms_px)) {
+          Solution plain = SolveIntrinsics(obj, img,
+                                           {double(width_), double(width_), 0.5 * (width_ - 1),
+                                            0.5 * (height_ - 1), 0, 0, 0, 0, 0});
+          if (plain.rms_px < sol.rms_px) sol = std::move(plain);
+        }
+      } else {
+        sol = SolveIntrinsics(obj, img, sol_prev.intr);  // the first pass's solution: a good start
+      }
+    } catch (const cv::Exception& e) {
+      verdict.Add(Verdict::kBad, std::string("OpenCV failed on ") + std::to_string(use.size()) +
+                                     " views: " + e.what());
+      r.verdict = verdict.verdict;
+      r.reasons = verdict.reasons;
+      r.views_used = 0;
+      return r;
+    }
+    if (!(sol.rms_px < 1e299)) {
+      verdict.Add(Verdict::kBad,
+                  "the calibration did not converge on " + std::to_string(use.size()) + " views");
+      r.verdict = verdict.verdict;
+      r.reasons = verdict.reasons;
+      r.views_used = 0;
+      return r;
+    }
+    r.rms_px = sol.rms_px;
+    sol_prev = sol;
+    if (pass == 1 || !o_.drop_outliers) break;
     const double corner_limit =
         std::max(o_.outlier_view_min_px, o_.outlier_view_factor * 2 * r.rms_px);
     int dropped_corners = 0;
     std::vector<double> errs;
     for (size_t k = 0; k < use.size(); ++k) {
-      std::vector<cv::Point2f> proj;
-      cv::projectPoints(obj[k], rvecs[k], tvecs[k], K, D, proj);
       double sq = 0;
       int n = 0;
       for (size_t i = 0, j = 0; i < views_[use[k]].ids.size(); ++i) {
         if (!keep_corner[use[k]][i]) continue;
-        const double e = cv::norm(proj[j] - img[k][j]);
+        double res[2] = {0, 0};
+        BoardCornerCost(obj[k][j], img[k][j])(sol.intr.data(), sol.poses[k].data(), res);
+        const double e = std::hypot(res[0], res[1]);
         ++j;
         if (e > corner_limit) {
           keep_corner[use[k]][i] = 0;
@@ -518,27 +723,37 @@ IntrinsicsResult IntrinsicsCalibrator::Calibrate(const std::string& camera_name)
     // Views that still do not fit after losing their bad corners (a moving board, motion blur
     // the sharpness test missed) go as a whole.
     const double limit = std::max(o_.outlier_view_min_px, o_.outlier_view_factor * Median(errs));
+    // A view must still give a pose with the corners it has left.
+    const int min_left = board_.kind == BoardSpec::Kind::kCharuco ? o_.min_charuco_corners : 6;
     std::vector<int> keep;
     for (size_t i = 0; i < use.size(); ++i) {
-      const int left =
-          static_cast<int>(std::count(keep_corner[use[i]].begin(), keep_corner[use[i]].end(), 1));
-      if (errs[i] <= limit && left >= 6) keep.push_back(use[i]);
+      const View& v = views_[use[i]];
+      std::vector<int> ids_left;
+      std::vector<Eigen::Vector2d> px_left;
+      for (size_t j = 0; j < v.ids.size(); ++j)
+        if (keep_corner[use[i]][j]) {
+          ids_left.push_back(v.ids[j]);
+          px_left.push_back(v.corners[j]);
+        }
+      if (errs[i] <= limit &&
+          SpreadProblem(board_, ids_left, px_left, min_left, o_.min_spread_ratio).empty())
+        keep.push_back(use[i]);
     }
     if (static_cast<int>(keep.size()) < 3) break;
     r.views_outliers = static_cast<int>(use.size() - keep.size());
     if (keep.size() == use.size() && dropped_corners == 0) break;
     use = keep;
   }
-  r.camera.fx = K.at<double>(0, 0);
-  r.camera.fy = K.at<double>(1, 1);
-  r.camera.cx = K.at<double>(0, 2);
-  r.camera.cy = K.at<double>(1, 2);
-  for (int i = 0; i < 5; ++i) r.camera.dist[i] = D.at<double>(i);
-  for (int i = 0; i < 9; ++i) r.std_dev[i] = std_intr.at<double>(i);
+  r.camera.fx = sol_prev.intr[0];
+  r.camera.fy = sol_prev.intr[1];
+  r.camera.cx = sol_prev.intr[2];
+  r.camera.cy = sol_prev.intr[3];
+  for (int i = 0; i < 5; ++i) r.camera.dist[i] = sol_prev.intr[4 + i];
+  r.std_dev = sol_prev.std_dev;
   r.views_used = static_cast<int>(use.size());
   for (size_t i = 0; i < use.size(); ++i) {
     r.view_names.push_back(views_[use[i]].name);
-    r.view_rms_px.push_back(per_view.at<double>(static_cast<int>(i)));
+    r.view_rms_px.push_back(sol_prev.view_rms_px[i]);
   }
   std::vector<uint8_t> cells(static_cast<size_t>(o_.coverage_cols) * o_.coverage_rows, 0);
   for (int v : use)

@@ -47,12 +47,22 @@ struct IntrinsicsOptions {
   // A view whose median black/white edge is wider than this (10–90 % rise, px) is blurred.
   double max_edge_width_px = 4.0;
   // A view whose corners lie on average within this fraction of the image diagonal of a kept
-  // view's adds nothing: it is a near duplicate.
-  double duplicate_fraction = 0.01;
-  int min_views = 12;                // fewer accepted views: the calibration is bad
-  int min_charuco_corners = 12;      // a ChArUco view needs this many corners
+  // view's (3.7 px at 1280 × 720) adds nothing: the board was held still, a near duplicate.
+  double duplicate_fraction = 0.0025;
+  int min_views = 12;  // fewer accepted views: the calibration is bad
+  // A ChArUco view is a partial board as much as a whole one: it needs this many corners (4 fix a
+  // plane's pose), not all on one line, spread over at least min_spread_ratio of their longer
+  // extent across it in the image (a board seen edge-on gives no pose).
+  int min_charuco_corners = 4;
+  double min_spread_ratio = 0.05;
   bool use_sb = false;               // findChessboardCornersSB instead of the classic detector
   double subpix_smoothing_px = 1.0;  // Gaussian sigma applied before cornerSubPix; 0: none
+  // Checkerboard: cornerSubPix's half window (OpenCV's winSize); 0 sizes it from the corner
+  // spacing (0.3 × spacing, 2–8 px).
+  int subpix_half_window = 0;
+  // Drop outlier corners and views after the first solve (below); false: one plain solve over
+  // every kept view, as OpenCV's own calibration sample does.
+  bool drop_outliers = true;
   // After a first solve, a corner whose error exceeds this many times twice the RMS, or a view
   // whose RMS exceeds this many times the median, is dropped (when also over
   // outlier_view_min_px), and the calibration solved again.
@@ -72,12 +82,15 @@ struct BoardDetection {
   std::vector<Eigen::Vector2d> corners;  // distorted pixels
   std::vector<int> ids;                  // corner ids (BoardSpec::CornerPositions order)
   double edge_width_px = 0;              // median 10–90 % edge rise: the view's sharpness
+  bool inverted = false;                 // ChArUco: found as white markers on black
 };
 
 // Finds the board in an 8-bit grey image (width × height, `stride` bytes a row) and measures its
-// sharpness; sub-pixel corners.
+// sharpness; sub-pixel corners. A ChArUco board is looked for in both polarities (printed black
+// on white, or inverted), `inverted_first` first: the other is tried when that finds no board.
 BoardDetection DetectBoard(const uint8_t* image, int width, int height, int stride,
-                           const BoardSpec& board, const IntrinsicsOptions& options);
+                           const BoardSpec& board, const IntrinsicsOptions& options,
+                           bool inverted_first = false);
 
 // Median 10–90 % width (px) of the black/white edges between adjacent detected corners: about
 // 2.56 × the Gaussian blur sigma. 0 when no edge could be measured.
@@ -140,6 +153,7 @@ class IntrinsicsCalibrator {
   IntrinsicsOptions o_;
   std::vector<View> views_;
   int width_ = 0, height_ = 0;
+  bool inverted_ = false;  // the polarity the board was last found in: tried first
   int no_board_ = 0, blurred_ = 0, duplicate_ = 0;
 };
 

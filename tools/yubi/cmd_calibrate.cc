@@ -298,7 +298,9 @@ void AddCalibrateCommand(CLI::App& app) {
     cmd->add_option("--square", a->square, "Square side (mm)")
         ->required()
         ->check(CLI::PositiveNumber);
-    cmd->add_flag("--charuco", a->charuco, "The board is a ChArUco board");
+    cmd->add_flag("--charuco", a->charuco,
+                  "The board is a ChArUco board (partial views count; black on white or "
+                  "inverted, found either way)");
     cmd->add_option("--marker", a->marker, "ChArUco marker side (mm)")->check(CLI::PositiveNumber);
     cmd->add_option("--dictionary", a->dictionary, "ChArUco dictionary (e.g. DICT_5X5_100)");
     cmd->add_option("--camera", a->camera, "Name of the camera in the rig")->required();
