@@ -3,7 +3,9 @@
 format: yubi.config/1
 rig: demo_rig.yaml
 marker_set: markersets/two_finger.yaml
-model: models/noda-table1.yaml
+# The simulated subject's own model (hand frame), fitted from a synthetic range of motion by
+# `yubi calibrate subject`; models/noda-table1.yaml is the paper's, valid only in its own lab frame.
+model: subjects/default.model.yaml
 fps: 120
 cameras:
   - {name: cam0, backend: synthetic}

@@ -38,10 +38,21 @@ const std::array<const char*, kNumInputs> kInputNames = {"x1", "y1", "z1", "txy1
 namespace {
 const std::array<const char*, kNumInputs> kUnitVectorInputNames = {
     "x1", "y1", "z1", "dx1", "dy1", "dz1", "x9", "y9", "z9", "dx9", "dy9", "dz9"};
+const std::array<const char*, kNumInputs> kPositionInputNames = {
+    "x1", "y1", "z1", "-", "-", "-", "x9", "y9", "z9", "-", "-", "-"};
 }  // namespace
 
 const std::array<const char*, kNumInputs>& InputNames(AngleConvention c) {
+  if (c == AngleConvention::kNone) return kPositionInputNames;
   return c == AngleConvention::kUnitVector ? kUnitVectorInputNames : kInputNames;
+}
+
+std::bitset<kNumInputs> UsedInputs(AngleConvention c) {
+  std::bitset<kNumInputs> b;
+  b.set();
+  if (c == AngleConvention::kNone)
+    for (int i : kAngleInputs) b.reset(i);
+  return b;
 }
 
 const char* AngleConventionName(AngleConvention c) {
@@ -52,6 +63,8 @@ const char* AngleConventionName(AngleConvention c) {
       return "atan2_swapped";
     case AngleConvention::kUnitVector:
       return "unit_vector";
+    case AngleConvention::kNone:
+      return "none";
   }
   return "?";
 }
@@ -63,15 +76,19 @@ bool ParseAngleConvention(std::string_view name, AngleConvention* out) {
     *out = AngleConvention::kAtan2Swapped;
   } else if (name == "unit_vector") {
     *out = AngleConvention::kUnitVector;
+  } else if (name == "none") {
+    *out = AngleConvention::kNone;
   } else {
     return false;
   }
   return true;
 }
 
-const char* AngleConventionNames() { return "atan2, atan2_swapped, unit_vector"; }
+const char* AngleConventionNames() { return "atan2, atan2_swapped, unit_vector, none"; }
 
-bool IsAngular(AngleConvention c) { return c != AngleConvention::kUnitVector; }
+bool IsAngular(AngleConvention c) {
+  return c == AngleConvention::kAtan2 || c == AngleConvention::kAtan2Swapped;
+}
 
 Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
   const double dx = d.x(), dy = d.y(), dz = d.z();
@@ -80,6 +97,7 @@ Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
       return Eigen::Vector3d(Angle(dx, dy), Angle(dx, dz), Angle(dy, dz));
     case AngleConvention::kAtan2:
     case AngleConvention::kUnitVector:
+    case AngleConvention::kNone:
       break;
   }
   return Eigen::Vector3d(Angle(dy, dx), Angle(dz, dx), Angle(dz, dy));
@@ -87,6 +105,7 @@ Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
 
 Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c) {
   if (c == AngleConvention::kUnitVector) return d / d.norm();
+  if (c == AngleConvention::kNone) return Eigen::Vector3d::Zero();
   return PlaneAngles(d, c);
 }
 
@@ -134,11 +153,17 @@ std::bitset<kNumJoints> FrameMarkers(ModelFrame f) {
 }
 
 std::bitset<kNumJoints> InputMarkers(ModelFrame f) {
+  return InputMarkers(f, AngleConvention::kAtan2);
+}
+
+std::bitset<kNumJoints> InputMarkers(ModelFrame f, AngleConvention c) {
   std::bitset<kNumJoints> b = FrameMarkers(f);
   b.set(kJ1);
-  b.set(kJ2);
-  b.set(kJ8);
   b.set(kJ9);
+  if (c != AngleConvention::kNone) {
+    b.set(kJ2);
+    b.set(kJ8);
+  }
   return b;
 }
 
@@ -192,7 +217,9 @@ bool ComputeModelFromWorld(ModelFrame f, const LabelledMarkers& m,
 
 bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Features* out,
                      const char** why) {
+  const bool directions = options.angles != AngleConvention::kNone;
   for (int j : {kJ1, kJ2, kJ8, kJ9}) {
+    if (!directions && (j == kJ2 || j == kJ8)) continue;
     if (!m.Has(j)) {
       if (why) *why = MissingMessage(j);
       return false;
@@ -202,6 +229,12 @@ bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Fe
   const Eigen::Isometry3d& t = out->model_from_world;
   const Eigen::Vector3d p1 = t * m.pos[kJ1];
   const Eigen::Vector3d p9 = t * m.pos[kJ9];
+  if (!directions) {
+    out->inputs.setZero();
+    out->inputs.segment<3>(0) = p1;
+    out->inputs.segment<3>(6) = p9;
+    return true;
+  }
   // Directions are differences of world points rotated into the model frame; the translation
   // cancels, so they do not pick up rounding from it.
   const Eigen::Vector3d d1 = t.linear() * (m.pos[kJ1] - m.pos[kJ2]);

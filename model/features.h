@@ -35,16 +35,20 @@ enum class AngleConvention {
   // singularity or the ±180° cut. The unit vector is smooth everywhere and enters a linear model
   // linearly. The inputs are then named dx1, dy1, dz1 and dx9, dy9, dz9; nothing is wrapped.
   kUnitVector,
+  // No direction inputs: the fingertip positions alone (x1, y1, z1, x9, y9, z9). For a marker set
+  // without the distal markers J2 and J8 (J1, J9 and the hand frame's J4, J5, J6), and as the
+  // fallback of a full model while J2 or J8 is hidden. The direction places of the table hold 0.
+  kNone,
 };
 
-// "atan2" | "atan2_swapped" | "unit_vector".
+// "atan2" | "atan2_swapped" | "unit_vector" | "none".
 const char* AngleConventionName(AngleConvention c);
 // False for an unknown name.
 bool ParseAngleConvention(std::string_view name, AngleConvention* out);
-// The accepted names, for messages: "atan2, atan2_swapped, unit_vector".
+// The accepted names, for messages: "atan2, atan2_swapped, unit_vector, none".
 const char* AngleConventionNames();
 // True for the plane-angle conventions (atan2, atan2_swapped), whose direction inputs are angles in
-// degrees that wrap at ±180°; false for unit_vector.
+// degrees that wrap at ±180°; false for unit_vector and none.
 bool IsAngular(AngleConvention c);
 
 // The plane angles (θxy, θxz, θyz) of direction d, degrees in (−180, 180]. A plane in which d has
@@ -53,7 +57,7 @@ bool IsAngular(AngleConvention c);
 Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c);
 
 // The three direction inputs of direction d (non-zero) under convention c: PlaneAngles for the
-// angular conventions, d / |d| for kUnitVector.
+// angular conventions, d / |d| for kUnitVector, zeros for kNone.
 Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c);
 
 // Wraps an angle (degrees) into (center − 180, center + 180]. A value already inside is returned
@@ -83,8 +87,10 @@ const char* ModelFrameNames();  // "world, wrist, hand"
 
 // The markers that define a frame (none, J6, or J4 J5 J6); bit i is J(i+1).
 std::bitset<kNumJoints> FrameMarkers(ModelFrame f);
-// The markers the model's inputs need: J1, J2, J8, J9 plus the frame's markers.
+// The markers the model's inputs need: J1, J2, J8, J9 plus the frame's markers (J1, J9 and the
+// frame's markers for kNone, which has no distal direction).
 std::bitset<kNumJoints> InputMarkers(ModelFrame f);
+std::bitset<kNumJoints> InputMarkers(ModelFrame f, AngleConvention c);
 
 // model_from_world for this frame and these markers: x_model = T · x_world. False (and *why set to
 // a static message) when a frame marker is missing or the hand's markers are degenerate (J4 on J6,
@@ -97,10 +103,13 @@ bool ComputeModelFromWorld(ModelFrame f, const LabelledMarkers& m,
 // components: x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9.
 inline constexpr int kNumInputs = 12;
 using InputVector = Eigen::Matrix<double, kNumInputs, 1>;
+// The inputs a convention uses: all 12, or the six positions for kNone.
+std::bitset<kNumInputs> UsedInputs(AngleConvention c);
 // The paper's names: "x1", "y1", "z1", "txy1", "txz1", "tyz1", "x9", ..., "tyz9".
 extern const std::array<const char*, kNumInputs> kInputNames;
 // The input names of a convention: kInputNames for atan2 and atan2_swapped; "x1", "y1", "z1",
-// "dx1", "dy1", "dz1", "x9", ..., "dz9" for unit_vector.
+// "dx1", "dy1", "dz1", "x9", ..., "dz9" for unit_vector; "x1", "y1", "z1", "-", "-", "-", "x9", ...
+// for none (a "-" place is unused, its coefficients 0).
 const std::array<const char*, kNumInputs>& InputNames(AngleConvention c);
 // The direction inputs (angles or unit-vector components), in input order: 4th..6th and 10th..12th.
 inline constexpr int kNumAngles = 6;
@@ -117,7 +126,7 @@ struct Features {
 };
 
 // Computes the features of one frame. False (with *why a static message naming the marker) when an
-// input marker is missing, a distal segment has zero length, or the frame cannot be built. Does not
+// input marker is missing (J2 and J8 are not inputs with kNone), a distal segment has zero length, or the frame cannot be built. Does not
 // allocate.
 bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Features* out,
                      const char** why);

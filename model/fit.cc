@@ -87,12 +87,12 @@ YAML::Node EvaluationNode(const Evaluation& e) {
 }
 
 // "x1, z9" or "the constant".
-std::string JoinColumns(const std::vector<int>& cols,
-                        const std::array<const char*, kNumInputs>& names) {
+std::string JoinColumns(const std::vector<int>& cols, const std::vector<const char*>& names) {
   std::string out;
   for (int col : cols)
     out += (out.empty() ? "" : ", ") +
-           std::string(col == kNumInputs ? "the constant" : names[static_cast<size_t>(col)]);
+           std::string(static_cast<size_t>(col) >= names.size() ? "the constant"
+                                                                 : names[static_cast<size_t>(col)]);
   return out;
 }
 
@@ -235,29 +235,37 @@ std::vector<size_t> FindSegments(const std::vector<MarkerFrame>& frames, double 
 }
 
 std::bitset<kNumJoints> FitMarkers(ModelFrame frame) {
-  std::bitset<kNumJoints> b = InputMarkers(frame);
+  return FitMarkers(frame, AngleConvention::kAtan2);
+}
+
+std::bitset<kNumJoints> FitMarkers(ModelFrame frame, AngleConvention angles) {
+  std::bitset<kNumJoints> b = InputMarkers(frame, angles);
   for (int joint : kOutputJoints) b.set(joint - 1);
   return b;
 }
 
-CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
-                                    std::vector<std::string>* warnings,
-                                    const std::array<const char*, kNumInputs>& names) {
+namespace {
+
+// The least squares of SolveLeastSquares over the m columns of `inputs` (named `names`) and a
+// constant: returns (m + 1) × 18 coefficients, the constant last.
+Eigen::MatrixXd SolveColumns(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
+                             std::vector<std::string>* warnings,
+                             const std::vector<const char*>& names) {
+  const int m = static_cast<int>(inputs.cols());
+  const int m1 = m + 1;
   const Eigen::Index n = inputs.rows();
-  if (inputs.cols() != kNumInputs || targets.cols() != kNumOutputs || targets.rows() != n)
-    throw std::invalid_argument("SolveLeastSquares: inputs must be n x 12 and targets n x 18");
-  if (n < kNumCoefficients)
+  if (n < m1)
     throw InputError("cannot fit: " + std::to_string(n) + " frames for " +
-                     std::to_string(kNumCoefficients) + " coefficients");
-  Eigen::MatrixXd x(n, kNumCoefficients);
-  x.leftCols(kNumInputs) = inputs;
-  x.col(kNumInputs).setOnes();
+                     std::to_string(m1) + " coefficients");
+  Eigen::MatrixXd x(n, m1);
+  x.leftCols(m) = inputs;
+  x.col(m).setOnes();
   // Columns scaled to unit RMS so that the rank decision compares like with like (positions in mm
   // and angles in degrees, both ~100, unit-vector components ~1, and the constant 1); the
   // coefficients are unscaled afterwards.
-  Eigen::VectorXd scale(kNumCoefficients);
+  Eigen::VectorXd scale(m1);
   std::vector<int> zero;
-  for (int k = 0; k < kNumCoefficients; ++k) {
+  for (int k = 0; k < m1; ++k) {
     scale[k] = std::sqrt(x.col(k).squaredNorm() / static_cast<double>(n));
     if (!(scale[k] > 0.0)) zero.push_back(k);  // never the constant (all ones)
   }
@@ -277,19 +285,19 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
     return JoinColumns({static_cast<int>(qr.colsPermutation().indices()[k])}, names);
   };
   const int rank = static_cast<int>(qr.rank());
-  if (rank < kNumCoefficients) {
+  if (rank < m1) {
     // First the inputs that never change (each indistinguishable from the constant term; which of
     // the two the QR calls dependent is arbitrary), then, with those left out, the inputs that are
     // combinations of others.
     std::vector<int> constant, kept;
-    for (int k = 0; k < kNumInputs; ++k) {
+    for (int k = 0; k < m; ++k) {
       const double spread = xs.col(k).maxCoeff() - xs.col(k).minCoeff();  // unit-RMS column
       (spread <= 1e-9 ? constant : kept).push_back(k);
     }
-    kept.push_back(kNumInputs);
+    kept.push_back(m);
     std::vector<int> dependent;
     if (constant.empty()) {
-      for (int k = rank; k < kNumCoefficients; ++k)
+      for (int k = rank; k < m1; ++k)
         dependent.push_back(static_cast<int>(qr.colsPermutation().indices()[k]));
     } else {
       Eigen::MatrixXd reduced(n, static_cast<Eigen::Index>(kept.size()));
@@ -313,19 +321,45 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
                 " a linear combination of the other inputs";
     }
     throw InputError("cannot fit: the design matrix is rank-deficient (rank " +
-                     std::to_string(rank) + " of " + std::to_string(kNumCoefficients) +
+                     std::to_string(rank) + " of " + std::to_string(m1) +
                      ") over these " + std::to_string(n) + " frames: " + detail +
                      "; the motion must vary every input independently");
   }
   const double pivot_ratio =
-      std::abs(qr.matrixR()(kNumCoefficients - 1, kNumCoefficients - 1)) / qr.maxPivot();
+      std::abs(qr.matrixR()(m1 - 1, m1 - 1)) / qr.maxPivot();
   if (pivot_ratio < 1e-6 && warnings) {
     warnings->push_back("the inputs are nearly collinear (pivot ratio " +
-                        ShortestDouble(pivot_ratio) + "): " + column_name(kNumCoefficients - 1) +
+                        ShortestDouble(pivot_ratio) + "): " + column_name(m1 - 1) +
                         " is almost a combination of the others; its coefficients are unstable");
   }
-  const Eigen::MatrixXd b = scale.cwiseInverse().asDiagonal() * qr.solve(targets);  // 13 × 18
-  return b.transpose();
+  return scale.cwiseInverse().asDiagonal() * qr.solve(targets);  // (m + 1) × 18
+}
+
+}  // namespace
+
+CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
+                                    std::vector<std::string>* warnings,
+                                    const std::array<const char*, kNumInputs>& names,
+                                    const std::bitset<kNumInputs>& used) {
+  const Eigen::Index n = inputs.rows();
+  if (inputs.cols() != kNumInputs || targets.cols() != kNumOutputs || targets.rows() != n)
+    throw std::invalid_argument("SolveLeastSquares: inputs must be n x 12 and targets n x 18");
+  // Only the used columns enter the design; the others' coefficients are 0.
+  std::vector<int> cols;
+  std::vector<const char*> col_names;
+  for (int k = 0; k < kNumInputs; ++k) {
+    if (!used.test(k)) continue;
+    cols.push_back(k);
+    col_names.push_back(names[static_cast<size_t>(k)]);
+  }
+  Eigen::MatrixXd x(n, static_cast<Eigen::Index>(cols.size()));
+  for (size_t i = 0; i < cols.size(); ++i) x.col(static_cast<Eigen::Index>(i)) = inputs.col(cols[i]);
+  const Eigen::MatrixXd b = SolveColumns(x, targets, warnings, col_names);
+  CoefficientMatrix out = CoefficientMatrix::Zero();
+  for (size_t i = 0; i < cols.size(); ++i)
+    out.col(cols[i]) = b.row(static_cast<Eigen::Index>(i)).transpose();
+  out.col(kNumInputs) = b.row(b.rows() - 1).transpose();
+  return out;
 }
 
 FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& options) {
@@ -343,7 +377,7 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 
   FitResult res;
   res.frames_total = static_cast<int64_t>(frames.size());
-  const std::bitset<kNumJoints> need = FitMarkers(options.frame);
+  const std::bitset<kNumJoints> need = FitMarkers(options.frame, options.angles);
   const FeatureOptions feature_options{options.frame, options.angles};
   const auto& names = InputNames(options.angles);
   const bool angular = IsAngular(options.angles);
@@ -534,7 +568,8 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
       for (int c = 0; c < 3; ++c) targets(static_cast<Eigen::Index>(i), OutputRow(c, s)) = p[c];
     }
   }
-  model.coefficients = SolveLeastSquares(inputs, targets, &res.warnings, names);
+  model.coefficients =
+      SolveLeastSquares(inputs, targets, &res.warnings, names, UsedInputs(options.angles));
 
   // 6. Scores on the fitted and held-out frames.
   res.fitted = Evaluate(model, Subset(frames, res.fit_frames));

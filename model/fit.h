@@ -109,6 +109,7 @@ struct FitResult {
 // The markers the fit needs in every frame it uses: the model's inputs (InputMarkers) and the
 // measured outputs J2, J3, J4, J5, J7, J8.
 std::bitset<kNumJoints> FitMarkers(ModelFrame frame);
+std::bitset<kNumJoints> FitMarkers(ModelFrame frame, AngleConvention angles);
 
 // Ordinary least squares of the 18 joint coordinates (model frame) on the 12 features and a
 // constant, solved by column-pivoting Householder QR of the (column-scaled) design matrix — not the
@@ -123,9 +124,12 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 // columns scaled to unit RMS. Throws InputError for fewer than 13 rows or a rank-deficient design,
 // naming first the inputs that never change, then those that are linear combinations of others
 // (`names` are the inputs' names in messages); appends a warning for a nearly collinear one.
+// Inputs not in `used` stay out of the design and get coefficient 0 (angle_convention none).
 CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
                                     std::vector<std::string>* warnings,
-                                    const std::array<const char*, kNumInputs>& names = kInputNames);
+                                    const std::array<const char*, kNumInputs>& names = kInputNames,
+                                    const std::bitset<kNumInputs>& used =
+                                        std::bitset<kNumInputs>().set());
 
 // Table 2 as JSON, in table 2's order (joint, then x, y, z); NaN becomes null:
 //   {"frames": n, "skipped": k, "frame": "hand",

@@ -116,13 +116,20 @@ double RegressionModel::at(char coord, int joint_number, int k) const {
   return coefficients(CheckedRow(coord, joint_number, k), k - 1);
 }
 
-RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
+RegressionModel RegressionModel::FromYaml(const YamlNode& node, bool nested) {
   node.RequireMap();
-  node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
-                  "angle_center_deg", "coefficients", "fit"});
-  const std::string format = node["format"].AsString();
-  if (format != kFormat)
-    node["format"].Fail("unsupported format '" + format + "' (expected " + kFormat + ")");
+  if (nested) {
+    node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
+                    "angle_center_deg", "coefficients", "fit"});
+  } else {
+    node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
+                    "angle_center_deg", "coefficients", "fit", "fallback"});
+  }
+  if (!nested || node.Has("format")) {
+    const std::string format = node["format"].AsString();
+    if (format != kFormat)
+      node["format"].Fail("unsupported format '" + format + "' (expected " + kFormat + ")");
+  }
 
   RegressionModel m;
   m.description = node.Get("description", std::string());
@@ -169,6 +176,12 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
       row.RequireSequence(kNumCoefficients);
       for (int i = 0; i < kNumCoefficients; ++i)
         m.coefficients(OutputRow(c, s), i) = FiniteDouble(row[static_cast<size_t>(i)]);
+      const std::bitset<kNumInputs> used = UsedInputs(m.angle_convention);
+      for (int i = 0; i < kNumInputs; ++i) {
+        if (!used.test(i) && m.coefficients(OutputRow(c, s), i) != 0.0)
+          row[static_cast<size_t>(i)].Fail("angle_convention none has no direction inputs: k" +
+                                           std::to_string(i + 1) + " must be 0");
+      }
     }
   }
 
@@ -176,7 +189,25 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node) {
     node["fit"].RequireMap();
     m.fit_info = YamlTree(node["fit"].raw());
   }
+  if (node.Has("fallback")) {
+    const YamlNode fb = node["fallback"];
+    auto f = std::make_shared<RegressionModel>(FromYaml(fb, true));
+    // A fallback serves frames the main model cannot take: it must need fewer markers.
+    if ((f->input_markers() & ~m.input_markers()).any() ||
+        f->input_markers() == m.input_markers())
+      fb.Fail("the fallback must need a subset of the main model's markers (it needs " +
+              MarkerList(f->input_markers()) + "; the main model " +
+              MarkerList(m.input_markers()) + ")");
+    m.fallback = std::move(f);
+  }
   return m;
+}
+
+std::string MarkerList(const std::bitset<kNumJoints>& b) {
+  std::string out;
+  for (int j = 0; j < kNumJoints; ++j)
+    if (b.test(j)) out += (out.empty() ? "" : ", ") + std::string(JointLabel(j));
+  return out;
 }
 
 RegressionModel RegressionModel::Load(const std::string& path) {
@@ -185,8 +216,16 @@ RegressionModel RegressionModel::Load(const std::string& path) {
 
 std::string RegressionModel::ToYamlString() const {
   YAML::Emitter out;
+  Emit(out, false);
+  if (!out.good()) throw std::runtime_error("model YAML: " + out.GetLastError());
+  return "# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with "
+         "c)\n" +
+         std::string(out.c_str()) + "\n";
+}
+
+void RegressionModel::Emit(YAML::Emitter& out, bool nested) const {
   out << YAML::BeginMap;
-  out << YAML::Key << "format" << YAML::Value << kFormat;
+  if (!nested) out << YAML::Key << "format" << YAML::Value << kFormat;
   if (!description.empty()) out << YAML::Key << "description" << YAML::Value << description;
   out << YAML::Key << "frame" << YAML::Value << ModelFrameName(frame);
   out << YAML::Key << "angle_convention" << YAML::Value << AngleConventionName(angle_convention);
@@ -213,11 +252,11 @@ std::string RegressionModel::ToYamlString() const {
   }
   out << YAML::EndMap;
   if (!fit_info.empty()) out << YAML::Key << "fit" << YAML::Value << fit_info.node();
+  if (fallback && !nested) {
+    out << YAML::Key << "fallback" << YAML::Value;
+    fallback->Emit(out, true);
+  }
   out << YAML::EndMap;
-  if (!out.good()) throw std::runtime_error("model YAML: " + out.GetLastError());
-  return "# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with "
-         "c)\n" +
-         std::string(out.c_str()) + "\n";
 }
 
 void RegressionModel::Save(const std::string& path) const {
@@ -242,6 +281,17 @@ void RegressionModel::WrapAngles(InputVector* inputs) const {
 }
 
 void RegressionModel::Apply(const LabelledMarkers& markers, JointEstimate* out) const {
+  ApplyOwn(markers, out);
+  out->fallback = false;
+  if (out->ok || !fallback) return;
+  // The main model's reason stays when the fallback cannot help either.
+  const char* why = out->reason;
+  fallback->ApplyOwn(markers, out);
+  out->fallback = out->ok;
+  if (!out->ok) out->reason = why;
+}
+
+void RegressionModel::ApplyOwn(const LabelledMarkers& markers, JointEstimate* out) const {
   Features f;
   const char* why = "";
   if (!ComputeFeatures(feature_options(), markers, &f, &why)) {

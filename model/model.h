@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <bitset>
+#include <memory>
 #include <string>
 
 #include "model/features.h"
@@ -58,6 +59,9 @@ struct JointEstimate {
   // The inputs as the model used them: model frame, angles wrapped around angle_center_deg (or the
   // unit direction components for unit_vector).
   InputVector inputs = InputVector::Zero();
+  // True when the model's fallback (positions only) gave the estimate because a direction marker
+  // (J2 or J8) was missing.
+  bool fallback = false;
 
   JointEstimate();
   // Position of joint number 2..8 (one of kOutputJoints).
@@ -96,6 +100,11 @@ class YamlTree {
 //     b: {...}                                                                    # y
 //     c: {...}                                                                    # z
 //   fit: {...}                              # optional: how it was fitted (free-form map)
+//   fallback: {frame: hand, angle_convention: none, coefficients: {...}}   # optional, see below
+// `fallback` is a second model of the same layout (its `format` may be left out, it has no
+// fallback of its own) used for a frame whose markers the main model lacks but the fallback's
+// are there: a positions-only (angle_convention none) model fills the joints while J2 or J8 is
+// hidden. With angle_convention none the direction places of every row (k4..k6, k10..k12) are 0.
 // With angle_convention unit_vector the table keeps its layout, but k4..k6 and k10..k12 multiply
 // the unit distal direction's components and `inputs` reads
 //   [x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9].
@@ -111,6 +120,8 @@ class RegressionModel {
   std::array<double, kNumAngles> angle_center_deg{};
   std::string description;
   YamlTree fit_info;  // the optional `fit` map (how the model was made); empty when absent
+  // Used by Apply when this model's inputs are missing and the fallback's are present.
+  std::shared_ptr<const RegressionModel> fallback;
 
   // Coefficient k (1..13) of coordinate coord ('x', 'y', 'z') of joint number 2..8.
   double& at(char coord, int joint_number, int k);
@@ -119,7 +130,7 @@ class RegressionModel {
   // Reads a model; every problem (missing joint or coefficient, wrong count, NaN or inf — ".nan",
   // ".inf" or "nan" is "expected a finite number" —, unknown frame, convention or key, inputs that
   // do not match the convention) throws InputError naming the file, line and key.
-  static RegressionModel FromYaml(const YamlNode& node);
+  static RegressionModel FromYaml(const YamlNode& node) { return FromYaml(node, false); }
   static RegressionModel Load(const std::string& path);
   // Writes the format above; numbers in their shortest exact form, so Load(Save(m)) == m.
   std::string ToYamlString() const;
@@ -138,11 +149,24 @@ class RegressionModel {
   }
 
   FeatureOptions feature_options() const { return FeatureOptions{frame, angle_convention}; }
+  // The markers this model's inputs need (InputMarkers), and those with which it or its fallback
+  // can give an estimate.
+  std::bitset<kNumJoints> input_markers() const { return InputMarkers(frame, angle_convention); }
+  std::bitset<kNumJoints> minimal_markers() const {
+    return fallback ? input_markers() & fallback->input_markers() : input_markers();
+  }
   // Wraps the angle inputs of `inputs` around angle_center_deg; does nothing for unit_vector.
   void WrapAngles(InputVector* inputs) const;
+
+ private:
+  static RegressionModel FromYaml(const YamlNode& node, bool nested);
+  void Emit(YAML::Emitter& out, bool nested) const;
+  void ApplyOwn(const LabelledMarkers& markers, JointEstimate* out) const;
 };
 
 // Shortest decimal text that reads back as exactly `v` ("0.63", "-8.24", "1e-07").
 std::string ShortestDouble(double v);
+// "J1, J4, J5" for the set bits (bit i: J(i+1)).
+std::string MarkerList(const std::bitset<kNumJoints>& b);
 
 }  // namespace yubi

@@ -1,0 +1,126 @@
+#include "model/subject.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "sim/hand.h"
+#include "sim/motion.h"
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+// A simulated range of motion: the simulator's free motion (every finger joint wandering within
+// its limits while the hand moves and turns) at 120 Hz, the markers as the hand carries them (no
+// noise, none hidden). `still`: the first pose held.
+std::vector<MarkerFrame> RangeOfMotion(int frames, uint64_t seed, bool still = false) {
+  MotionOptions o;
+  o.kind = MotionKind::kFree;
+  o.seed = seed;
+  const std::unique_ptr<Motion> motion = MakeMotion(o);
+  std::vector<MarkerFrame> out;
+  for (int f = 0; f < frames; ++f) {
+    const HandPose pose = *motion->HandPoseAt(still ? 0.0 : f / 120.0);
+    const HandState hand = ComputeHand(o.hand, pose);
+    MarkerFrame mf;
+    mf.frame = f;
+    mf.timestamp_ns = static_cast<int64_t>(f) * 1000000000LL / 120;
+    for (int j = 0; j < kNumJoints; ++j) {
+      MarkerPoint p;
+      p.label = JointLabel(j);
+      p.position = hand.markers[static_cast<size_t>(j)];
+      mf.points.push_back(p);
+    }
+    out.push_back(std::move(mf));
+  }
+  return out;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(SubjectModel, ASimulatedSubjectsJointsFollowOnHeldOutFrames) {
+  const SubjectModelResult r = FitSubjectModel(RangeOfMotion(2400, 1));
+  EXPECT_EQ(r.fit.model.frame, ModelFrame::kHand);
+  EXPECT_EQ(r.fit.model.angle_convention, AngleConvention::kUnitVector);
+  for (const SubjectCoordinate& c : r.coords) {
+    if (c.defines_frame) continue;
+    // J5 (thumb CM) sits on the palm: it hardly moves in the hand frame, and is told so; the
+    // finger joints move tens of mm.
+    if (c.joint == 5) {
+      EXPECT_FALSE(c.exercised) << "J5" << c.coord << " sd " << c.sd_mm;
+    } else if (c.joint != 4) {
+      EXPECT_GT(c.sd_mm, 5.0) << "J" << c.joint << c.coord;
+    }
+    EXPECT_LT(c.held_out.rmse_mm, 3.5) << "J" << c.joint << c.coord;
+  }
+  // On a capture it never saw, with J2 hidden the positions-only fallback fills the joints.
+  ASSERT_TRUE(r.fit.model.fallback);
+  const std::vector<MarkerFrame> test = RangeOfMotion(1200, 2);
+  double sq = 0, sq_fb = 0;
+  int n = 0;
+  for (const MarkerFrame& f : test) {
+    LabelledMarkers m = ToLabelled(f);
+    const JointEstimate full = r.fit.model.Apply(m);
+    ASSERT_TRUE(full.ok);
+    EXPECT_FALSE(full.fallback);
+    m.valid.reset(1);  // J2 hidden
+    const JointEstimate fb = r.fit.model.Apply(m);
+    ASSERT_TRUE(fb.ok) << fb.reason;
+    EXPECT_TRUE(fb.fallback);
+    for (int joint : {2, 3, 7, 8}) {
+      sq += (full.joint(joint) - f.points[static_cast<size_t>(joint - 1)].position).squaredNorm();
+      sq_fb += (fb.joint(joint) - f.points[static_cast<size_t>(joint - 1)].position).squaredNorm();
+      ++n;
+    }
+  }
+  EXPECT_LT(std::sqrt(sq / n), 3.0);
+  EXPECT_LT(std::sqrt(sq_fb / n), 8.0);
+  std::printf("unseen capture, J2 J3 J7 J8: 3-D RMSE %.2f mm, J2 hidden (fallback) %.2f mm\n",
+              std::sqrt(sq / n), std::sqrt(sq_fb / n));
+
+  // The model and its fallback survive the file.
+  const RegressionModel back = RegressionModel::FromYaml(
+      YamlNode::LoadString(r.fit.model.ToYamlString(), "model.yaml"));
+  ASSERT_TRUE(back.fallback);
+  EXPECT_EQ(back.fallback->angle_convention, AngleConvention::kNone);
+  EXPECT_EQ(back.coefficients, r.fit.model.coefficients);
+  EXPECT_EQ(back.fallback->coefficients, r.fit.model.fallback->coefficients);
+}
+
+TEST(SubjectModel, ACaptureTooShortOrTooStillIsRefused) {
+  EXPECT_NE(ErrorOf([] { FitSubjectModel(RangeOfMotion(240, 3)); }).find("too short"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { FitSubjectModel(RangeOfMotion(600, 3, true)); }).find("too still"),
+            std::string::npos);
+}
+
+TEST(SubjectModel, ACaptureOfAnotherMarkerSetNamesTheMissingMarkers) {
+  std::vector<MarkerFrame> frames = RangeOfMotion(600, 4);
+  for (MarkerFrame& f : frames) f.points.erase(f.points.begin() + 2);  // no J3
+  const std::string err = ErrorOf([&] { FitSubjectModel(frames); });
+  EXPECT_NE(err.find("never has J3"), std::string::npos) << err;
+}
+
+TEST(SubjectModel, AFallbackNeedingMoreMarkersThanTheModelIsRefused) {
+  RegressionModel m;
+  m.frame = ModelFrame::kHand;
+  m.angle_convention = AngleConvention::kNone;
+  auto fb = std::make_shared<RegressionModel>();
+  fb->frame = ModelFrame::kHand;
+  fb->angle_convention = AngleConvention::kUnitVector;
+  m.fallback = fb;
+  const std::string err = ErrorOf(
+      [&] { RegressionModel::FromYaml(YamlNode::LoadString(m.ToYamlString(), "m.yaml")); });
+  EXPECT_NE(err.find("fallback must need a subset"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace yubi
