@@ -195,6 +195,31 @@ TEST(C3dWriter, ResidualWordEdgeCases) {
   fs::remove(path);
 }
 
+TEST(C3dWriter, ModelFilledJointsAreStoredAsNotMeasured) {
+  MarkerFrame m;
+  m.points.push_back({"J1", {1, 2, 3}, 0.02, 3, false, PointSource::kMeasured, 0x07});
+  m.points.push_back({"J3", {4, 5, 6}, std::nan(""), 0, true, PointSource::kModel, 0});
+  m.points.push_back({"J6", {7, 8, 9}, std::nan(""), 2, false, PointSource::kMeasured, 0x03});
+  m.points.push_back({"unlabeled", {0, 0, 0}, 0.1, 2, false, PointSource::kMeasured, 0x03});
+  const std::vector<C3dPoint> row = JointPointsForC3d(m);
+  ASSERT_EQ(row.size(), 9u);
+  const std::string path = TempPath("filled");
+  WriteC3d(path, JointOptions(), Frames{row});
+  const test_c3d::File f = test_c3d::Read(path);
+  const auto& s = f.frames.at(0);
+  EXPECT_TRUE(s[0].valid);
+  EXPECT_GE(s[0].residual_byte, 1);  // measured
+  EXPECT_EQ(s[0].camera_mask, 0x07);
+  EXPECT_TRUE(s[2].valid);           // J3: filled by the model
+  EXPECT_EQ(s[2].residual_byte, 0);  // the spec's "not measured"
+  EXPECT_EQ(s[2].camera_mask, 0);
+  EXPECT_EQ(s[2].xyz, (std::array<float, 3>{4, 5, 6}));
+  EXPECT_TRUE(s[5].valid);
+  EXPECT_GE(s[5].residual_byte, 1);  // measured, residual unknown: still measured
+  for (int j : {1, 3, 4, 6, 7, 8}) EXPECT_FALSE(s[static_cast<size_t>(j)].valid) << j;
+  fs::remove(path);
+}
+
 TEST(C3dWriter, ScaleFollowsTheLargestCoordinate) {
   const std::string path = TempPath("scale");
   C3dWriteOptions o;

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 
 #include "util/error.h"
@@ -389,6 +390,32 @@ void WriteC3d(const std::string& path, const C3dWriteOptions& options,
     std::filesystem::remove(path, ec);
     throw InputError(path + ": write failed");
   }
+}
+
+std::vector<C3dPoint> JointPointsForC3d(const MarkerFrame& frame) {
+  std::vector<C3dPoint> row(kNumJoints);
+  std::vector<bool> measured(kNumJoints, false);
+  for (const MarkerPoint& p : frame.points) {
+    const int j = JointIndex(p.label);
+    if (j < 0) continue;
+    C3dPoint& c = row[static_cast<size_t>(j)];
+    const bool filled = p.filled || p.source != PointSource::kMeasured;
+    // A measured point wins over a filled one of the same label.
+    if (c.valid && (measured[static_cast<size_t>(j)] || filled)) continue;
+    c.pos = p.position.cast<float>();
+    c.camera_mask = filled ? 0 : static_cast<uint8_t>(p.camera_mask & 0x7F);  // 7 camera bits
+    if (filled) {
+      c.residual_mm = 0.f;
+    } else {
+      // Any positive value is stored as at least one residual unit: "measured".
+      c.residual_mm = std::isfinite(p.residual_mm) && p.residual_mm > 0
+                          ? static_cast<float>(p.residual_mm)
+                          : std::numeric_limits<float>::min();
+    }
+    c.valid = true;
+    measured[static_cast<size_t>(j)] = !filled;
+  }
+  return row;
 }
 
 }  // namespace yubi

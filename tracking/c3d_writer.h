@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "tracking/markers_csv.h"
+
 namespace yubi {
 
 // C3D export of labelled 3-D trajectories (docs/formats.md), for the biomechanics tools Vicon and
@@ -51,5 +53,11 @@ struct C3dWriteOptions {
 // removed).
 void WriteC3d(const std::string& path, const C3dWriteOptions& options,
               const std::vector<std::vector<C3dPoint>>& frames);
+
+// One frame's J1…J9 as C3D points, in label order: a measured point with its residual (a measured
+// point of unknown residual still gets a non-zero one), a filled point (the model's or the
+// tracker's, source model or predicted) valid with residual 0 — the C3D convention for a point
+// that was not measured —, an absent label the spec's invalid point. Other labels are left out.
+std::vector<C3dPoint> JointPointsForC3d(const MarkerFrame& frame);
 
 }  // namespace yubi

@@ -43,6 +43,7 @@ void FrameTracker::Process(int64_t frame, int64_t timestamp_ns,
       m.label = set->markers[k].label;
       m.position = lm.position;
       m.filled = true;
+      m.source = PointSource::kPredicted;
       out->points.push_back(m);
     }
   }

@@ -23,6 +23,28 @@ void AppendDouble(std::string* out, double v) {
 
 }  // namespace
 
+const char* PointSourceName(PointSource s) {
+  switch (s) {
+    case PointSource::kMeasured:
+      return "measured";
+    case PointSource::kPredicted:
+      return "predicted";
+    case PointSource::kModel:
+      return "model";
+  }
+  return "?";
+}
+
+bool ParsePointSource(std::string_view name, PointSource* out) {
+  for (PointSource s : {PointSource::kMeasured, PointSource::kPredicted, PointSource::kModel}) {
+    if (name == PointSourceName(s)) {
+      *out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
 int JointIndex(std::string_view label) {
   if (label.size() != 2 || label[0] != 'J' || label[1] < '1' || label[1] > '9') return -1;
   return label[1] - '1';
@@ -52,6 +74,7 @@ MarkersCsvWriter::MarkersCsvWriter(const std::string& path, const MarkersCsvOpti
   out_ << "frame,timestamp_ns,label,x,y,z";
   if (options_.quality_columns) out_ << ",residual_mm,cameras";
   if (options_.filled_column) out_ << ",filled";
+  if (options_.source_column) out_ << ",source";
   out_ << "\n";
 }
 
@@ -75,6 +98,13 @@ void MarkersCsvWriter::Write(const MarkerFrame& frame) {
       line += std::to_string(p.cameras);
     }
     if (options_.filled_column) line += p.filled ? ",1" : ",0";
+    if (options_.source_column) {
+      line += ',';
+      // A point flagged filled without a source was predicted (the tracker's gap filling).
+      const PointSource s =
+          p.filled && p.source == PointSource::kMeasured ? PointSource::kPredicted : p.source;
+      line += PointSourceName(s);
+    }
     line += '\n';
     out_ << line;
   }
@@ -109,6 +139,7 @@ std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path) {
   const int c_residual = csv.Column("residual_mm");
   const int c_cameras = csv.Column("cameras");
   const int c_filled = csv.Column("filled");
+  const int c_source = csv.Column("source");
 
   std::vector<MarkerFrame> frames;
   std::bitset<kNumJoints> seen;  // J-labels of the current frame
@@ -135,6 +166,15 @@ std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path) {
       if (f[c_filled] != "0" && f[c_filled] != "1")
         csv.Fail("filled: expected 0 or 1, got '" + f[c_filled] + "'");
       p.filled = f[c_filled] == "1";
+      if (p.filled) p.source = PointSource::kPredicted;
+    }
+    if (c_source >= 0 && !f[c_source].empty()) {
+      if (!ParsePointSource(f[c_source], &p.source))
+        csv.Fail("source: expected measured, predicted or model, got '" + f[c_source] + "'");
+      const bool filled = p.source != PointSource::kMeasured;
+      if (c_filled >= 0 && !f[c_filled].empty() && filled != p.filled)
+        csv.Fail("source: '" + f[c_source] + "' contradicts filled " + f[c_filled]);
+      p.filled = filled;
     }
 
     if (frames.empty() || frame != frames.back().frame) {

@@ -74,6 +74,7 @@ TEST(MarkersCsv, HeaderWithoutOptionalColumns) {
   const std::string path = TempPath("minimal.csv");
   MarkersCsvOptions options;
   options.quality_columns = false;
+  options.source_column = false;
   WriteMarkersCsv(path, SampleFrames(), options);
   std::ifstream in(path);
   std::string header;
@@ -83,6 +84,34 @@ TEST(MarkersCsv, HeaderWithoutOptionalColumns) {
   ASSERT_EQ(back.size(), 2u);
   EXPECT_TRUE(std::isnan(back[0].points[0].residual_mm));
   EXPECT_EQ(back[0].points[0].cameras, 0);
+}
+
+TEST(MarkersCsv, SourceSaysWhereEachPointCameFrom) {
+  const std::string path = TempPath("source.csv");
+  auto frames = SampleFrames();
+  frames[1].points.push_back({"J3", {1, 2, 3}, std::nan(""), 0, true});
+  frames[1].points.back().source = PointSource::kModel;
+  WriteMarkersCsv(path, frames);
+  std::ifstream in(path);
+  std::string header, row;
+  std::getline(in, header);
+  EXPECT_EQ(header, "frame,timestamp_ns,label,x,y,z,residual_mm,cameras,source");
+  const auto back = ReadMarkersCsv(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].points[0].source, PointSource::kMeasured);
+  EXPECT_FALSE(back[0].points[0].filled);
+  EXPECT_EQ(back[0].points[2].source, PointSource::kPredicted);  // filled by the tracker
+  EXPECT_TRUE(back[0].points[2].filled);
+  EXPECT_EQ(back[1].points[1].source, PointSource::kModel);
+  EXPECT_TRUE(back[1].points[1].filled);
+
+  const std::string head = "frame,timestamp_ns,label,x,y,z,filled,source\n";
+  EXPECT_NE(ReadError(WriteText("src1.csv", head + "0,0,J1,1,2,3,0,guess\n"))
+                .find("src1.csv:2: source: expected measured, predicted or model, got 'guess'"),
+            std::string::npos);
+  EXPECT_NE(ReadError(WriteText("src2.csv", head + "0,0,J1,1,2,3,0,model\n"))
+                .find("src2.csv:2: source: 'model' contradicts filled 0"),
+            std::string::npos);
 }
 
 TEST(MarkersCsv, ExtraColumnsAreIgnored) {

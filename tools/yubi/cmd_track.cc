@@ -5,6 +5,8 @@
 #include <memory>
 
 #include "capture/recording.h"
+#include "model/joints.h"
+#include "model/model.h"
 #include "server/config.h"
 #include "tools/yubi/commands.h"
 #include "tracking/blob_detector.h"
@@ -101,11 +103,14 @@ void RunTrack(const TrackArgs& a) {
   const SessionInfo& info = rec.info();
   BlobDetectorOptions det_opt;
   FrameTrackerOptions ft;
+  std::unique_ptr<RegressionModel> model;  // fills hidden joint markers, as the live service does
   if (!a.config.empty()) {
     const Config c = Config::Load(a.config);
     det_opt = c.detection;
     ft.reconstruction = c.reconstruction;
     ft.marker_set_path = c.marker_set_path;
+    if (!c.model_path.empty() && !c.marker_set_path.empty())
+      model = std::make_unique<RegressionModel>(RegressionModel::Load(c.model_path));
   }
   const Rig rig = RigForRecording(rec, a.rig);
   const std::string ext = std::filesystem::path(a.out).extension().string();
@@ -116,9 +121,11 @@ void RunTrack(const TrackArgs& a) {
   if (ext == ".csv") csv = std::make_unique<MarkersCsvWriter>(a.out);
   std::vector<MarkerFrame> frames_out;
   MarkerFrame mf;
+  HandJoints hand;
   ForEachFrameSet(rec, det_opt, a.from_blobs, a.threads, "track",
                   [&](int64_t f, int64_t ts, const std::vector<const std::vector<Observation>*>& ptrs) {
                     tracker.Process(f, ts, ptrs, &mf);
+                    if (model) EstimateHandJoints(model.get(), &mf, &hand);
                     if (csv) {
                       csv->Write(mf);
                     } else {
@@ -135,19 +142,8 @@ void RunTrack(const TrackArgs& a) {
       o.descriptions.push_back(JointDescription(i));
     }
     std::vector<std::vector<C3dPoint>> data;
-    for (const MarkerFrame& m : frames_out) {
-      std::vector<C3dPoint> row(kNumJoints, C3dPoint{Eigen::Vector3f::Zero(), -1, 0, false});
-      for (const MarkerPoint& p : m.points) {
-        const int j = JointIndex(p.label);
-        if (j < 0 || p.filled) continue;
-        row[j].pos = p.position.cast<float>();
-        row[j].residual_mm = std::isnan(p.residual_mm) ? 0.f : static_cast<float>(p.residual_mm);
-        // C3D keeps 7 camera bits.
-        row[j].camera_mask = static_cast<uint8_t>(p.camera_mask & 0x7F);
-        row[j].valid = true;
-      }
-      data.push_back(std::move(row));
-    }
+    // Filled points (the model's) are kept, with the residual of a point not measured.
+    for (const MarkerFrame& m : frames_out) data.push_back(JointPointsForC3d(m));
     WriteC3d(a.out, o, data);
   }
   std::printf("wrote %s: %lld frames%s\n", a.out.c_str(), static_cast<long long>(rec.frame_count()),
