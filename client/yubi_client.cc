@@ -14,6 +14,11 @@ void ApplyCurve(zmq::socket_t& s, const CurveKeys& k) {
   s.set(zmq::sockopt::curve_secretkey, k.client_secret);
 }
 
+// A number, or NaN for null or absent.
+double Number(const nlohmann::json& o, const char* key) {
+  return o.contains(key) && o[key].is_number() ? o[key].get<double>() : kNaN;
+}
+
 std::vector<Point> Points(const nlohmann::json& a) {
   std::vector<Point> out;
   if (!a.is_array()) return out;
@@ -24,6 +29,10 @@ std::vector<Point> Points(const nlohmann::json& a) {
     for (int i = 0; i < 3; ++i) q.pos[i] = pos.at(i).get<double>();
     if (p.contains("residual_mm") && p["residual_mm"].is_number()) q.residual_mm = p["residual_mm"];
     q.cameras = p.value("cameras", 0);
+    if (p.contains("source") && p["source"].is_string()) q.source = p["source"];
+    if (p.contains("model_pos") && p["model_pos"].is_array())
+      for (int i = 0; i < 3; ++i) q.model_pos[i] = p["model_pos"].at(i).get<double>();
+    q.model_error_mm = Number(p, "model_error_mm");
     out.push_back(q);
   }
   return out;
@@ -89,8 +98,14 @@ FrameMessage Subscriber::ParseFrame(const std::string& text) {
   FrameMessage f;
   try {
     const auto j = nlohmann::json::parse(text);
-    if (j.value("schema", "") != "yubi.frame/1")
-      throw std::runtime_error("not a yubi.frame/1 message");
+    const std::string schema = j.value("schema", "");
+    if (schema == "yubi.frame/1") {
+      f.schema_version = 1;
+    } else if (schema == "yubi.frame/2") {
+      f.schema_version = 2;
+    } else {
+      throw std::runtime_error("not a yubi.frame/1 or /2 message (schema '" + schema + "')");
+    }
     f.frame = j.at("frame");
     f.timestamp_ns = j.at("timestamp_ns");
     f.latency_us = j.at("latency_us");
@@ -99,6 +114,18 @@ FrameMessage Subscriber::ParseFrame(const std::string& text) {
     f.markers = Points(j.at("markers"));
     f.unlabeled = Points(j.at("unlabeled"));
     f.joints = Points(j.at("joints"));
+    if (j.contains("flexion_deg") && j["flexion_deg"].is_object()) {
+      const auto& x = j["flexion_deg"];
+      f.flexion_deg = {Number(x, "index_mp"), Number(x, "index_pip"), Number(x, "index_dip"),
+                       Number(x, "thumb_cm"), Number(x, "thumb_mp"),  Number(x, "thumb_ip")};
+    }
+    if (j.contains("model") && j["model"].is_object()) {
+      const auto& m = j["model"];
+      f.model_ok = m.value("ok", false);
+      f.model_fallback = m.value("fallback", false);
+      f.model_filled = m.value("filled", 0);
+      f.model_rms_error_mm = Number(m, "rms_error_mm");
+    }
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(std::string("bad frame message: ") + e.what());
   }

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,11 +21,27 @@ struct CurveKeys {
   bool enabled() const { return !server_public.empty(); }
 };
 
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
 struct Point {
   std::string label;  // J1…J9 for markers and joints; empty for unlabelled points
   std::array<double, 3> pos{};
   double residual_mm = 0;
   int cameras = 0;
+  // Where pos comes from: "measured" (the cameras), "model" (filled by the regression model while
+  // the marker is hidden) or "predicted" (the tracker's gap filling).
+  std::string source = "measured";
+  bool measured() const { return source == "measured"; }
+  // Joints only (yubi.frame/2): the model's estimate and its distance from a measured joint; NaN
+  // when absent.
+  std::array<double, 3> model_pos{kNaN, kNaN, kNaN};
+  double model_error_mm = kNaN;
+};
+
+// The finger joints' flexion, degrees (docs/protocol.md): NaN where a joint is missing.
+struct Flexion {
+  double index_mp = kNaN, index_pip = kNaN, index_dip = kNaN;
+  double thumb_cm = kNaN, thumb_mp = kNaN, thumb_ip = kNaN;
 };
 
 // One `frame` message, parsed.
@@ -33,10 +50,18 @@ struct FrameMessage {
   int64_t timestamp_ns = 0;
   int64_t latency_us = 0;
   int cameras_expected = 0, cameras_present = 0;
-  std::vector<Point> markers;    // measured, labelled
+  int schema_version = 0;        // 1 or 2 (yubi.frame/N)
+  std::vector<Point> markers;    // labelled: measured, or filled (Point::source)
   std::vector<Point> unlabeled;  // measured, not a marker of the set
-  std::vector<Point> joints;     // the model's estimates
-  std::string json;              // the message as received
+  // J2, J3, J4, J5, J7, J8: measured, or the model's estimate where hidden (Point::source); in
+  // yubi.frame/1 the model's estimates.
+  std::vector<Point> joints;
+  Flexion flexion_deg;                // yubi.frame/2
+  bool model_ok = false;              // the model gave an estimate this frame
+  bool model_fallback = false;        // ... from its positions-only fallback
+  int model_filled = 0;               // markers the model filled this frame
+  double model_rms_error_mm = kNaN;   // model vs the measured joints that test it
+  std::string json;                   // the message as received
   const Point* marker(const std::string& label) const;
   const Point* joint(const std::string& label) const;
 };
@@ -52,7 +77,7 @@ class Subscriber {
   // Receives the next `frame` message (other topics are skipped); nullopt on timeout.
   std::optional<FrameMessage> ReceiveFrame(int timeout_ms);
 
-  // Throws std::runtime_error for a message that is not a yubi.frame/1 frame.
+  // Throws std::runtime_error for a message that is not a yubi.frame/1 or /2 frame.
   static FrameMessage ParseFrame(const std::string& json);
 
  private:

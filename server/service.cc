@@ -11,10 +11,12 @@
 #include <zmq.hpp>
 
 #include "model/features.h"
+#include "model/joints.h"
 #include "model/model.h"
 #include "server/pipeline.h"
 #include "server/recorder.h"
 #include "tracking/frame_tracker.h"
+#include "tracking/marker_set.h"
 
 namespace yubi {
 namespace {
@@ -95,6 +97,7 @@ struct Service::Impl {
   std::unique_ptr<FrameTracker> tracker;
   std::unique_ptr<RegressionModel> model;
   FeatureOptions features;
+  HandJoints hand;  // this frame's joints, measured or model-filled
   Rig rig;
 
   void Setup();
@@ -102,7 +105,9 @@ struct Service::Impl {
   void ZapLoop(zmq::socket_t* zap);
   std::string HandleControl(const std::string& request);
   std::string StatusJson();
-  std::string FrameJson(const FrameSet& set, const MarkerFrame& markers, int64_t latency_us);
+  std::string FrameJson(const FrameSet& set, const MarkerFrame& markers, const HandJoints& hand,
+                        int64_t latency_us);
+  void LoadModel();
   void MainLoop();
 };
 
@@ -161,11 +166,7 @@ void Service::Impl::Setup() {
   ft.reconstruction = config.reconstruction;
   ft.marker_set_path = config.marker_set_path;
   tracker = std::make_unique<FrameTracker>(rig, ft);
-  if (!config.model_path.empty()) {
-    model = std::make_unique<RegressionModel>(RegressionModel::Load(config.model_path));
-    features.frame = model->frame;
-    features.angles = model->angle_convention;
-  }
+  LoadModel();
 
   // Sockets: ZAP first (libzmq asks it about every CURVE connection), then PUB and REP.
   if (curve) {
@@ -373,21 +374,63 @@ std::string Service::Impl::StatusJson() {
   return Dump(j);
 }
 
-std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m, int64_t latency_us) {
+void Service::Impl::LoadModel() {
+  if (config.model_path.empty()) return;
+  model = std::make_unique<RegressionModel>(RegressionModel::Load(config.model_path));
+  features.frame = model->frame;
+  features.angles = model->angle_convention;
+  if (model->frame == ModelFrame::kWorld) {
+    std::fprintf(stderr,
+                 "yubi serve: warning: %s is a world-frame model: its coefficients belong to the "
+                 "frame and subject it was fitted in (the paper's table 1: the paper's lab), not "
+                 "to this rig's world; fit the subject's own (yubi calibrate subject)\n",
+                 config.model_path.c_str());
+  }
+  if (config.marker_set_path.empty()) return;
+  // The model must find its markers among the session's labels.
+  const MarkerSet set = MarkerSet::Load(config.marker_set_path);
+  std::bitset<kNumJoints> labels;
+  for (int j = 0; j < kNumJoints; ++j) labels.set(j, set.Find(JointLabel(j)) >= 0);
+  const std::bitset<kNumJoints> frame_missing = FrameMarkers(model->frame) & ~labels;
+  if (frame_missing.any())
+    throw InputError(config.model_path + ": the model's " + ModelFrameName(model->frame) +
+                     " frame is defined by " + MarkerList(FrameMarkers(model->frame)) +
+                     ", but the session's marker set '" + set.name + "' (" +
+                     config.marker_set_path + ") has no " + MarkerList(frame_missing));
+  const std::bitset<kNumJoints> missing = model->minimal_markers() & ~labels;
+  if (missing.any())
+    throw InputError(config.model_path + ": the model's inputs need " +
+                     MarkerList(model->minimal_markers()) + ", but the session's marker set '" +
+                     set.name + "' (" + config.marker_set_path + ") has no " +
+                     MarkerList(missing));
+  if ((model->input_markers() & ~labels).any())
+    std::fprintf(stderr,
+                 "yubi serve: marker set '%s' has no %s: the joints come from the model's "
+                 "positions-only fallback every frame\n",
+                 set.name.c_str(), MarkerList(model->input_markers() & ~labels).c_str());
+}
+
+std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m,
+                                     const HandJoints& hand, int64_t latency_us) {
   // Built by hand: this runs for every frame set, and an allocation-light writer keeps latency low.
   std::string out;
   out.reserve(2048);
-  out += "{\"schema\":\"yubi.frame/1\",\"frame\":" + std::to_string(set.frame) +
+  out += "{\"schema\":\"yubi.frame/2\",\"frame\":" + std::to_string(set.frame) +
          ",\"timestamp_ns\":" + std::to_string(set.timestamp_ns) +
          ",\"latency_us\":" + std::to_string(latency_us) +
          ",\"cameras\":{\"expected\":" + std::to_string(set.cameras.size()) +
          ",\"present\":" + std::to_string(set.present) + "}";
+  auto num = [&](double v) { out += std::isfinite(v) ? Fmt(v) : std::string("null"); };
   auto vec = [&](const Eigen::Vector3d& p) {
     out += "[" + Fmt(p.x()) + "," + Fmt(p.y()) + "," + Fmt(p.z()) + "]";
   };
   auto residual = [&](const MarkerPoint& p) {
-    out += ",\"residual_mm\":" + (std::isnan(p.residual_mm) ? std::string("null") : Fmt(p.residual_mm));
+    out += ",\"residual_mm\":";
+    num(p.residual_mm);
     out += ",\"cameras\":" + std::to_string(p.cameras);
+  };
+  auto source = [&](PointSource s) {
+    out += std::string(",\"source\":\"") + PointSourceName(s) + "\"";
   };
   out += ",\"markers\":[";
   bool first = true;
@@ -399,6 +442,7 @@ std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m, 
     vec(p.position);
     residual(p);
     if (p.filled) out += ",\"filled\":true";
+    source(p.filled && p.source == PointSource::kMeasured ? PointSource::kPredicted : p.source);
     out += "}";
   }
   out += "],\"unlabeled\":[";
@@ -413,36 +457,63 @@ std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m, 
     out += "}";
   }
   out += "]";
-  const LabelledMarkers lm = ToLabelled(m);
+  // Fingertips and their angles from the measured markers only.
+  const LabelledMarkers& lm = hand.markers;
+  auto measured = [&](int j) { return lm.Has(j) && hand.source[j] == PointSource::kMeasured; };
   out += ",\"fingertips\":{";
   first = true;
   for (const auto& [tip, base] : {std::pair<int, int>{0, 1}, std::pair<int, int>{8, 7}}) {
-    if (!lm.Has(tip)) continue;
+    if (!measured(tip)) continue;
     out += first ? "" : ",";
     first = false;
     out += std::string("\"") + JointLabel(tip) + "\":{\"pos\":";
     vec(lm.pos[tip]);
-    if (lm.Has(base)) {
+    if (measured(base)) {
       out += ",\"angles_deg\":";
       vec(PlaneAngles(lm.pos[tip] - lm.pos[base], features.angles));
     }
     out += "}";
   }
+  // Every joint the model estimates: measured where the cameras saw it, else the model's estimate.
+  const JointEstimate& est = hand.estimate;
   out += "},\"joints\":[";
-  if (model) {
-    const JointEstimate est = model->Apply(lm);
+  first = true;
+  for (int k = 0; k < kNumOutputJoints; ++k) {
+    const int j = kOutputJoints[k] - 1;
+    if (!lm.Has(j)) continue;
+    out += first ? "" : ",";
+    first = false;
+    out += std::string("{\"label\":\"") + JointLabel(j) + "\",\"pos\":";
+    vec(lm.pos[j]);
+    source(hand.source[j]);
     if (est.ok) {
-      for (size_t k = 0; k < est.joints.size(); ++k) {
-        out += k ? "," : "";
-        out += std::string("{\"label\":\"J") + std::to_string(kOutputJoints[k]) + "\",\"pos\":";
-        vec(est.joints[k]);
-        out += "}";
+      out += ",\"model_pos\":";
+      vec(est.joints[k]);
+      if (std::isfinite(hand.error_mm[k])) {
+        out += ",\"model_error_mm\":";
+        num(hand.error_mm[k]);
       }
     }
-    out += "]";
-    if (!est.ok) out += std::string(",\"joints_missing\":\"") + est.reason + "\"";
-  } else {
-    out += "]";
+    out += "}";
+  }
+  out += "]";
+  if (model && !est.ok) out += std::string(",\"joints_missing\":\"") + est.reason + "\"";
+  out += ",\"flexion_deg\":{";
+  for (int i = 0; i < kNumFlexions; ++i) {
+    out += i ? ",\"" : "\"";
+    out += FlexionName(i);
+    out += "\":";
+    num(hand.flexion_deg[i]);
+  }
+  out += "}";
+  if (model) {
+    out += ",\"model\":{\"ok\":";
+    out += est.ok ? "true" : "false";
+    out += ",\"fallback\":";
+    out += est.fallback ? "true" : "false";
+    out += ",\"filled\":" + std::to_string(hand.filled) + ",\"rms_error_mm\":";
+    num(hand.rms_error_mm);
+    out += "}";
   }
   out += "}";
   return out;
@@ -464,8 +535,10 @@ void Service::Impl::MainLoop() {
     for (FrameSet& set : sets) {
       for (size_t c = 0; c < ptrs.size(); ++c) ptrs[c] = set.cameras[c] ? &set.cameras[c]->blobs : nullptr;
       tracker->Process(set.frame, set.timestamp_ns, ptrs, &markers);
+      // The model fills hidden joint markers, so the stream and a recording both carry them.
+      EstimateHandJoints(model.get(), &markers, &hand);
       const int64_t latency_us = (MonotonicNs() - set.last_arrival_ns) / 1000;
-      const std::string json = FrameJson(set, markers, latency_us);
+      const std::string json = FrameJson(set, markers, hand, latency_us);
       pub->send(zmq::buffer(std::string("frame")), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
       pub->send(zmq::buffer(json), zmq::send_flags::dontwait);
       latency.Add(latency_us);

@@ -119,6 +119,7 @@ TEST_F(Serve, ReplayStreamsTheRecordingsMarkersToCppAndPythonClients) {
         p.label = q.label.empty() ? "unlabeled" : q.label;
         p.position = {q.pos[0], q.pos[1], q.pos[2]};
         p.cameras = q.cameras;
+        p.filled = !q.measured();  // filled by the model: not the cameras' to score
         m.points.push_back(p);
       }
     streamed.push_back(m);
@@ -138,7 +139,7 @@ TEST_F(Serve, ReplayStreamsTheRecordingsMarkersToCppAndPythonClients) {
   int py_frames = 0;
   while (std::getline(in, line)) {
     const json j = json::parse(line);
-    EXPECT_EQ(j["schema"], "yubi.frame/1");
+    EXPECT_EQ(j["schema"], "yubi.frame/2");
     auto it = got.find(j["frame"].get<int64_t>());
     if (it != got.end()) {
       EXPECT_EQ(j["markers"].size() + j["unlabeled"].size(),

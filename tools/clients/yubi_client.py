@@ -4,8 +4,9 @@
     /usr/bin/python3 tools/clients/yubi_client.py [--endpoint tcp://127.0.0.1:7720] [--count N]
     /usr/bin/python3 tools/clients/yubi_client.py --ctl tcp://127.0.0.1:7721 status
 
-Prints one line a frame: frame number, latency and the labelled markers, or with --json the
-messages as received.
+Prints one line a frame: frame number, latency, the labelled markers (a marker filled by the model
+while hidden is marked *), the finger flexion angles and the model's error, or with --json the
+messages as received. Reads yubi.frame/1 and yubi.frame/2.
 """
 import argparse
 import json
@@ -33,6 +34,27 @@ def frames(endpoint, topic="frame", timeout_s=5.0, context=None):
             yield parts[0].decode(), json.loads(parts[1])
     finally:
         sub.close()
+
+
+FLEXIONS = ("index_mp", "index_pip", "index_dip", "thumb_cm", "thumb_mp", "thumb_ip")
+
+
+def summary(msg):
+    """One line for a frame message: markers (* = not measured), flexion (deg), model error."""
+    def mark(m):
+        star = "" if m.get("source", "measured") == "measured" else "*"
+        return f"{m['label']}{star}=({m['pos'][0]:.1f},{m['pos'][1]:.1f},{m['pos'][2]:.1f})"
+    text = f"frame {msg['frame']} latency {msg['latency_us']} us " + " ".join(mark(m) for m in msg["markers"])
+    flexion = msg.get("flexion_deg")
+    if flexion:
+        text += " | flexion " + " ".join(
+            f"{k}={flexion[k]:.0f}" if flexion.get(k) is not None else f"{k}=-" for k in FLEXIONS)
+    model = msg.get("model")
+    if model and model.get("rms_error_mm") is not None:
+        text += f" | model error {model['rms_error_mm']:.1f} mm"
+    if model and model.get("filled"):
+        text += f", {model['filled']} filled"
+    return text
 
 
 def control(endpoint, request, timeout_s=3.0):
@@ -75,9 +97,7 @@ def main():
         if args.json:
             print(json.dumps(msg, separators=(",", ":")))
         else:
-            labels = " ".join(f"{m['label']}=({m['pos'][0]:.1f},{m['pos'][1]:.1f},{m['pos'][2]:.1f})"
-                              for m in msg["markers"])
-            print(f"frame {msg['frame']} latency {msg['latency_us']} us {labels}")
+            print(summary(msg))
         sys.stdout.flush()
         n += 1
         if args.count and n >= args.count:
