@@ -2,8 +2,11 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace yubi {
+
+struct Observation;
 
 // Pixel formats the backends deliver. Every frame is converted to 8-bit grey (Mono8) before it is
 // handed on: Mono16 keeps its high byte (bits above `mono16_shift`), YUYV keeps its Y plane, MJPEG is
@@ -26,6 +29,8 @@ struct Frame {
   int height = 0;
   int stride = 0;                          // bytes per row
   const uint8_t* pixels = nullptr;         // Mono8
+  // A replay of recorded 2-D observations: these instead of pixels (null) and detection.
+  const std::vector<Observation>* observations = nullptr;
 };
 
 // The host's CLOCK_MONOTONIC in nanoseconds.

@@ -1,9 +1,20 @@
 #include "capture/recording.h"
 
+#include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <set>
 #include <sstream>
+#include <thread>
+
+#include "capture/frame.h"
 
 #include "util/csv.h"
 #include "util/thread_pool.h"
@@ -19,7 +30,8 @@ int SessionInfo::FindCamera(const std::string& name) const {
 }
 
 SessionInfo ParseSessionInfo(const YamlNode& n) {
-  n.CheckKeys({"format", "fps", "cameras", "rig", "marker_set", "source", "frames", "complete"});
+  n.CheckKeys({"format", "fps", "cameras", "rig", "marker_set", "source", "frames", "complete",
+               "video_every"});
   const std::string format = n["format"].AsString();
   if (format != "yubi.recording/1")
     n["format"].Fail("unsupported recording format '" + format + "' (expected yubi.recording/1)");
@@ -54,6 +66,7 @@ SessionInfo ParseSessionInfo(const YamlNode& n) {
   }
   info.frames = n.GetInt("frames", 0, 0, int64_t{1} << 40);
   info.complete = n.GetBool("complete", false);
+  info.video_every = static_cast<int>(n.GetInt("video_every", 0, 0, 1 << 20));
   return info;
 }
 
@@ -65,6 +78,7 @@ std::string SessionInfoToYaml(const SessionInfo& info) {
   out << YAML::Key << "fps" << YAML::Value << info.fps;
   out << YAML::Key << "frames" << YAML::Value << info.frames;
   out << YAML::Key << "complete" << YAML::Value << info.complete;
+  if (info.video_every > 0) out << YAML::Key << "video_every" << YAML::Value << info.video_every;
   out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
   for (const auto& c : info.cameras) {
     out << YAML::Flow << YAML::BeginMap;
@@ -107,6 +121,60 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
 
 }  // namespace
 
+void LowerThreadToBackground() {
+  // SCHED_BATCH: never preempts a waking thread; nice 19: the smallest share beside any other.
+  // (SCHED_IDLE would starve it entirely behind any other load of the machine, not only ours.)
+  sched_param sp{};
+  sp.sched_priority = 0;
+  pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
+  LowerThreadPriority(19);
+}
+
+void LowerThreadPriority(int nice) {
+  // On Linux the nice value is per thread: PRIO_PROCESS with the thread id sets this thread's.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice);
+}
+
+void RecordingWriter::RowFile::Open(const std::string& path) {
+  path_ = path;
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(path + ": cannot be written: " + std::strerror(errno));
+}
+
+void RecordingWriter::RowFile::Flush() {
+  size_t done = 0;
+  while (done < buf_.size()) {
+    const ssize_t n = ::write(fd_, buf_.data() + done, buf_.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw InputError(path_ + ": write failed: " + std::strerror(errno));
+    done += static_cast<size_t>(n);
+  }
+  buf_.clear();
+}
+
+void RecordingWriter::RowFile::Close() {
+  if (fd_ < 0) return;
+  Flush();
+  ::close(fd_);
+  fd_ = -1;
+}
+
+RecordingWriter::RowFile::~RowFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+namespace {
+
+// Appends a number without the locale and allocation of a stream.
+void AppendInt(std::string* s, int64_t v) { *s += std::to_string(v); }
+void AppendFloat(std::string* s, double v) {
+  char b[32];
+  const int n = std::snprintf(b, sizeof(b), "%.9g", v);
+  s->append(b, static_cast<size_t>(n));
+}
+
+}  // namespace
+
 RecordingWriter::RecordingWriter(const std::string& dir, SessionInfo info,
                                  const RecordingWriterOptions& options)
     : dir_(dir), info_(std::move(info)), options_(options) {
@@ -122,19 +190,42 @@ RecordingWriter::RecordingWriter(const std::string& dir, SessionInfo info,
   if (info_.cameras.empty()) throw InputError(dir + ": a recording needs at least one camera");
   info_.complete = false;
   info_.frames = 0;
+  if (!options.video) info_.video_every = 0;
   const char* ext = options.codec == VideoCodec::kFfv1 ? ".mkv" : ".avi";
   for (size_t i = 0; i < info_.cameras.size(); ++i)
     info_.cameras[i].video = options.video ? "cam" + std::to_string(i) + ext : "";
   WriteSessionFile();
-  frames_csv_.open(dir + "/frames.csv", std::ios::trunc);
-  if (!frames_csv_) throw InputError(dir + "/frames.csv: cannot be written");
-  frames_csv_ << "frame,camera,timestamp_ns,status\n";
+  frames_csv_.Open(dir + "/frames.csv");
+  frames_csv_.buf() = "frame,camera,timestamp_ns,status,video\n";
+  frames_csv_.Flush();
   if (options.video) {
-    for (const auto& c : info_.cameras)
-      videos_.push_back(std::make_unique<VideoWriter>(dir + "/" + c.video, c.width, c.height,
-                                                      info_.fps));
+    for (size_t i = 0; i < info_.cameras.size(); ++i) videos_.push_back(std::make_unique<Video>());
+    auto open_all = [&] {
+      for (size_t i = 0; i < info_.cameras.size(); ++i) {
+        const auto& c = info_.cameras[i];
+        videos_[i]->writer = std::make_unique<VideoWriter>(dir + "/" + c.video, c.width, c.height,
+                                                           info_.fps, options.slice_threads);
+      }
+    };
+    if (options.idle_priority) {
+      // The encoders' slice threads are made by the thread that opens them and inherit its class.
+      std::exception_ptr error;
+      std::thread t([&] {
+        LowerThreadToBackground();
+        try {
+          open_all();
+        } catch (...) {
+          error = std::current_exception();
+        }
+      });
+      t.join();
+      if (error) std::rethrow_exception(error);
+    } else {
+      open_all();
+    }
     pool_ = std::make_unique<ThreadPool>(std::max(1, options.encoder_threads));
   }
+  last_flush_ns_ = MonotonicNs();
 }
 
 RecordingWriter::~RecordingWriter() {
@@ -142,7 +233,10 @@ RecordingWriter::~RecordingWriter() {
   if (!finished_) {
     try {
       FlushAll();
-      for (auto& v : videos_) v->Close();
+      for (auto& v : videos_) {
+        std::lock_guard<std::mutex> lock(v->mu);
+        v->writer->Close();
+      }
     } catch (...) {
     }
   }
@@ -159,12 +253,9 @@ void RecordingWriter::WriteFrameSet(int64_t frame, const std::vector<CameraFrame
                      " cameras, the recording " + std::to_string(info_.cameras.size()));
   // Every camera is checked before anything of the set is written.
   for (size_t i = 0; i < frames.size(); ++i) {
-    const bool dropped = frames[i].dropped;
-    if (!dropped && !videos_.empty() && frames[i].image == nullptr)
-      throw InputError(dir_ + ": camera '" + info_.cameras[i].name + "' frame " +
-                       std::to_string(frame) + " has no image");
+    const bool with_image = !frames[i].dropped && !videos_.empty() && frames[i].image != nullptr;
     const RecordingCamera& sc = info_.cameras[i];
-    if (!dropped && !videos_.empty() &&
+    if (with_image &&
         ((frames[i].width != 0 && frames[i].width != sc.width) ||
          (frames[i].height != 0 && frames[i].height != sc.height) ||
          (frames[i].stride != 0 && frames[i].stride < (frames[i].width ? frames[i].width : sc.width))))
@@ -173,64 +264,143 @@ void RecordingWriter::WriteFrameSet(int64_t frame, const std::vector<CameraFrame
                        " (stride " + std::to_string(frames[i].stride) + "), the recording's video " +
                        std::to_string(sc.width) + "x" + std::to_string(sc.height));
   }
-  for (size_t i = 0; i < frames.size(); ++i)
-    frames_csv_ << frame << ',' << info_.cameras[i].name << ',' << frames[i].timestamp_ns << ','
-                << (frames[i].dropped ? "dropped" : "ok") << '\n';
-  if (!videos_.empty()) {
+  // Flushed before this set's rows: the previous set's rows and observations are whole.
+  FlushIfDue();
+  std::string& out = frames_csv_.buf();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const CameraFrame& f = frames[i];
+    const bool video =
+        !f.dropped && !videos_.empty() && (f.image != nullptr || f.video_later);
+    AppendInt(&out, frame);
+    out += ',';
+    out += info_.cameras[i].name;
+    out += ',';
+    AppendInt(&out, f.timestamp_ns);
+    out += f.dropped ? ",dropped," : ",ok,";
+    out += video ? "1\n" : "0\n";
+  }
+  bool any_image = false;
+  for (const CameraFrame& f : frames) any_image = any_image || (!f.dropped && f.image != nullptr);
+  if (!videos_.empty() && any_image) {
     pool_->ParallelFor(static_cast<int>(frames.size()), [&](int i) {
       const CameraFrame& f = frames[i];
-      if (f.dropped) return;
-      videos_[i]->Write(f.image, f.stride > 0 ? f.stride : info_.cameras[i].width);
+      if (f.dropped || f.image == nullptr) return;
+      std::lock_guard<std::mutex> lock(videos_[i]->mu);
+      videos_[i]->writer->Write(f.image, f.stride > 0 ? f.stride : info_.cameras[i].width);
+      ++videos_[i]->frames;
     });
   }
   info_.frames = std::max(info_.frames, frame + 1);
-  if (++frames_since_flush_ >= std::max<int64_t>(1, static_cast<int64_t>(info_.fps))) FlushAll();
+}
+
+void RecordingWriter::WriteVideo(int camera, const uint8_t* image, int stride) {
+  if (videos_.empty()) throw InputError(dir_ + ": the recording has no video");
+  Video& v = *videos_.at(camera);
+  std::lock_guard<std::mutex> lock(v.mu);
+  v.writer->Write(image, stride > 0 ? stride : info_.cameras[camera].width);
+  ++v.frames;
+  const int64_t now = MonotonicNs();
+  if (now - v.last_flush_ns >= 1000000000LL) {
+    v.writer->Flush();
+    v.last_flush_ns = now;
+  }
+}
+
+void RecordingWriter::FlushVideoIfDue(int camera) {
+  if (videos_.empty()) return;
+  Video& v = *videos_.at(camera);
+  std::lock_guard<std::mutex> lock(v.mu);
+  const int64_t now = MonotonicNs();
+  if (now - v.last_flush_ns >= 1000000000LL) {
+    v.writer->Flush();
+    v.last_flush_ns = now;
+  }
+}
+
+int64_t RecordingWriter::video_frames(int camera) const {
+  if (videos_.empty()) return 0;
+  return videos_.at(camera)->frames.load();
+}
+
+void RecordingWriter::SetVideoEvery(int every, const std::string& why) {
+  info_.video_every = videos_.empty() ? 0 : every;
+  if (!why.empty()) info_.source["video"] = why;
+  WriteSessionFile();
+}
+
+void RecordingWriter::FlushIfDue() {
+  if (MonotonicNs() - last_flush_ns_ >= 1000000000LL) FlushAll();
 }
 
 void RecordingWriter::WriteTruth(const std::vector<TruthRow>& rows) {
   if (!truth_csv_.is_open()) {
-    truth_csv_.open(dir_ + "/ground_truth.csv", std::ios::trunc);
-    if (!truth_csv_) throw InputError(dir_ + "/ground_truth.csv: cannot be written");
-    truth_csv_ << "frame,timestamp_ns,label,x,y,z,visible_cameras\n";
-    truth_csv_ << std::setprecision(10);
+    truth_csv_.Open(dir_ + "/ground_truth.csv");
+    truth_csv_.buf() += "frame,timestamp_ns,label,x,y,z,visible_cameras\n";
   }
+  std::ostringstream o;
+  o << std::setprecision(10);
   for (const TruthRow& r : rows) {
-    truth_csv_ << r.frame << ',' << r.timestamp_ns << ',' << r.label << ',' << r.position.x() << ','
-               << r.position.y() << ',' << r.position.z() << ',';
+    o << r.frame << ',' << r.timestamp_ns << ',' << r.label << ',' << r.position.x() << ','
+      << r.position.y() << ',' << r.position.z() << ',';
     for (size_t i = 0; i < r.visible_cameras.size(); ++i)
-      truth_csv_ << (i ? ";" : "") << r.visible_cameras[i];
-    truth_csv_ << '\n';
+      o << (i ? ";" : "") << r.visible_cameras[i];
+    o << '\n';
   }
+  truth_csv_.buf() += o.str();
 }
 
 void RecordingWriter::WriteBlobs(int64_t frame, int camera, const std::vector<Observation>& blobs) {
   if (!blobs_csv_.is_open()) {
-    blobs_csv_.open(dir_ + "/blobs.csv", std::ios::trunc);
-    if (!blobs_csv_) throw InputError(dir_ + "/blobs.csv: cannot be written");
-    blobs_csv_ << "frame,camera,x,y,area,peak,flags\n";
-    blobs_csv_ << std::setprecision(9);
+    blobs_csv_.Open(dir_ + "/blobs.csv");
+    blobs_csv_.buf() += "frame,camera,x,y,area,peak,flags\n";
   }
-  for (const Observation& o : blobs)
-    blobs_csv_ << frame << ',' << info_.cameras.at(camera).name << ',' << o.x << ',' << o.y << ','
-               << o.area << ',' << o.peak << ',' << int(o.flags) << '\n';
+  const std::string& name = info_.cameras.at(camera).name;
+  std::string& out = blobs_csv_.buf();
+  for (const Observation& o : blobs) {
+    AppendInt(&out, frame);
+    out += ',';
+    out += name;
+    out += ',';
+    AppendFloat(&out, o.x);
+    out += ',';
+    AppendFloat(&out, o.y);
+    out += ',';
+    AppendFloat(&out, o.area);
+    out += ',';
+    AppendFloat(&out, o.peak);
+    out += ',';
+    AppendInt(&out, o.flags);
+    out += '\n';
+  }
 }
 
 void RecordingWriter::FlushAll() {
-  frames_since_flush_ = 0;
-  frames_csv_.flush();
-  if (truth_csv_.is_open()) truth_csv_.flush();
-  if (blobs_csv_.is_open()) blobs_csv_.flush();
-  for (auto& v : videos_) v->Flush();
-  if (!frames_csv_) throw InputError(dir_ + "/frames.csv: write failed (disk full?)");
+  last_flush_ns_ = MonotonicNs();
+  // Observations before the rows that point at them, so that a crash between the two leaves no
+  // ok row whose blobs are missing.
+  if (blobs_csv_.is_open()) blobs_csv_.Flush();
+  if (truth_csv_.is_open()) truth_csv_.Flush();
+  frames_csv_.Flush();
+  for (auto& v : videos_) {
+    std::unique_lock<std::mutex> lock(v->mu, std::try_to_lock);
+    // A video busy on its encoder thread flushes itself (WriteVideo).
+    if (lock.owns_lock()) {
+      v->writer->Flush();
+      v->last_flush_ns = last_flush_ns_;
+    }
+  }
 }
 
 void RecordingWriter::Finish() {
   if (finished_) return;
   FlushAll();
-  for (auto& v : videos_) v->Close();
-  frames_csv_.close();
-  if (truth_csv_.is_open()) truth_csv_.close();
-  if (blobs_csv_.is_open()) blobs_csv_.close();
+  for (auto& v : videos_) {
+    std::lock_guard<std::mutex> lock(v->mu);
+    v->writer->Close();
+  }
+  frames_csv_.Close();
+  truth_csv_.Close();
+  blobs_csv_.Close();
   finished_ = true;
   info_.complete = true;
   WriteSessionFile();
@@ -243,30 +413,55 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
   if (!fs::is_directory(dir, ec)) throw InputError(dir + ": no such recording folder");
   r.info_ = ParseSessionInfo(YamlNode::LoadFile(dir + "/session.yaml"));
   if (!r.info_.complete && !options.allow_incomplete)
-    throw InputError(dir + "/session.yaml: the recording is incomplete (its writer did not finish)");
+    throw InputError(dir +
+                     "/session.yaml: the recording is incomplete (its writer did not finish); "
+                     "read what it holds with --allow-incomplete");
+  const bool complete = r.info_.complete;
   CsvReader csv(dir + "/frames.csv", {"frame", "camera", "timestamp_ns", "status"});
+  // Older recordings have no video column: their ok rows are all in the video.
+  const int video_col = csv.Column("video");
   std::vector<std::string> f;
   std::vector<int64_t> last_frame(r.info_.cameras.size(), -1);
-  std::vector<int64_t> ok_rows(r.info_.cameras.size(), 0);
-  while (csv.Next(&f)) {
+  std::vector<int64_t> video_rows(r.info_.cameras.size(), 0);
+  while (true) {
     FrameRow row;
-    row.frame = csv.ToInt(f[0], "frame");
-    if (row.frame < 0) csv.Fail("frame: must not be negative");
-    row.camera = r.info_.FindCamera(f[1]);
-    if (row.camera < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
-    row.timestamp_ns = csv.ToInt(f[2], "timestamp_ns");
-    if (f[3] == "ok") {
-      row.ok = true;
-    } else if (f[3] == "dropped") {
-      row.ok = false;
-    } else {
-      csv.Fail("status: expected ok or dropped, got '" + f[3] + "'");
+    try {
+      if (!csv.Next(&f)) break;
+      if (video_col >= 0 && f.size() <= static_cast<size_t>(video_col))
+        csv.Fail("video: missing");
+      row.frame = csv.ToInt(f[0], "frame");
+      if (row.frame < 0) csv.Fail("frame: must not be negative");
+      row.camera = r.info_.FindCamera(f[1]);
+      if (row.camera < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
+      row.timestamp_ns = csv.ToInt(f[2], "timestamp_ns");
+      if (f[3] == "ok") {
+        row.ok = true;
+      } else if (f[3] == "dropped") {
+        row.ok = false;
+      } else {
+        csv.Fail("status: expected ok or dropped, got '" + f[3] + "'");
+      }
+      if (video_col >= 0) {
+        const std::string& v = f[video_col];
+        if (v != "0" && v != "1") csv.Fail("video: expected 0 or 1, got '" + v + "'");
+        row.video = v == "1";
+      } else {
+        row.video = row.ok;
+      }
+      if (row.video && !row.ok) csv.Fail("video: a dropped frame has no image");
+      if (row.video && r.info_.cameras[row.camera].video.empty())
+        csv.Fail("video: camera '" + f[1] + "' has no video in session.yaml");
+      if (row.frame <= last_frame[row.camera])
+        csv.Fail("frame " + std::to_string(row.frame) + " of camera '" + f[1] +
+                 "' is not after its previous frame");
+    } catch (const InputError&) {
+      // A writer killed in the middle of a row leaves it cut: the last line of an incomplete
+      // recording may be bad, any other may not.
+      if (complete || csv.Next(&f)) throw;
+      break;
     }
-    if (row.frame <= last_frame[row.camera])
-      csv.Fail("frame " + std::to_string(row.frame) + " of camera '" + f[1] +
-               "' is not after its previous frame");
     last_frame[row.camera] = row.frame;
-    if (row.ok) ++ok_rows[row.camera];
+    if (row.video) ++video_rows[row.camera];
     r.frame_count_ = std::max(r.frame_count_, row.frame + 1);
     r.rows_.push_back(row);
   }
@@ -277,15 +472,40 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
       const std::string path = dir + "/" + c.video;
       if (!fs::exists(path))
         throw InputError(path + ": video of camera '" + c.name + "' is missing");
-      const int64_t n = CountVideoFrames(path);
-      // After a crash the video may hold up to a second less than the rows; a finished recording
-      // must match exactly.
-      if (n != ok_rows[i] && (r.info_.complete || n > ok_rows[i]))
+      int64_t n = 0;
+      if (complete && video_rows[i] > 0) {
+        n = CountVideoFrames(path);
+      } else {
+        // A video that was to hold no frame (or whose writer was killed before its first packets
+        // reached the disk) has a header only, or less, which does not open as a video.
+        try {
+          n = CountVideoFrames(path);
+        } catch (const InputError&) {
+          n = 0;
+        }
+      }
+      // After a crash the video holds fewer frames than the rows that name one (the encoder was
+      // behind, the last packets were not flushed); a finished recording must match exactly.
+      if (n != video_rows[i] && (complete || n > video_rows[i]))
         throw InputError(path + ": video of camera '" + c.name + "' has " + std::to_string(n) +
-                         " frames but frames.csv lists " + std::to_string(ok_rows[i]) + " ok frames");
+                         " frames but frames.csv lists " + std::to_string(video_rows[i]) +
+                         " frames with video");
+      if (n < video_rows[i]) {
+        // Those rows keep their observations; their images are gone.
+        int64_t seen = 0;
+        for (FrameRow& row : r.rows_)
+          if (row.camera == static_cast<int>(i) && row.video && ++seen > n) row.video = false;
+      }
     }
   }
   return r;
+}
+
+bool RecordingReader::video_complete() const {
+  if (!has_video()) return false;
+  for (const FrameRow& r : rows_)
+    if (r.ok && !r.video) return false;
+  return true;
 }
 
 bool RecordingReader::has_video() const {
@@ -322,6 +542,12 @@ std::vector<std::vector<std::vector<Observation>>> RecordingReader::ReadBlobs() 
   return out;
 }
 
+RecordingReader::SharedBlobs RecordingReader::ReadBlobsShared() const {
+  std::lock_guard<std::mutex> lock(blobs_cache_->mu);
+  if (!blobs_cache_->blobs) blobs_cache_->blobs = std::make_shared<const Blobs>(ReadBlobs());
+  return blobs_cache_->blobs;
+}
+
 std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
   CsvReader csv(dir_ + "/ground_truth.csv",
                 {"frame", "timestamp_ns", "label", "x", "y", "z", "visible_cameras"});
@@ -344,14 +570,18 @@ std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
   return out;
 }
 
-RecordingReader::CameraStream RecordingReader::OpenCamera(int camera) const {
+RecordingReader::CameraStream RecordingReader::OpenCamera(int camera, int threads) const {
   CameraStream s;
+  s.complete_ = info_.complete;
   for (const auto& r : rows_)
     if (r.camera == camera) s.rows_.push_back(r);
   const auto& c = info_.cameras.at(camera);
-  if (!c.video.empty()) {
+  bool any_video = false;
+  for (const auto& r : s.rows_) any_video = any_video || r.video;
+  // A video without a frame does not open (and has nothing to read).
+  if (!c.video.empty() && any_video) {
     s.video_path_ = dir_ + "/" + c.video;
-    s.video_ = std::make_unique<VideoReader>(s.video_path_);
+    s.video_ = std::make_unique<VideoReader>(s.video_path_, threads);
     if (s.video_->width() != c.width || s.video_->height() != c.height)
       throw InputError(s.video_path_ + ": video of camera '" + c.name + "' is " +
                        std::to_string(s.video_->width()) + "x" + std::to_string(s.video_->height()) +
@@ -364,12 +594,18 @@ RecordingReader::CameraStream RecordingReader::OpenCamera(int camera) const {
 bool RecordingReader::CameraStream::Next(FrameRow* row, std::vector<uint8_t>* image) {
   if (next_ >= rows_.size()) return false;
   *row = rows_[next_++];
-  if (row->ok && video_) {
+  row->ok = row->ok && row->video && video_;
+  if (row->ok) {
     std::vector<uint8_t> scratch;
     std::vector<uint8_t>* dst = image != nullptr ? image : &scratch;
     dst->resize(static_cast<size_t>(video_->width()) * video_->height());
-    if (!video_->Read(dst->data()))
-      throw InputError(video_path_ + ": video ends before frame " + std::to_string(row->frame));
+    if (!video_->Read(dst->data())) {
+      if (complete_)
+        throw InputError(video_path_ + ": video ends before frame " + std::to_string(row->frame));
+      // An incomplete recording's video may end early (the rows were not checked against it).
+      video_.reset();
+      row->ok = false;
+    }
   }
   return true;
 }

@@ -1,10 +1,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,8 +21,10 @@ class ThreadPool;
 
 // A recording is a folder (docs/formats.md):
 //   session.yaml      format yubi.recording/1; fps; cameras; rig; marker set; complete flag
-//   frames.csv        frame,camera,timestamp_ns,status           (status: ok | dropped)
-//   cam<N>.mkv|.avi   optional: one 8-bit grey video frame per 'ok' row of that camera
+//   frames.csv        frame,camera,timestamp_ns,status,video     (status: ok | dropped; video: 1 when
+//                     the frame's image is in the camera's video)
+//   blobs.csv         the 2-D observations of every 'ok' frame
+//   cam<N>.mkv|.avi   optional: one 8-bit grey video frame per row with video 1 of that camera
 //   ground_truth.csv  synthetic only: frame,timestamp_ns,label,x,y,z,visible_cameras
 struct RecordingCamera {
   std::string name;
@@ -37,6 +41,9 @@ struct SessionInfo {
   std::map<std::string, std::string> source;  // how it was made (e.g. synthetic motion, seed)
   int64_t frames = 0;     // frame sets in the recording (set when finished)
   bool complete = false;  // false while being written, or after a crash
+  // Which frames the videos keep: every `video_every`-th frame of each camera (1: all; 0: not
+  // said, as in older recordings — frames.csv's video column is what counts either way).
+  int video_every = 0;
 
   int FindCamera(const std::string& name) const;
 };
@@ -45,7 +52,8 @@ struct FrameRow {
   int64_t frame = 0;
   int camera = 0;  // index into SessionInfo::cameras
   int64_t timestamp_ns = 0;
-  bool ok = true;  // false: the camera dropped this frame (no image)
+  bool ok = true;     // false: the camera dropped this frame (no image, no observations)
+  bool video = true;  // the frame's image is in the camera's video (ok frames only)
 };
 
 struct TruthRow {
@@ -60,11 +68,22 @@ struct RecordingWriterOptions {
   bool video = true;
   VideoCodec codec = VideoCodec::kFfv1;
   bool overwrite = false;  // allow writing into a non-empty folder
-  int encoder_threads = 2;
+  int encoder_threads = 2;  // cameras encoded in parallel by WriteFrameSet
+  int slice_threads = 1;    // threads of each camera's FFV1 encoder
+  // The video encoders (and their slice threads) run below every other thread of the process, so
+  // that encoding only takes time the live capture leaves.
+  bool idle_priority = false;
 };
 
-// Writes a recording continuously: rows and video packets are flushed about once a second, so a
-// crash loses at most the last second. session.yaml says complete: false until Finish().
+// Lowers the calling thread below every normal one (SCHED_BATCH at nice 19): it gets the CPU the
+// others leave, and a waking capture thread preempts it. Threads it creates inherit that.
+void LowerThreadToBackground();
+// Lowers the calling thread's nice value to `nice` (a background writer that must keep up).
+void LowerThreadPriority(int nice);
+
+// Writes a recording continuously: rows, observations and video packets are flushed at least once a
+// second (rows whole, so a crash leaves no cut line), so a crash loses at most the last second.
+// session.yaml says complete: false until Finish().
 class RecordingWriter {
  public:
   // Creates the folder (refusing a non-empty one unless overwrite) and the files. Throws InputError
@@ -73,7 +92,8 @@ class RecordingWriter {
   ~RecordingWriter();
 
   // One frame set: per camera (in SessionInfo order) its timestamp, whether it was dropped, and
-  // (when the recording has video) the image of every frame that was not dropped.
+  // (when the recording has video) the image of the frames the video keeps. A frame that is not
+  // dropped and has no image is still an ok row (its observations count), without video.
   // Images are width×height bytes with the given stride. Videos of the cameras encode in parallel.
   struct CameraFrame {
     int64_t timestamp_ns = 0;
@@ -82,8 +102,21 @@ class RecordingWriter {
     int height = 0;  // than the session's is refused with the camera named
     int stride = 0;
     bool dropped = false;
+    // No image now: it comes through WriteVideo, in frame order; the row says it has video.
+    bool video_later = false;
   };
   void WriteFrameSet(int64_t frame, const std::vector<CameraFrame>& frames);
+  // Appends one image to a camera's video (for frames written with video_later). Calls for
+  // different cameras may come from different threads at once; it flushes that video once a second.
+  void WriteVideo(int camera, const uint8_t* image, int stride);
+  // Flushes a camera's video when its last flush is a second old (from the thread that writes it).
+  void FlushVideoIfDue(int camera);
+  int64_t video_frames(int camera) const;
+  // Records how the videos are decimated (session.yaml's video_every) and what decided it.
+  void SetVideoEvery(int every, const std::string& why);
+  // Flushes the files when the last flush is a second old (a writer with nothing to write calls it
+  // so that what it wrote before reaches the disk).
+  void FlushIfDue();
   void WriteTruth(const std::vector<TruthRow>& rows);
   // 2-D observations of one camera's frame (blobs.csv).
   void WriteBlobs(int64_t frame, int camera, const std::vector<Observation>& blobs);
@@ -94,18 +127,39 @@ class RecordingWriter {
   const SessionInfo& info() const { return info_; }
 
  private:
+  // A text file appended in whole rows: a row reaches the file only with the flush of its buffer.
+  class RowFile {
+   public:
+    void Open(const std::string& path);
+    bool is_open() const { return fd_ >= 0; }
+    std::string& buf() { return buf_; }
+    void Flush();  // throws InputError naming the file (disk full, ...)
+    void Close();
+    ~RowFile();
+
+   private:
+    std::string path_;
+    std::string buf_;
+    int fd_ = -1;
+  };
+  struct Video {
+    std::unique_ptr<VideoWriter> writer;
+    std::mutex mu;
+    int64_t last_flush_ns = 0;
+    std::atomic<int64_t> frames{0};  // read without waiting for an encode in progress
+  };
   void WriteSessionFile();
   void FlushAll();
 
   std::string dir_;
   SessionInfo info_;
   RecordingWriterOptions options_;
-  std::ofstream frames_csv_;
-  std::ofstream truth_csv_;
-  std::ofstream blobs_csv_;
-  std::vector<std::unique_ptr<VideoWriter>> videos_;
+  RowFile frames_csv_;
+  RowFile truth_csv_;
+  RowFile blobs_csv_;
+  std::vector<std::unique_ptr<Video>> videos_;
   std::unique_ptr<ThreadPool> pool_;
-  int64_t frames_since_flush_ = 0;
+  int64_t last_flush_ns_ = 0;
   bool finished_ = false;
 };
 
@@ -122,15 +176,22 @@ class RecordingReader {
 
   const std::string& dir() const { return dir_; }
   const SessionInfo& info() const { return info_; }
-  // All rows of frames.csv in file order.
+  // All rows of frames.csv in file order. An incomplete recording's rows whose image did not reach
+  // the video before the crash say video false.
   const std::vector<FrameRow>& rows() const { return rows_; }
   // Number of frame sets (highest frame number + 1).
   int64_t frame_count() const { return frame_count_; }
   bool has_video() const;
+  // Every ok row has its image in the video (no decimation, nothing skipped).
+  bool video_complete() const;
   bool has_truth() const;
   bool has_blobs() const;
   // blobs.csv: [frame][camera] → observations. Throws if the recording has none.
-  std::vector<std::vector<std::vector<Observation>>> ReadBlobs() const;
+  using Blobs = std::vector<std::vector<std::vector<Observation>>>;
+  Blobs ReadBlobs() const;
+  // The same, read once and shared by every caller (replaying cameras).
+  using SharedBlobs = std::shared_ptr<const Blobs>;
+  SharedBlobs ReadBlobsShared() const;
 
   // Ground truth, grouped by frame (index = frame number). Throws if the recording has none.
   std::vector<std::vector<TruthRow>> ReadTruth() const;
@@ -138,7 +199,9 @@ class RecordingReader {
   // Sequential reader of one camera's images, in frame order; dropped frames have no image.
   class CameraStream {
    public:
-    // Next row of this camera; when ok and `image` is given, decodes its image (width×height bytes).
+    // Next row of this camera; when it has an image and `image` is given, decodes it (width×height
+    // bytes). A row whose image is not in the video comes out with ok false: a stream of images
+    // has nothing for it (its observations are in blobs.csv).
     bool Next(FrameRow* row, std::vector<uint8_t>* image);
 
    private:
@@ -147,14 +210,21 @@ class RecordingReader {
     size_t next_ = 0;
     std::unique_ptr<VideoReader> video_;
     std::string video_path_;
+    bool complete_ = true;
   };
-  CameraStream OpenCamera(int camera) const;
+  // `threads` > 1 decodes each image's slices in parallel.
+  CameraStream OpenCamera(int camera, int threads = 1) const;
 
  private:
   std::string dir_;
   SessionInfo info_;
   std::vector<FrameRow> rows_;
   int64_t frame_count_ = 0;
+  struct BlobsCache {
+    std::mutex mu;
+    SharedBlobs blobs;
+  };
+  std::shared_ptr<BlobsCache> blobs_cache_ = std::make_shared<BlobsCache>();
 };
 
 SessionInfo ParseSessionInfo(const YamlNode& node);

@@ -130,7 +130,7 @@ TEST(Recording, MissingVideoNamesCameraAndFile) {
 
 TEST(Recording, FramesCsvNotMatchingVideoIsAnError) {
   const fs::path dir = SmallRecording("mismatch");
-  std::ofstream(dir / "frames.csv", std::ios::app) << "3,left,30,ok\n";
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,left,30,ok,1\n";
   const std::string err = OpenError(dir);
   EXPECT_NE(err.find("cam0.mkv: video of camera 'left' has 3 frames but frames.csv lists 4"),
             std::string::npos)
@@ -140,7 +140,7 @@ TEST(Recording, FramesCsvNotMatchingVideoIsAnError) {
 
 TEST(Recording, BadRowsNamed) {
   const fs::path dir = SmallRecording("badrow");
-  std::ofstream(dir / "frames.csv", std::ios::app) << "3,middle,30,ok\n";
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,middle,30,ok,1\n";
   const std::string err = OpenError(dir);
   EXPECT_NE(err.find("frames.csv:8: camera: 'middle' is not a camera"), std::string::npos) << err;
   fs::remove_all(dir);
@@ -222,6 +222,102 @@ TEST(Recording, AFrameOfAnotherSizeThanTheRecordingIsRefusedWithTheCameraNamed) 
   ASSERT_TRUE(stream.Next(&row, &img));
   EXPECT_EQ(img, good);
   EXPECT_FALSE(stream.Next(&row, &img));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace yubi
+
+namespace yubi {
+namespace {
+
+TEST(Recording, AFrameWithoutImageIsAnOkRowWithoutVideo) {
+  const fs::path dir = TempDir("novideo_rows");
+  std::mt19937 rng(3);
+  std::vector<std::vector<uint8_t>> kept;
+  {
+    RecordingWriter writer(dir.string(), TwoCameras(32, 16), RecordingWriterOptions());
+    for (int f = 0; f < 9; ++f) {
+      std::vector<RecordingWriter::CameraFrame> set(2);
+      const std::vector<uint8_t> img = Noise(rng, 32, 16);
+      for (int c = 0; c < 2; ++c) set[c].timestamp_ns = f;
+      if (f % 3 == 0) {  // the video keeps every third frame of camera 0
+        set[0].image = img.data();
+        kept.push_back(img);
+      }
+      set[1].dropped = f == 4;
+      writer.WriteFrameSet(f, set);
+      writer.WriteBlobs(f, 0, {Observation{1.5f + f, 2.25f, 3, 40, 1, 0}});
+    }
+    writer.SetVideoEvery(3, "test");
+    writer.Finish();
+  }
+  const RecordingReader r = RecordingReader::Open(dir.string());
+  EXPECT_EQ(r.info().video_every, 3);
+  EXPECT_FALSE(r.video_complete());
+  int ok = 0, video = 0;
+  for (const FrameRow& row : r.rows()) {
+    ok += row.ok;
+    video += row.video;
+    EXPECT_EQ(row.video, row.camera == 0 && row.frame % 3 == 0) << row.frame;
+  }
+  EXPECT_EQ(ok, 17);
+  EXPECT_EQ(video, 3);
+  // Every frame keeps its observations, with or without an image.
+  const auto blobs = r.ReadBlobs();
+  ASSERT_EQ(blobs.size(), 9u);
+  for (int f = 0; f < 9; ++f) {
+    ASSERT_EQ(blobs[f][0].size(), 1u);
+    EXPECT_FLOAT_EQ(blobs[f][0][0].x, 1.5f + f);
+  }
+  // The image stream has the kept images, in order, and nothing for the others.
+  auto s = r.OpenCamera(0);
+  FrameRow row;
+  std::vector<uint8_t> img;
+  size_t k = 0;
+  while (s.Next(&row, &img)) {
+    EXPECT_EQ(row.ok, row.frame % 3 == 0);
+    if (row.ok) EXPECT_EQ(img, kept.at(k++));
+  }
+  EXPECT_EQ(k, kept.size());
+  fs::remove_all(dir);
+}
+
+TEST(Recording, ARecordingWithoutTheVideoColumnReads) {
+  const fs::path dir = SmallRecording("oldformat");
+  std::ofstream(dir / "frames.csv", std::ios::trunc)
+      << "frame,camera,timestamp_ns,status\n0,left,0,ok\n0,right,0,ok\n1,left,10,ok\n"
+         "1,right,10,dropped\n2,left,20,ok\n";
+  std::ofstream(dir / "cam1.mkv", std::ios::trunc).close();  // its one frame left
+  fs::remove(dir / "cam1.mkv");
+  fs::copy_file(dir / "cam0.mkv", dir / "cam1.mkv");
+  const std::string err = OpenError(dir);
+  // cam1 has 3 frames for its 1 ok row: the old rule (ok = in the video) still holds.
+  EXPECT_NE(err.find("cam1.mkv: video of camera 'right' has 3 frames but frames.csv lists 1"),
+            std::string::npos)
+      << err;
+  std::ofstream(dir / "frames.csv", std::ios::app) << "2,right,20,ok\n3,right,30,ok\n";
+  const RecordingReader r = RecordingReader::Open(dir.string());
+  EXPECT_TRUE(r.video_complete());
+  for (const FrameRow& row : r.rows()) EXPECT_EQ(row.video, row.ok);
+  fs::remove_all(dir);
+}
+
+TEST(Recording, AnIncompleteRecordingWithACutLastRowReadsWithTheOption) {
+  const fs::path dir = SmallRecording("cutrow", /*finish=*/false);
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,left,30,ok,1\n3,rig";
+  EXPECT_NE(OpenError(dir).find("read what it holds with --allow-incomplete"), std::string::npos);
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  const RecordingReader r = RecordingReader::Open(dir.string(), opt);
+  // The cut row is left out; the row whose image never reached the video keeps no video.
+  EXPECT_EQ(r.frame_count(), 4);
+  ASSERT_EQ(r.rows().size(), 7u);
+  EXPECT_TRUE(r.rows().back().ok);
+  EXPECT_FALSE(r.rows().back().video);
+  // A cut row anywhere but at the end is an error, incomplete or not.
+  std::ofstream(dir / "frames.csv", std::ios::app) << "\n4,left,40,ok,0\n";
+  EXPECT_THROW(RecordingReader::Open(dir.string(), opt), InputError);
   fs::remove_all(dir);
 }
 

@@ -101,9 +101,10 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   if (kind == VideoCodec::kFfv1) {
     av_opt_set_int(m.enc->priv_data, "slicecrc", 1, 0);
     m.enc->level = 3;
+    // Slices are what FFV1 encodes in parallel; more of them than threads only costs size.
     m.enc->thread_count = threads > 0 ? threads : 1;
     m.enc->thread_type = FF_THREAD_SLICE;
-    av_opt_set_int(m.enc->priv_data, "slices", 4, 0);
+    av_opt_set_int(m.enc->priv_data, "slices", threads > 4 ? 16 : 4, 0);
   }
   if (m.fmt->oformat->flags & AVFMT_GLOBALHEADER) m.enc->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   ret = avcodec_open2(m.enc, codec, nullptr);
@@ -149,6 +150,9 @@ void VideoWriter::Flush() {
   Impl& m = *impl_;
   if (m.closed) return;
   av_interleaved_write_frame(m.fmt, nullptr);
+  // A null packet makes a flushable muxer (Matroska) close its open cluster: without it the
+  // cluster, megabytes of frames, lives only in memory and a crash loses it.
+  av_write_frame(m.fmt, nullptr);
   if (m.fmt->pb) avio_flush(m.fmt->pb);
 }
 
@@ -185,7 +189,7 @@ struct VideoReader::Impl {
   }
 };
 
-VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+VideoReader::VideoReader(const std::string& path, int threads) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.path = path;
   if (!std::filesystem::exists(path)) throw InputError(path + ": video file missing");
@@ -199,7 +203,9 @@ VideoReader::VideoReader(const std::string& path) : impl_(std::make_unique<Impl>
   if (m.stream < 0 || !codec) m.Fail("no video stream", m.stream < 0 ? m.stream : 0);
   m.dec = avcodec_alloc_context3(codec);
   avcodec_parameters_to_context(m.dec, m.fmt->streams[m.stream]->codecpar);
-  m.dec->thread_count = 1;
+  // FFV1 decodes its slices in parallel.
+  m.dec->thread_count = threads > 0 ? threads : 1;
+  m.dec->thread_type = FF_THREAD_SLICE;
   ret = avcodec_open2(m.dec, codec, nullptr);
   if (ret < 0) m.Fail("cannot open the video decoder", ret);
   if (m.dec->pix_fmt != AV_PIX_FMT_GRAY8)

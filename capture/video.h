@@ -7,7 +7,8 @@
 namespace yubi {
 
 // Lossless 8-bit grey video files, written and read frame-exact:
-//  - `.mkv`: FFV1 (level 3, slices with CRCs) in Matroska — small, ~40 frames/s for noisy 1280×1024;
+//  - `.mkv`: FFV1 (level 3, slices with CRCs) in Matroska — small, ~40 frames/s a core for noisy
+//    1280×1024, slices encoded and decoded in parallel;
 //  - `.avi`: raw grey Y800 — large, as fast as the disk.
 // The container is chosen by the file extension. libav* stays private to video.cc.
 enum class VideoCodec { kFfv1, kRaw };
@@ -40,7 +41,8 @@ class VideoWriter {
 class VideoReader {
  public:
   // Opens a video; throws InputError naming the file when it is missing, unreadable or not 8-bit grey.
-  explicit VideoReader(const std::string& path);
+  // `threads` > 1 decodes FFV1 slices in parallel.
+  explicit VideoReader(const std::string& path, int threads = 1);
   ~VideoReader();
   VideoReader(const VideoReader&) = delete;
   VideoReader& operator=(const VideoReader&) = delete;

@@ -26,7 +26,8 @@ std::unique_ptr<Camera> MakeCamera(const CameraConfig& c, const CameraSources& s
     if (index < 0)
       throw InputError(s.recording->dir() + ": the recording has no camera '" + c.name + "'");
     return std::make_unique<PlaybackCamera>(s.recording, index,
-                                            PlaybackOptions{s.playback_paced, s.playback_loop});
+                                            PlaybackOptions{s.playback_paced, s.playback_loop,
+                                                            s.playback_from_blobs});
   }
   if (c.backend == "v4l2") return std::make_unique<V4l2Camera>(c.name, c.device);
   if (c.backend == "aravis") return std::make_unique<AravisCamera>(c.name, c.id);

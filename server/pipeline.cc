@@ -53,11 +53,18 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     std::shared_ptr<BlobMask> mask;
     if (!cc.mask.empty()) mask = std::make_shared<BlobMask>(BlobMask::Load(cc.mask));
     const bool keep = options_.keep_images;
-    FrameProcessor process = [detector, mask, keep, pool_ptr](const Frame& f, CameraResult* r) {
-      detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+    const std::shared_ptr<std::atomic<int>> every = options_.image_every;
+    FrameProcessor process = [detector, mask, keep, every, pool_ptr](const Frame& f,
+                                                                     CameraResult* r) {
+      if (f.observations) {
+        r->blobs = *f.observations;
+      } else {
+        detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+      }
       r->width = f.width;
       r->height = f.height;
-      if (keep) {
+      const int k = every ? every->load(std::memory_order_relaxed) : 1;
+      if (keep && f.pixels && k > 0 && f.frame_id % static_cast<uint64_t>(k) == 0) {
         auto buf = pool_ptr->Take(static_cast<size_t>(f.width) * f.height);
         if (buf) {
           for (int y = 0; y < f.height; ++y)

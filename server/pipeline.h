@@ -1,5 +1,6 @@
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -15,7 +16,10 @@
 namespace yubi {
 
 struct CapturePipelineOptions {
-  bool keep_images = false;    // copy every frame's image into its CameraResult (video recording)
+  bool keep_images = false;    // copy frames' images into their CameraResult (video recording)
+  // With keep_images: copy only frames whose id is a multiple of this (0: none), as a recorder sets
+  // it at run time; unset: every frame.
+  std::shared_ptr<std::atomic<int>> image_every;
   size_t queue_capacity = 64;  // results per camera waiting for the consumer (~0.25 s at 240 Hz)
   int image_pool = 32;         // image buffers per camera when keep_images
 };

@@ -21,11 +21,15 @@ struct ServiceStats {
 struct ServiceOptions {
   std::string source;        // a recording to replay instead of the config's cameras
   bool source_paced = true;  // replay at the recording's pace
+  bool source_allow_incomplete = false;  // replay a recording whose writer did not finish
+  bool source_from_blobs = false;  // replay its 2-D observations (also when its video lacks frames)
   int64_t frames = 0;        // stop after this many frame sets (0: run until shutdown)
   std::string pub, ctl;      // override the config's endpoints
   bool status_line = true;   // a live status line on a terminal
   std::string record_dir;    // start recording at once into this folder
   bool record_video = false;
+  bool record_raw = false;      // raw video instead of FFV1
+  int record_video_every = 0;   // keep every k-th frame in the video (0: from the encode budget)
 };
 
 // The live service: cameras → detection → sync → reconstruction → labelling → model → ZeroMQ.

@@ -14,6 +14,21 @@ PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording,
 Status PlaybackCamera::Open() {
   if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
   const auto& c = rec_->info().cameras[cam_];
+  if (options_.from_blobs) {
+    if (!rec_->has_blobs())
+      return Status::Error(name_ + ": the recording " + rec_->dir() + " has no blobs.csv to replay");
+    try {
+      blobs_ = rec_->ReadBlobsShared();
+    } catch (const std::exception& e) {
+      return Status::Error(name_ + ": " + e.what());
+    }
+    rows_.clear();
+    for (const FrameRow& r : rec_->rows())
+      if (r.camera == cam_) rows_.push_back(r);
+    next_row_ = 0;
+    state_ = CameraState::kOpen;
+    return Status::Ok();
+  }
   if (c.video.empty())
     return Status::Error(name_ + ": the recording " + rec_->dir() + " has no video of this camera");
   try {
@@ -33,7 +48,7 @@ Status PlaybackCamera::Configure(const CameraSettings& settings) {
   actual_.height = c.height;
   actual_.format = PixelFormat::kMono8;
   actual_.fps = rec_->info().fps;
-  image_.assign(static_cast<size_t>(c.width) * c.height, 0);
+  if (!options_.from_blobs) image_.assign(static_cast<size_t>(c.width) * c.height, 0);
   state_ = CameraState::kConfigured;
   return Status::Ok();
 }
@@ -51,16 +66,25 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
   FrameRow row;
   while (true) {
     bool got;
-    try {
-      got = stream_->Next(&row, &image_);
-    } catch (const std::exception&) {
-      // A damaged or cut video ends the replay of this camera.
-      return GrabStatus::kEnd;
+    if (options_.from_blobs) {
+      got = next_row_ < rows_.size();
+      if (got) row = rows_[next_row_++];
+    } else {
+      try {
+        got = stream_->Next(&row, &image_);
+      } catch (const std::exception&) {
+        // A damaged or cut video ends the replay of this camera.
+        return GrabStatus::kEnd;
+      }
     }
     if (!got) {
       if (!options_.loop) return GrabStatus::kEnd;
       ++loops_;
-      stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+      if (options_.from_blobs) {
+        next_row_ = 0;
+      } else {
+        stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+      }
       start_ns_ = MonotonicNs();
       first_ts_ = -1;
       continue;
@@ -82,8 +106,17 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
   frame->arrival_ns = MonotonicNs();
   frame->width = c.width;
   frame->height = c.height;
-  frame->stride = c.width;
-  frame->pixels = image_.data();
+  if (options_.from_blobs) {
+    frame->stride = 0;
+    frame->pixels = nullptr;
+    frame->observations = static_cast<size_t>(row.frame) < blobs_->size()
+                              ? &(*blobs_)[row.frame][cam_]
+                              : &empty_;
+  } else {
+    frame->stride = c.width;
+    frame->pixels = image_.data();
+    frame->observations = nullptr;
+  }
   return GrabStatus::kFrame;
 }
 

@@ -11,11 +11,14 @@ namespace yubi {
 struct PlaybackOptions {
   bool paced = true;   // at the recording's pace (by its timestamps); false: as fast as possible
   bool loop = false;   // start again at the end (frame ids keep counting up)
+  // Deliver the recorded 2-D observations (blobs.csv) instead of decoding images: frames without
+  // pixels, as fast as reading allows.
+  bool from_blobs = false;
 };
 
 // One camera of a recording, replayed: frame ids are the recording's frame numbers, device
 // timestamps the recorded ones. Dropped rows are skipped (the ids then jump, as they did live).
-// A recording without video delivers no images and ends at once.
+// A recording without video delivers no images and ends at once, unless replayed from its blobs.
 class PlaybackCamera : public Camera {
  public:
   PlaybackCamera(std::shared_ptr<const RecordingReader> recording, int camera,
@@ -33,7 +36,11 @@ class PlaybackCamera : public Camera {
   int cam_;
   PlaybackOptions options_;
   std::unique_ptr<RecordingReader::CameraStream> stream_;
+  RecordingReader::SharedBlobs blobs_;  // from_blobs
+  std::vector<FrameRow> rows_;          // from_blobs: this camera's rows
+  size_t next_row_ = 0;
   std::vector<uint8_t> image_;
+  std::vector<Observation> empty_;
   int64_t loops_ = 0;
   int64_t start_ns_ = 0;
   int64_t first_ts_ = -1;

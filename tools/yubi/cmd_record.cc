@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "server/pipeline.h"
+#include "server/recorder.h"
 #include "tools/yubi/commands.h"
 #include "util/progress.h"
 
@@ -18,6 +19,7 @@ struct RecordArgs {
   double seconds = 0;
   std::string out;
   std::string video = "ffv1";
+  int video_every = 0;
   bool force = false;
 };
 
@@ -26,28 +28,26 @@ void RunRecord(const RecordArgs& a) {
   CameraSources sources;
   bool any_synthetic = false;
   for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
-  if (any_synthetic)
-  {
+  if (any_synthetic) {
     sources.world = std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
     sources.synthetic_paced = config.synthetic_paced;
-
   }
+  const bool video = a.video != "none";
   CapturePipelineOptions po;
-  po.keep_images = a.video != "none";
+  po.keep_images = video;
+  po.image_every = std::make_shared<std::atomic<int>>(0);
   CapturePipeline pipeline(config, sources, po);
 
-  SessionInfo info;
-  info.fps = config.fps;
-  for (const auto& c : pipeline.rig().cameras) info.cameras.push_back({c.name, c.width, c.height, ""});
-  info.rig = pipeline.rig();
-  info.marker_set = config.marker_set_name;
-  info.source["kind"] = "record";
-  info.source["config"] = a.config;
-  RecordingWriterOptions wo;
-  wo.video = a.video != "none";
-  wo.codec = a.video == "raw" ? VideoCodec::kRaw : VideoCodec::kFfv1;
-  wo.overwrite = a.force;
-  RecordingWriter writer(a.out, info, wo);
+  LiveRecorderOptions ro;
+  ro.video = video;
+  ro.codec = a.video == "raw" ? VideoCodec::kRaw : VideoCodec::kFfv1;
+  ro.markers = false;
+  ro.overwrite = a.force;
+  ro.kind = "record";
+  ro.config_path = a.config;
+  ro.video_every = a.video_every;
+  ro.image_every = po.image_every;
+  LiveRecorder recorder(a.out, pipeline.rig(), config.fps, config.marker_set_name, ro);
 
   const auto failures = pipeline.Start();
   for (const auto& f : failures) std::fprintf(stderr, "yubi record: camera failed: %s\n", f.c_str());
@@ -59,44 +59,26 @@ void RunRecord(const RecordArgs& a) {
   Progress progress("record " + a.out, static_cast<int64_t>(a.seconds * 1000));
   const int64_t start = MonotonicNs();
   std::vector<FrameSet> sets;
-  int64_t first = -1, written = 0, last = -1;
-  const size_t n = pipeline.rig().cameras.size();
+  // This thread only hands sets over: the recorder's threads write them, below the cameras'.
   while (!g_stop && MonotonicNs() < end && !pipeline.finished()) {
     sets.clear();
     pipeline.Poll(20000000, &sets);
-    for (const FrameSet& s : sets) {
-      if (first < 0) first = s.frame;
-      const int64_t frame = s.frame - first;
-      if (frame <= last) continue;
-      last = frame;
-      std::vector<RecordingWriter::CameraFrame> frames(n);
-      for (size_t c = 0; c < n; ++c) {
-        const auto& r = s.cameras[c];
-        frames[c].dropped = !r || (wo.video && !r->image);
-        frames[c].timestamp_ns =
-            r ? (r->device_timestamp_ns >= 0 ? r->device_timestamp_ns : r->arrival_ns) : s.timestamp_ns;
-        if (!frames[c].dropped && wo.video) {
-          frames[c].image = r->image->data();
-          frames[c].width = r->width;
-          frames[c].height = r->height;
-          frames[c].stride = r->width;
-        }
-      }
-      writer.WriteFrameSet(frame, frames);
-      for (size_t c = 0; c < n; ++c)
-        if (s.cameras[c]) writer.WriteBlobs(frame, static_cast<int>(c), s.cameras[c]->blobs);
-      ++written;
-    }
+    for (FrameSet& s : sets) recorder.Add(std::move(s), nullptr);
+    if (const std::string e = recorder.error(); !e.empty()) break;
     progress.Update((MonotonicNs() - start) / 1000000);
   }
   progress.Finish();
   pipeline.Stop();
-  writer.Finish();
-  std::printf("wrote %s: %lld frame sets from %zu cameras", a.out.c_str(),
-              static_cast<long long>(written), n);
+  recorder.Finish();
+  if (const std::string e = recorder.error(); !e.empty())
+    throw InputError(a.out + ": the recording stopped: " + e);
+  std::printf("wrote %s: %s\n", a.out.c_str(), recorder.summary().ToText().c_str());
+  // What the cameras themselves reported (frames that never reached the recorder show here).
+  std::printf("capture:");
   for (const CameraStats& st : pipeline.stats())
-    std::printf("; %s %llu frames, %llu dropped, %llu incomplete", st.name.c_str(),
-                static_cast<unsigned long long>(st.frames), static_cast<unsigned long long>(st.dropped),
+    std::printf(" %s %llu frames, %llu dropped by the pipeline, %llu incomplete;", st.name.c_str(),
+                static_cast<unsigned long long>(st.frames),
+                static_cast<unsigned long long>(st.dropped),
                 static_cast<unsigned long long>(st.incomplete));
   std::printf("\n");
 }
@@ -115,6 +97,10 @@ void AddRecordCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "Output folder (must be new or empty)")->required();
   cmd->add_option("--video", args->video, "ffv1 (.mkv), raw (.avi) or none (2-D observations only)")
       ->check(CLI::IsMember({"ffv1", "raw", "none"}));
+  cmd->add_option("--video-every", args->video_every,
+                  "Keep every k-th frame of each camera in the video (default: as many as a "
+                  "measured encode budget allows)")
+      ->check(CLI::Range(1, 1 << 20));
   cmd->add_flag("--force", args->force, "Write into a non-empty folder");
   cmd->callback([args] { RunRecord(*args); });
 }

@@ -17,6 +17,10 @@ struct ServeArgs {
   bool fast = false;
   std::string record;
   bool record_video = false;
+  bool record_raw = false;
+  int record_video_every = 0;
+  bool allow_incomplete = false;
+  bool from_blobs = false;
   bool quiet = false;
 };
 
@@ -30,6 +34,10 @@ void RunServe(const ServeArgs& a) {
   o.ctl = a.ctl;
   o.record_dir = a.record;
   o.record_video = a.record_video;
+  o.record_raw = a.record_raw;
+  o.record_video_every = a.record_video_every;
+  o.source_allow_incomplete = a.allow_incomplete;
+  o.source_from_blobs = a.from_blobs;
   o.status_line = !a.quiet;
   Service service(std::move(config), o);
   StopServiceOnSignals(&service);
@@ -116,6 +124,16 @@ void AddServeCommand(CLI::App& app) {
   cmd->add_flag("--fast", args->fast, "Replay as fast as possible, not at the recording's pace");
   cmd->add_option("--record", args->record, "Start recording into this folder at once");
   cmd->add_flag("--record-video", args->record_video, "Keep images so recordings can include video");
+  cmd->add_flag("--record-raw", args->record_raw, "Recorded video is raw grey (.avi), not FFV1");
+  cmd->add_option("--record-video-every", args->record_video_every,
+                  "Keep every k-th frame in recorded video (default: what a measured encode "
+                  "budget allows)")
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_flag("--from-blobs", args->from_blobs,
+                "Replay the --source recording's 2-D observations, not its video (the default when "
+                "its video lacks frames)");
+  cmd->add_flag("--allow-incomplete", args->allow_incomplete,
+                "Replay a --source recording whose writer did not finish (a crash): what it holds");
   cmd->add_flag("--quiet", args->quiet, "No status line");
   cmd->callback([args] { RunServe(*args); });
 }
