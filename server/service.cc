@@ -87,6 +87,8 @@ struct Service::Impl {
   // Shared with the control thread.
   std::mutex mu;
   std::unique_ptr<LiveRecorder> recorder;
+  // Which frames' images the cameras copy for a recording's video (the recorder sets it).
+  std::shared_ptr<std::atomic<int>> image_every = std::make_shared<std::atomic<int>>(0);
   std::string status_json = "{}";
   LatencyWindow latency;
   std::atomic<int64_t> published{0};
@@ -104,6 +106,7 @@ struct Service::Impl {
   void ControlLoop(zmq::socket_t* rep);
   void ZapLoop(zmq::socket_t* zap);
   std::string HandleControl(const std::string& request);
+  std::unique_ptr<LiveRecorder> MakeRecorder(const std::string& dir, bool video);
   std::string StatusJson();
   std::string FrameJson(const FrameSet& set, const MarkerFrame& markers, const HandJoints& hand,
                         int64_t latency_us);
@@ -127,7 +130,9 @@ void Service::Impl::Setup() {
 
   CameraSources sources;
   if (!options.source.empty()) {
-    source = std::make_shared<const RecordingReader>(RecordingReader::Open(options.source));
+    RecordingReader::Options ro;
+    ro.allow_incomplete = options.source_allow_incomplete;
+    source = std::make_shared<const RecordingReader>(RecordingReader::Open(options.source, ro));
     if (!source->info().rig)
       throw InputError(options.source + "/session.yaml: the recording has no rig to replay it with");
     // The recording's cameras and rig replace the config's.
@@ -143,6 +148,9 @@ void Service::Impl::Setup() {
     config.sync_set = false;
     sources.recording = source;
     sources.playback_paced = options.source_paced;
+    // A video that lacks frames (decimated, cut by a crash) cannot replay them: the observations can.
+    sources.playback_from_blobs =
+        options.source_from_blobs || (source->has_blobs() && !source->video_complete());
   } else {
     bool any_synthetic = false;
     for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
@@ -157,6 +165,7 @@ void Service::Impl::Setup() {
   rig = config.CameraRig();
   CapturePipelineOptions po;
   po.keep_images = options.record_video;
+  po.image_every = image_every;
   {
     auto p = std::make_unique<CapturePipeline>(config, sources, po);
     std::lock_guard<std::mutex> lock(pipeline_mu);
@@ -270,15 +279,22 @@ std::string Service::Impl::HandleControl(const std::string& request) {
     const bool video = req.value("video", false);
     if (video && !options.record_video)
       return error("video recording needs the service started with --record-video");
-    std::lock_guard<std::mutex> lock(mu);
-    if (recorder) return error("already recording into " + recorder->dir());
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (recorder) return error("already recording into " + recorder->dir());
+    }
+    // Made outside the lock the frame loop takes for every set: opening the files takes a while.
+    std::unique_ptr<LiveRecorder> r;
     try {
-      recorder = std::make_unique<LiveRecorder>(req["dir"].get<std::string>(), rig, config.fps,
-                                                config.marker_set_name, video, config.path);
+      r = MakeRecorder(req["dir"].get<std::string>(), video);
     } catch (const std::exception& e) {
       return error(e.what());
     }
-    return Dump(json{{"ok", true}, {"dir", recorder->dir()}, {"video", video}});
+    const std::string dir = r->dir();
+    std::lock_guard<std::mutex> lock(mu);
+    if (recorder) return error("already recording into " + recorder->dir());
+    recorder = std::move(r);
+    return Dump(json{{"ok", true}, {"dir", dir}, {"video", video}});
   }
   if (cmd == "record-stop") {
     std::unique_ptr<LiveRecorder> r;
@@ -292,17 +308,39 @@ std::string Service::Impl::HandleControl(const std::string& request) {
     } catch (const std::exception& e) {
       return error(std::string("recording could not be finished: ") + e.what());
     }
+    // Counted from what was written: the same numbers as the files.
+    const RecordingSummary s = r->summary();
+    json cams = json::object();
+    int64_t skipped = 0;
+    for (const auto& c : s.cameras) {
+      cams[c.name] = {{"ok", c.ok}, {"dropped", c.dropped}, {"video", c.video}, {"skipped", c.skipped}};
+      skipped += c.skipped;
+    }
     return Dump(json{{"ok", true},
                      {"dir", r->dir()},
-                     {"frames", r->frames()},
-                     {"dropped_sets", r->dropped_sets()},
-                     {"dropped_images", r->dropped_images()}});
+                     {"frames", s.sets},
+                     {"dropped_sets", s.dropped_sets},
+                     {"video_every", s.video_every},
+                     {"video_hz", s.video_hz},
+                     {"video_budget", s.video_budget},
+                     {"skipped_images", skipped},
+                     {"cameras", cams}});
   }
   if (cmd == "shutdown") {
     stop = true;
     return Dump(json{{"ok", true}});
   }
   return error("unknown command '" + cmd + "' (expected status, record-start, record-stop, shutdown)");
+}
+
+std::unique_ptr<LiveRecorder> Service::Impl::MakeRecorder(const std::string& dir, bool video) {
+  LiveRecorderOptions ro;
+  ro.video = video;
+  ro.codec = options.record_raw ? VideoCodec::kRaw : VideoCodec::kFfv1;
+  ro.video_every = options.record_video_every;
+  ro.config_path = config.path;
+  ro.image_every = image_every;
+  return std::make_unique<LiveRecorder>(dir, rig, config.fps, config.marker_set_name, ro);
 }
 
 void Service::Impl::ControlLoop(zmq::socket_t* rep) {
@@ -368,7 +406,15 @@ std::string Service::Impl::StatusJson() {
               {"latency_us", {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}}}}},
             {"endpoints", {{"pub", config.server.pub}, {"ctl", config.server.ctl}}}};
   if (recorder) {
-    j["recording"] = {{"dir", recorder->dir()}, {"frames", recorder->frames()}};
+    const RecordingSummary rs = recorder->summary();
+    int64_t video = 0, skipped = 0;
+    for (const auto& c : rs.cameras) {
+      video += c.video;
+      skipped += c.skipped;
+    }
+    j["recording"] = {{"dir", recorder->dir()},       {"frames", rs.sets},
+                      {"video_every", rs.video_every}, {"video_frames", video},
+                      {"skipped_images", skipped},     {"dropped_sets", rs.dropped_sets}};
     if (const std::string e = recorder->error(); !e.empty()) j["recording"]["error"] = e;
   }
   return Dump(j);
@@ -546,7 +592,7 @@ void Service::Impl::MainLoop() {
       last_markers = markers.points.size();
       {
         std::lock_guard<std::mutex> lock(mu);
-        if (recorder) recorder->Add(std::move(set), markers);
+        if (recorder) recorder->Add(std::move(set), &markers);
       }
       if (options.frames > 0 && published.fetch_add(1) + 1 >= options.frames) {
         stop = true;
@@ -634,9 +680,7 @@ int Service::Run() {
   }
   if (!m.options.record_dir.empty()) {
     std::lock_guard<std::mutex> lock(m.mu);
-    m.recorder = std::make_unique<LiveRecorder>(m.options.record_dir, m.rig, m.config.fps,
-                                                m.config.marker_set_name, m.options.record_video,
-                                                m.config.path);
+    m.recorder = m.MakeRecorder(m.options.record_dir, m.options.record_video);
   }
   m.MainLoop();
   m.pipeline->Stop();

@@ -27,6 +27,7 @@ struct TrackArgs {
   std::string config;
   bool from_blobs = false;
   int threads = 2;
+  bool allow_incomplete = false;
 };
 
 }  // namespace
@@ -47,7 +48,10 @@ Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path) {
 void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_opt, bool from_blobs,
                      int threads, const std::string& what, const FrameSetVisitor& visit) {
   const SessionInfo& info = rec.info();
-  const bool use_blobs = from_blobs || !rec.has_video();
+  // A video that keeps only some frames (decimated, or cut by a crash) has no image of the others:
+  // the 2-D observations have them all.
+  const bool use_blobs =
+      from_blobs || !rec.has_video() || (!rec.video_complete() && rec.has_blobs());
   if (use_blobs && !rec.has_blobs())
     throw InputError(rec.dir() + ": the recording has neither video nor blobs.csv to track");
   const size_t n = info.cameras.size();
@@ -99,7 +103,9 @@ void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_
 namespace {
 
 void RunTrack(const TrackArgs& a) {
-  const RecordingReader rec = RecordingReader::Open(a.recording);
+  RecordingReader::Options ro;
+  ro.allow_incomplete = a.allow_incomplete;
+  const RecordingReader rec = RecordingReader::Open(a.recording, ro);
   const SessionInfo& info = rec.info();
   BlobDetectorOptions det_opt;
   FrameTrackerOptions ft;
@@ -193,6 +199,8 @@ void AddTrackCommand(CLI::App& app) {
       ->default_val(std::string(YUBI_DEFAULT_CONFIG));
   cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
   cmd->add_option("--threads", args->threads, "Decoding and detection threads")->check(CLI::Range(1, 64));
+  cmd->add_flag("--allow-incomplete", args->allow_incomplete,
+                "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->callback([args] { RunTrack(*args); });
 }
 
