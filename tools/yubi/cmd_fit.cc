@@ -250,7 +250,8 @@ void AddFitCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--angles", args->angles,
                   "fingertip direction inputs: atan2 (the paper's plane angles) | atan2_swapped | "
-                  "unit_vector (the unit distal direction's dx, dy, dz: no cut, no singularity)")
+                  "unit_vector (the unit distal direction's dx, dy, dz: no cut, no singularity) | "
+                  "none (the tip positions alone, for a marker set without J2 and J8)")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "print one JSON object instead of the tables");
   cmd->callback([args] { RunFit(*args); });
