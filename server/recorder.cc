@@ -67,13 +67,16 @@ LiveRecorder::LiveRecorder(const std::string& dir, const Rig& rig, double fps,
     mo.filled_column = true;
     markers_ = std::make_unique<MarkersCsvWriter>(dir + "/markers.csv", mo);
   }
-  summary_.cameras.resize(cameras_);
-  for (size_t c = 0; c < cameras_; ++c) summary_.cameras[c].name = rig.cameras[c].name;
+  for (size_t c = 0; c < cameras_; ++c) {
+    counters_.push_back(std::make_unique<Counters>());
+    names_.push_back(rig.cameras[c].name);
+  }
   if (options.video) {
     for (size_t c = 0; c < cameras_; ++c) encoders_.push_back(std::make_unique<Encoder>());
     if (options.video_every > 0) {
       video_state_ = VideoState::kRunning;
       video_every_ = options.video_every;
+      video_every_published_ = video_every_;
       budget_ = "as asked";
       SetGate(video_every_);
     } else {
@@ -108,7 +111,7 @@ void LiveRecorder::Add(FrameSet&& set, const MarkerFrame* markers) {
     if (set.frame - first_frame_ <= last_added_) return;
     last_added_ = set.frame - first_frame_;
     if (queue_.size() >= kMaxQueuedSets) {
-      ++summary_.dropped_sets;
+      ++dropped_sets_;
       return;
     }
     Item item;
@@ -125,14 +128,15 @@ void LiveRecorder::Add(FrameSet&& set, const MarkerFrame* markers) {
       } else if (video_state_ == VideoState::kRunning &&
                  r->frame_id % static_cast<uint64_t>(video_every_) == 0) {
         Encoder& e = *encoders_[c];
-        std::lock_guard<std::mutex> elock(e.mu);
-        if (r->image && e.queue.size() < options_.queued_images) {
+        // Never waits for the encoder thread (it may be preempted holding its lock).
+        std::unique_lock<std::mutex> elock(e.mu, std::try_to_lock);
+        if (elock.owns_lock() && r->image && e.queue.size() < options_.queued_images) {
           e.queue.push_back(std::move(r->image));
           e.started = true;
           item.video[c] = 1;
           e.cv.notify_one();
         } else if (e.started) {
-          ++summary_.cameras[c].skipped;
+          ++counters_[c]->skipped;
         }
       }
       // The rows need no pixels: the buffer goes back to the camera's pool now.
@@ -166,33 +170,34 @@ void LiveRecorder::Write(Item& item) {
     item.markers.frame = frame;
     markers_->Write(item.markers);
   }
-  std::lock_guard<std::mutex> lock(mu_);
-  ++summary_.sets;
-  for (size_t c = 0; c < cameras_; ++c) ++(s.cameras[c] ? summary_.cameras[c].ok
-                                                         : summary_.cameras[c].dropped);
+  for (size_t c = 0; c < cameras_; ++c) ++(s.cameras[c] ? counters_[c]->ok : counters_[c]->dropped);
   ++frames_;
 }
 
 void LiveRecorder::RunRows() {
   LowerThreadPriority(kWriterNice);
-  std::vector<Item> batch;
+  std::deque<Item> batch;
   while (true) {
     int every = 0;
+    batch.clear();
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait_for(lock, std::chrono::milliseconds(200),
                    [&] { return stop_ || !queue_.empty() || pending_every_ > 0; });
       every = pending_every_;
       pending_every_ = 0;
-      batch.clear();
-      while (!queue_.empty()) {
-        batch.push_back(std::move(queue_.front()));
-        queue_.pop_front();
-      }
+      batch.swap(queue_);
       if (batch.empty() && every == 0 && stop_) return;
     }
     try {
-      if (every > 0) writer_->SetVideoEvery(every, budget_);
+      if (every > 0) {
+        std::string why;
+        {
+          std::lock_guard<std::mutex> lock(budget_mu_);
+          why = budget_;
+        }
+        writer_->SetVideoEvery(every, why);
+      }
       for (Item& item : batch) Write(item);
       writer_->FlushIfDue();
     } catch (const std::exception& e) {
@@ -291,10 +296,14 @@ void LiveRecorder::RunProbe() {
                 "measured: %d cameras encode %.1f frames/s each at background priority, "
                 "%.0f%% planned on; kept %.1f of %.1f Hz",
                 n, per_camera_hz, kBudgetMargin * 100, fps_ / every, fps_);
+  {
+    std::lock_guard<std::mutex> lock(budget_mu_);
+    budget_ = buf;
+  }
   std::lock_guard<std::mutex> lock(mu_);
   if (stop_) return;
-  budget_ = buf;
   video_every_ = every;
+  video_every_published_ = every;
   pending_every_ = every;
   video_state_ = VideoState::kRunning;
   SetGate(every);
@@ -318,14 +327,23 @@ std::string LiveRecorder::error() const {
 
 RecordingSummary LiveRecorder::summary() const {
   RecordingSummary s;
+  s.sets = frames_;
+  s.dropped_sets = dropped_sets_;
+  s.video_every = options_.video ? video_every_published_.load() : 0;
   {
-    std::lock_guard<std::mutex> lock(mu_);
-    s = summary_;
-    s.video_every = options_.video ? video_every_ : 0;
+    std::lock_guard<std::mutex> lock(budget_mu_);
     s.video_budget = budget_;
   }
   s.video_hz = s.video_every > 0 ? fps_ / s.video_every : 0;
-  for (size_t c = 0; c < cameras_; ++c) s.cameras[c].video = writer_->video_frames(static_cast<int>(c));
+  for (size_t c = 0; c < cameras_; ++c) {
+    RecordingSummary::Camera cam;
+    cam.name = names_[c];
+    cam.ok = counters_[c]->ok;
+    cam.dropped = counters_[c]->dropped;
+    cam.skipped = counters_[c]->skipped;
+    cam.video = writer_->video_frames(static_cast<int>(c));
+    s.cameras.push_back(cam);
+  }
   return s;
 }
 

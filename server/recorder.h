@@ -106,7 +106,7 @@ class LiveRecorder {
   mutable std::mutex mu_;
   std::string error_;
   std::condition_variable cv_;
-  std::deque<Item> queue_;
+  std::deque<Item> queue_;  // the rows thread takes it whole (a swap) so Add never waits long
   bool stop_ = false;
   bool finished_ = false;
   int64_t first_frame_ = -1;
@@ -124,9 +124,16 @@ class LiveRecorder {
   std::vector<std::unique_ptr<Encoder>> encoders_;
   std::atomic<bool> encoders_stop_{false};
 
-  // Counters, written by the rows thread (skipped by Add), read under mu_.
-  RecordingSummary summary_;
-  std::atomic<int64_t> frames_{0};
+  // Counters without a lock: status reads them from the frame loop, and a lock held by a writer
+  // thread (of low priority, so often preempted) would stall it.
+  struct Counters {
+    std::atomic<int64_t> ok{0}, dropped{0}, skipped{0};
+  };
+  std::vector<std::unique_ptr<Counters>> counters_;
+  std::vector<std::string> names_;
+  std::atomic<int64_t> frames_{0}, dropped_sets_{0};
+  std::atomic<int> video_every_published_{0};
+  mutable std::mutex budget_mu_;  // budget_ (taken by the probe once and by summary())
 };
 
 }  // namespace yubi

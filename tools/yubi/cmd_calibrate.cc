@@ -162,6 +162,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
 // wand
 
 struct WandArgs {
+  bool allow_incomplete = false;
   std::string recording;
   std::string rig;
   std::string out;
@@ -177,7 +178,9 @@ struct WandArgs {
 };
 
 void RunWand(const WandArgs& a) {
-  const RecordingReader rec = RecordingReader::Open(a.recording);
+  RecordingReader::Options open_options;
+  open_options.allow_incomplete = a.allow_incomplete;
+  const RecordingReader rec = RecordingReader::Open(a.recording, open_options);
   const Rig rig = RigOfRecordingCameras(Rig::Load(a.rig), rec.info(), a.rig);
   WandCalibrationOptions o;
   const std::vector<double> w = ParseNumbers(a.wand, "--wand-positions");
@@ -225,6 +228,7 @@ void RunWand(const WandArgs& a) {
 // ground
 
 struct GroundArgs {
+  bool allow_incomplete = false;
   std::string recording;
   std::string rig;
   std::string out;
@@ -236,7 +240,9 @@ struct GroundArgs {
 };
 
 void RunGround(const GroundArgs& a) {
-  const RecordingReader rec = RecordingReader::Open(a.recording);
+  RecordingReader::Options open_options;
+  open_options.allow_incomplete = a.allow_incomplete;
+  const RecordingReader rec = RecordingReader::Open(a.recording, open_options);
   const Rig full = Rig::Load(a.rig);
   const Rig rig = RigOfRecordingCameras(full, rec.info(), a.rig);
   GroundOptions o;
@@ -343,6 +349,8 @@ void AddCalibrateCommand(CLI::App& app) {
         ->check(CLI::Range(0.0, 10.0));
     cmd->add_option("--threads", a->threads, "Threads")->check(CLI::Range(1, 64));
     cmd->add_flag("--verbose", a->verbose, "Ceres' progress and full report of every solve");
+    cmd->add_flag("--allow-incomplete", a->allow_incomplete,
+                  "Read a recording whose writer did not finish (a crash): what it holds");
     cmd->callback([a] { RunWand(*a); });
   }
   {
@@ -364,6 +372,8 @@ void AddCalibrateCommand(CLI::App& app) {
         ->check(CLI::ExistingFile);
     cmd->add_option("--frames", a->frames, "Frame sets to average")->check(CLI::Range(1, 100000));
     cmd->add_option("--threads", a->threads, "Threads")->check(CLI::Range(1, 64));
+    cmd->add_flag("--allow-incomplete", a->allow_incomplete,
+                  "Read a recording whose writer did not finish (a crash): what it holds");
     cmd->callback([a] { RunGround(*a); });
   }
   AddCalibrateSubjectCommand(cal);  // cmd_subject.cc

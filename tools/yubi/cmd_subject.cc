@@ -29,6 +29,7 @@ struct SubjectArgs {
   double holdout = 0.3;
   bool from_blobs = false;
   bool no_fallback = false;
+  bool allow_incomplete = false;
 };
 
 // The model file beside the subject file: s07.yaml → s07.model.yaml.
@@ -94,7 +95,9 @@ void RunSubject(const SubjectArgs& a) {
   std::vector<int64_t> frame_numbers, timestamps;
   std::vector<MarkerFrame> csv_frames;
   if (!a.recording.empty()) {
-    const RecordingReader rec = RecordingReader::Open(a.recording);
+    RecordingReader::Options open_options;
+    open_options.allow_incomplete = a.allow_incomplete;
+    const RecordingReader rec = RecordingReader::Open(a.recording, open_options);
     const Rig rig = RigForRecording(rec, a.rig);
     Reconstructor reconstructor(rig, config.reconstruction);
     std::vector<Point3D> points;
@@ -237,6 +240,8 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
   cmd->add_flag("--no-fallback", args->no_fallback,
                 "Do not fit the positions-only fallback (used while J2 or J8 is hidden)");
   cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
+  cmd->add_flag("--allow-incomplete", args->allow_incomplete,
+                "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->callback([args] { RunSubject(*args); });
 }
 
