@@ -33,10 +33,24 @@ void ReadSettings(const YamlNode& n, CameraSettings* s) {
 }
 
 void ReadDetection(const YamlNode& n, BlobDetectorOptions* d) {
-  n.CheckKeys({"threshold", "min_contrast", "min_area", "max_area", "min_roundness",
-               "merged_roundness", "max_blobs", "margin", "split_merged"});
-  d->threshold = static_cast<int>(n.GetInt("threshold", d->threshold, 0, 254));
+  n.CheckKeys({"threshold", "min_step", "noise_k", "min_contrast", "contrast_k", "weight_k",
+               "min_area", "max_area", "min_roundness", "merged_roundness", "max_blobs", "margin",
+               "split_merged"});
+  // threshold: auto (follows the image's background and noise) or a fixed grey level.
+  if (n.Has("threshold")) {
+    const YamlNode t = n["threshold"];
+    if (t.IsScalar() && t.AsString() == "auto") {
+      d->threshold_mode = ThresholdMode::kAuto;
+    } else {
+      d->threshold_mode = ThresholdMode::kFixed;
+      d->threshold = static_cast<int>(n.GetInt("threshold", d->threshold, 0, 254));
+    }
+  }
+  d->min_step = static_cast<int>(n.GetInt("min_step", d->min_step, 1, 254));
+  d->noise_k = static_cast<float>(n.Get("noise_k", d->noise_k, 0, 100));
   d->min_contrast = static_cast<int>(n.GetInt("min_contrast", d->min_contrast, 0, 255));
+  d->contrast_k = static_cast<float>(n.Get("contrast_k", d->contrast_k, 0, 100));
+  d->weight_k = static_cast<float>(n.Get("weight_k", d->weight_k, 0, 20));
   d->min_area = static_cast<float>(n.Get("min_area", d->min_area, 0, 1e6));
   d->max_area = static_cast<float>(n.Get("max_area", d->max_area, 0, 1e7));
   d->min_roundness = static_cast<float>(n.Get("min_roundness", d->min_roundness, 0, 1));

@@ -21,6 +21,41 @@ FrameSyncOptions SyncOptionsFor(const Config& c) {
   return o;
 }
 
+struct CapturePipeline::DetectionCounters {
+  std::atomic<int> threshold{0};
+  std::atomic<float> background{0}, noise{0};
+  std::atomic<uint64_t> area{0}, shape{0}, contrast{0}, mask{0}, over_max{0}, run_limit{0};
+  void Add(const DetectionStats& s) {
+    threshold.store(s.threshold, std::memory_order_relaxed);
+    background.store(s.background, std::memory_order_relaxed);
+    noise.store(s.noise, std::memory_order_relaxed);
+    area.fetch_add(s.rejected_area, std::memory_order_relaxed);
+    shape.fetch_add(s.rejected_shape, std::memory_order_relaxed);
+    contrast.fetch_add(s.rejected_contrast, std::memory_order_relaxed);
+    mask.fetch_add(s.rejected_mask, std::memory_order_relaxed);
+    over_max.fetch_add(s.dropped_over_max, std::memory_order_relaxed);
+    run_limit.fetch_add(s.run_limit_hit ? 1 : 0, std::memory_order_relaxed);
+  }
+};
+
+std::vector<CapturePipeline::DetectionTotals> CapturePipeline::detection() const {
+  std::vector<DetectionTotals> out;
+  for (const auto& c : detection_) {
+    DetectionTotals t;
+    t.threshold = c->threshold.load(std::memory_order_relaxed);
+    t.background = c->background.load(std::memory_order_relaxed);
+    t.noise = c->noise.load(std::memory_order_relaxed);
+    t.rejected_area = c->area.load(std::memory_order_relaxed);
+    t.rejected_shape = c->shape.load(std::memory_order_relaxed);
+    t.rejected_contrast = c->contrast.load(std::memory_order_relaxed);
+    t.rejected_mask = c->mask.load(std::memory_order_relaxed);
+    t.dropped_over_max = c->over_max.load(std::memory_order_relaxed);
+    t.run_limit_frames = c->run_limit.load(std::memory_order_relaxed);
+    out.push_back(t);
+  }
+  return out;
+}
+
 std::shared_ptr<std::vector<uint8_t>> CapturePipeline::ImagePool::Take(size_t bytes) {
   std::lock_guard<std::mutex> lock(mu);
   for (auto& b : buffers)
@@ -54,12 +89,15 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     if (!cc.mask.empty()) mask = std::make_shared<BlobMask>(BlobMask::Load(cc.mask));
     const bool keep = options_.keep_images;
     const std::shared_ptr<std::atomic<int>> every = options_.image_every;
-    FrameProcessor process = [detector, mask, keep, every, pool_ptr](const Frame& f,
-                                                                     CameraResult* r) {
+    auto counters = std::make_shared<DetectionCounters>();
+    detection_.push_back(counters);
+    FrameProcessor process = [detector, mask, keep, every, pool_ptr, counters](const Frame& f,
+                                                                               CameraResult* r) {
       if (f.observations) {
         r->blobs = *f.observations;
       } else {
         detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+        counters->Add(detector->stats());
       }
       r->width = f.width;
       r->height = f.height;

@@ -42,6 +42,15 @@ class CapturePipeline {
   // True once every camera of a finite source has ended and everything was handed out.
   bool finished() const;
   std::vector<CameraStats> stats() const;
+  // What each camera's detection saw and turned away, summed since Start.
+  struct DetectionTotals {
+    int threshold = 0;          // the last frame's threshold, background and noise σ
+    float background = 0, noise = 0;
+    uint64_t rejected_area = 0, rejected_shape = 0, rejected_contrast = 0, rejected_mask = 0;
+    uint64_t dropped_over_max = 0;  // blobs over max_blobs
+    uint64_t run_limit_frames = 0;  // frames with more light than detection takes
+  };
+  std::vector<DetectionTotals> detection() const;
   const FrameSync& sync() const { return sync_; }
   const Rig& rig() const { return rig_; }
   int cameras() const { return static_cast<int>(threads_.size()); }
@@ -62,6 +71,8 @@ class CapturePipeline {
   FrameSync sync_;
   std::vector<std::unique_ptr<AcquisitionThread>> threads_;
   std::vector<bool> started_;
+  struct DetectionCounters;  // [camera], updated on the camera threads
+  std::vector<std::shared_ptr<DetectionCounters>> detection_;
   std::vector<std::unique_ptr<ImagePool>> pools_;
   std::vector<CameraResult> scratch_;
   bool flushed_ = false;

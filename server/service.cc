@@ -384,7 +384,10 @@ std::string Service::Impl::StatusJson() {
   using nlohmann::json;
   json cams = json::object();
   int streaming = 0;
+  const auto detection = pipeline->detection();
+  size_t index = 0;
   for (const CameraStats& s : pipeline->stats()) {
+    const CapturePipeline::DetectionTotals& d = detection.at(index++);
     streaming += s.state == CameraState::kStreaming;
     cams[s.name] = {{"state", CameraStateName(s.state)},
                     {"fps", std::round(s.fps * 10) / 10},
@@ -393,7 +396,18 @@ std::string Service::Impl::StatusJson() {
                     {"incomplete", s.incomplete},
                     {"lost", s.lost},
                     {"wrong_size", s.wrong_size},
-                    {"error", s.error}};
+                    {"error", s.error},
+                    {"detection",
+                     {{"threshold", d.threshold},
+                      {"background", std::round(double(d.background) * 10) / 10},
+                      {"noise", std::round(double(d.noise) * 100) / 100},
+                      {"rejected",
+                       {{"area", d.rejected_area},
+                        {"shape", d.rejected_shape},
+                        {"contrast", d.rejected_contrast},
+                        {"mask", d.rejected_mask},
+                        {"over_max", d.dropped_over_max}}},
+                      {"run_limit_frames", d.run_limit_frames}}}};
   }
   const auto p = latency.Percentiles();
   json j = {{"schema", "yubi.status/1"},

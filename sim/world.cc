@@ -48,6 +48,50 @@ void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen
   }
 }
 
+void DrawMarkerBlob(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
+                    double radius_px, double peak, double blur_px, const BlobLook& look) {
+  const double sa = std::sqrt(std::max(1.0, look.aspect));
+  const double reach = radius_px * sa + 3.5 * blur_px + (look.halo > 0 ? 4 * look.halo_sigma : 0) + 1;
+  const int x0 = std::max(0, static_cast<int>(std::floor(uv.x() - reach)));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(uv.x() + reach)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(uv.y() - reach)));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(uv.y() + reach)));
+  const double c = std::cos(look.angle), s = std::sin(look.angle);
+  const double inv_r2 = 1.0 / (radius_px * radius_px);
+  const double inv_blur = 1.0 / (std::sqrt(2.0) * std::max(blur_px, 1e-3));
+  const double inv_halo = 1.0 / (2.0 * look.halo_sigma * look.halo_sigma);
+  for (int y = y0; y <= y1; ++y) {
+    uint8_t* row = img + static_cast<size_t>(y) * stride;
+    const double dy = y - uv.y();
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = x - uv.x();
+      // In the ellipse's own axes, scaled so that it becomes the disc of the same area.
+      const double u = (dx * c + dy * s) / sa, v = (-dx * s + dy * c) * sa;
+      const double rho2 = u * u + v * v;
+      const double rho = std::sqrt(rho2);
+      const double dome = 0.8 + 0.2 * std::sqrt(std::max(0.0, 1.0 - rho2 * inv_r2));
+      const double edge = 0.5 * std::erfc((rho - radius_px) * inv_blur);
+      const double out = std::max(0.0, rho - radius_px);
+      const double halo = look.halo > 0 ? look.halo * std::exp(-out * out * inv_halo) : 0;
+      const int add = static_cast<int>(std::lround(peak * (dome * edge + halo)));
+      if (add <= 0) continue;
+      row[x] = static_cast<uint8_t>(std::min(255, row[x] + add));
+    }
+  }
+}
+
+void AddSlope(uint8_t* img, int width, int height, int stride, double slope, double angle) {
+  const double gx = slope * std::cos(angle), gy = slope * std::sin(angle);
+  for (int y = 0; y < height; ++y) {
+    uint8_t* row = img + static_cast<size_t>(y) * stride;
+    const double base = gy * (y - 0.5 * (height - 1)) - gx * 0.5 * (width - 1);
+    for (int x = 0; x < width; ++x) {
+      const long v = row[x] + std::lround(base + gx * x);
+      row[x] = static_cast<uint8_t>(std::clamp(v, 0L, 255L));
+    }
+  }
+}
+
 std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) const {
   std::vector<std::string> out;
   for (size_t c = 0; c < views.size(); ++c)
@@ -78,11 +122,22 @@ SimOptions SimOptions::FromYaml(const YamlNode& n) {
   }
   if (n.Has("render")) {
     const YamlNode r = n["render"];
-    r.CheckKeys({"background", "noise_sigma", "marker_peak", "blur_px"});
+    r.CheckKeys({"background", "noise_sigma", "marker_peak", "blur_px", "real_blobs"});
     o.render.background = r.Get("background", o.render.background, 0, 200);
     o.render.noise_sigma = r.Get("noise_sigma", o.render.noise_sigma, 0, 50);
     o.render.marker_peak = r.Get("marker_peak", o.render.marker_peak, 1, 255);
     o.render.blur_px = r.Get("blur_px", o.render.blur_px, 0.05, 5);
+    if (r.Has("real_blobs")) {
+      const YamlNode b = r["real_blobs"];
+      b.CheckKeys({"gain", "halo", "halo_sigma_px", "slope", "max_aspect"});
+      auto& rb = o.render.real;
+      rb.on = true;
+      rb.gain = b.Get("gain", rb.gain, 0.1, 20);
+      rb.halo = b.Get("halo", rb.halo, 0, 1);
+      rb.halo_sigma_px = b.Get("halo_sigma_px", rb.halo_sigma_px, 0.1, 50);
+      rb.slope = b.Get("slope", rb.slope, -1, 1);
+      rb.max_aspect = b.Get("max_aspect", rb.max_aspect, 1, 3);
+    }
   }
   o.render.occlusion = n.GetBool("occlusion", true);
   if (n.Has("stray_reflections")) {
@@ -260,9 +315,33 @@ void SyntheticWorld::Render(int cam_index, const FrameTruth& truth, uint8_t* out
       std::memcpy(out + static_cast<size_t>(y) * stride, src + static_cast<size_t>(y) * cam.width,
                   cam.width);
   }
+  const auto& views = truth.views[cam_index];
+  if (r.real.on) {
+    const uint64_t seed = options_.motion.seed;
+    auto unit = [&](uint64_t a, uint64_t b) { return (Hash3(seed, a, b) >> 11) * 0x1.0p-53; };
+    AddSlope(out, cam.width, cam.height, stride, r.real.slope, 2 * M_PI * unit(0x51, cam_index));
+    auto look = [&](uint64_t id) {
+      BlobLook l;
+      l.aspect = 1 + (r.real.max_aspect - 1) * unit(id, cam_index);
+      l.angle = M_PI * unit(id + 7777, cam_index);
+      l.halo = r.real.halo;
+      l.halo_sigma = r.real.halo_sigma_px;
+      return l;
+    };
+    for (size_t k = 0; k < static_strays_[cam_index].size(); ++k) {
+      const Spot& s = static_strays_[cam_index][k];
+      DrawMarkerBlob(out, cam.width, cam.height, stride, s.uv, s.radius_px, s.peak * r.real.gain,
+                     r.blur_px, look(100000 + k));
+    }
+    for (size_t m = 0; m < views.size(); ++m) {
+      if (!views[m].visible) continue;
+      DrawMarkerBlob(out, cam.width, cam.height, stride, views[m].uv, views[m].radius_px,
+                     r.marker_peak * r.real.gain, r.blur_px, look(m));
+    }
+    return;
+  }
   for (const Spot& s : static_strays_[cam_index])
     DrawMarkerDisc(out, cam.width, cam.height, stride, s.uv, s.radius_px, s.peak, r.blur_px);
-  const auto& views = truth.views[cam_index];
   for (size_t m = 0; m < views.size(); ++m) {
     if (!views[m].visible) continue;
     DrawMarkerDisc(out, cam.width, cam.height, stride, views[m].uv, views[m].radius_px,

@@ -22,6 +22,25 @@ struct RenderOptions {
   bool occlusion = true;             // fingers hide markers behind them
   int static_strays_per_camera = 0;  // fixed reflections in each camera's image
   double drop_probability = 0;       // chance that a camera drops a frame
+  // Blobs like a real camera's (off by default): light beyond what the sensor holds (saturated
+  // cores), a blooming halo around each marker, a sloped background, and markers or LEDs that are
+  // not round. Each marker keeps its own shape in a camera; each camera its own slope.
+  struct RealBlobs {
+    bool on = false;
+    double gain = 2.0;           // marker light × this: cores above 255 saturate
+    double halo = 0.15;          // halo height, as a fraction of the marker's light
+    double halo_sigma_px = 3.0;  // how far the halo reaches beyond the marker's edge (Gaussian σ)
+    double slope = 0.01;         // background grey levels per pixel, in a direction per camera
+    double max_aspect = 1.3;     // major/minor axis of a marker's image, at most
+  } real;
+};
+
+// The look of one real-camera blob (see RenderOptions::RealBlobs).
+struct BlobLook {
+  double aspect = 1;      // major / minor axis (the area stays the disc's)
+  double angle = 0;       // of the major axis, radians from +x
+  double halo = 0;        // halo height, as a fraction of the blob's light
+  double halo_sigma = 3;  // px beyond the edge
 };
 
 struct SimOptions {
@@ -100,5 +119,11 @@ class SyntheticWorld {
 // saturating at 255. Exposed for tests and the detector's benchmarks.
 void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
                     double radius_px, double peak, double blur_px);
+// The same marker as a real camera shows it: an ellipse of the disc's area, its light `peak` (may
+// exceed 255: the core saturates), and a halo. Its light is centred on uv whatever its look.
+void DrawMarkerBlob(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
+                    double radius_px, double peak, double blur_px, const BlobLook& look);
+// Adds a plane to the image's grey levels: `slope` per pixel along `angle`, zero at the centre.
+void AddSlope(uint8_t* img, int width, int height, int stride, double slope, double angle);
 
 }  // namespace yubi

@@ -10,6 +10,9 @@ yubi_add_test(NAME tracking/c3d_test SRCS c3d_test.cpp LINK_LIBS yubi_tracking)
 # Tests may use the synthetic world (a higher layer) as their source of known answers.
 yubi_add_test(NAME tracking/blob_detector_test SRCS blob_detector_test.cpp
   LINK_LIBS yubi_tracking yubi_sim opencv_imgproc)
+# Real IR camera frames by others, beside OpenCV's own detectors (skips when the frames are absent).
+yubi_add_test(NAME tracking/blob_detector_real_test SRCS blob_detector_real_test.cpp
+  LINK_LIBS yubi_tracking opencv_imgproc opencv_imgcodecs opencv_features2d yaml-cpp)
 yubi_add_bench(SRCS blob_detector_bench.cpp LINK_LIBS yubi_tracking yubi_sim opencv_imgproc)
 yubi_add_test(NAME tracking/reconstruction_test SRCS reconstruction_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)

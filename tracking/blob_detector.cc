@@ -2,6 +2,7 @@
 
 #include <immintrin.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
@@ -85,10 +86,15 @@ bool HaveAvx2() {
 
 std::string BlobDetectorOptions::Check() const {
   if (threshold < 0 || threshold > 254) return "threshold must be in [0, 254]";
+  if (min_step < 1 || min_step > 254) return "min_step must be in [1, 254]";
+  if (!(noise_k >= 0 && noise_k <= 100)) return "noise_k must be in [0, 100]";
   if (min_contrast < 0 || min_contrast > 255) return "min_contrast must be in [0, 255]";
+  if (!(contrast_k >= 0 && contrast_k <= 100)) return "contrast_k must be in [0, 100]";
+  if (!(weight_k >= 0 && weight_k <= 20)) return "weight_k must be in [0, 20]";
   if (!(min_area >= 0) || !(max_area >= min_area)) return "need 0 <= min_area <= max_area";
   if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
-  if (!(merged_roundness >= 0 && merged_roundness <= 1)) return "merged_roundness must be in [0, 1]";
+  if (!(merged_roundness >= 0 && merged_roundness <= 1))
+    return "merged_roundness must be in [0, 1]";
   if (max_blobs < 1 || max_blobs > 100000) return "max_blobs must be in [1, 100000]";
   if (max_runs < 1) return "max_runs must be positive";
   if (margin < 0 || margin > 16) return "margin must be in [0, 16]";
@@ -137,7 +143,8 @@ BlobMask BlobMask::Load(const std::string& path) {
   if (m.empty()) throw InputError(path + ": cannot read the mask image (PNG, white = use)");
   BlobMask mask(m.cols, m.rows);
   for (int y = 0; y < m.rows; ++y)
-    for (int x = 0; x < m.cols; ++x) mask.data_[size_t(y) * m.cols + x] = m.at<uint8_t>(y, x) >= 128;
+    for (int x = 0; x < m.cols; ++x)
+      mask.data_[size_t(y) * m.cols + x] = m.at<uint8_t>(y, x) >= 128;
   return mask;
 }
 
@@ -154,10 +161,46 @@ int BlobDetector::Find(int i) {
   return i;
 }
 
-void BlobDetector::ScanRows(const uint8_t* image, int width, int height, int stride) {
+void BlobDetector::MeasureBackground(const uint8_t* image, int width, int height, int stride) {
+  // Runs of 16 neighbouring pixels (one cache line) on a grid of 32 rows × 8 columns over the
+  // image: 4096 samples for 256 memory reads. Markers and bright structures cover a small part of
+  // them and only ever raise pixels, so the median is the background and the spread of the darker
+  // half (median − 15.9th percentile, one σ for Gaussian noise) is its noise. The noise of
+  // neighbouring pixels is independent; the light of a structure that covers a run is not, and goes
+  // up the upper half where it changes nothing.
+  const int rows = std::min(height, 32);
+  const int run = std::min(width, 16);
+  const int cols = std::max(1, std::min(8, width / run));
+  int hist[256] = {0};
+  for (int r = 0; r < rows; ++r) {
+    const uint8_t* row = image + static_cast<size_t>((2 * r + 1) * height / (2 * rows)) * stride;
+    for (int c = 0; c < cols; ++c) {
+      const size_t at = static_cast<size_t>((2 * c + 1) * (width - run) / (2 * cols)) & ~size_t{15};
+      const uint8_t* p = row + at;
+      for (int k = 0; k < run; ++k) ++hist[p[k]];
+    }
+  }
+  const double n = static_cast<double>(rows) * cols * run;
+  // The grey level below which a fraction q of the samples lies, read between histogram bins.
+  auto quantile = [&](double q) {
+    const double want = q * n;
+    double below = 0;
+    for (int v = 0; v < 256; ++v) {
+      if (hist[v] > 0 && below + hist[v] >= want) return v - 0.5 + (want - below) / hist[v];
+      below += hist[v];
+    }
+    return 255.0;
+  };
+  const double median = std::max(0.0, quantile(0.5));
+  stats_.background = static_cast<float>(median);
+  stats_.noise = static_cast<float>(std::max(0.5, median - quantile(0.1587)));
+}
+
+void BlobDetector::ScanRows(const uint8_t* image, int width, int height, int stride,
+                            int threshold) {
   runs_.clear();
   row_start_.resize(height + 1);
-  const uint8_t thr = static_cast<uint8_t>(o_.threshold);
+  const uint8_t thr = static_cast<uint8_t>(threshold);
   const bool avx2 = HaveAvx2();
   for (int y = 0; y < height; ++y) {
     row_start_[y] = static_cast<int>(runs_.size());
@@ -182,7 +225,17 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
   out->clear();
   stats_ = DetectionStats();
   if (image == nullptr || width <= 0 || height <= 0) return;
-  ScanRows(image, width, height, stride);
+  MeasureBackground(image, width, height, stride);
+  const double noise = stats_.noise;
+  int thr = o_.threshold;
+  if (o_.threshold_mode == ThresholdMode::kAuto) {
+    const double step = std::max<double>(o_.min_step, o_.noise_k * noise);
+    thr = static_cast<int>(std::clamp(std::lround(stats_.background + step), 0L, 254L));
+  }
+  stats_.threshold = thr;
+  const double min_contrast = std::max<double>(o_.min_contrast, o_.contrast_k * noise);
+  const double weight_floor = o_.weight_k * noise;
+  ScanRows(image, width, height, stride, thr);
   stats_.runs = static_cast<int>(runs_.size());
   if (runs_.empty()) return;
 
@@ -208,7 +261,8 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     int& a = acc_of_root_[root];
     if (a < 0) {
       a = static_cast<int>(acc_.size());
-      acc_.push_back({root, runs_[i].x0, runs_[i].y, runs_[i].x1 - 1, runs_[i].y, 0, 0, 0, 0, 0, 0});
+      acc_.push_back(
+          {root, runs_[i].x0, runs_[i].y, runs_[i].x1 - 1, runs_[i].y, 0, 0, 0, 0, 0, 0});
     }
     Acc& s = acc_[a];
     const Run& run = runs_[i];
@@ -274,16 +328,25 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     const int mm = window_overlaps(i) ? 0 : m;
     const int wx0 = std::max(0, a.x0 - mm), wx1 = std::min(width - 1, a.x1 + mm);
     const int wy0 = std::max(0, a.y0 - mm), wy1 = std::min(height - 1, a.y1 + mm);
-    // Local background: mean of the window's border pixels that are not marker light (a window
-    // clipped by the image edge may have the blob itself on its border).
-    double bsum = 0;
-    int bn = 0;
+    // Local background: a plane fitted to the window's border pixels that are not marker light (a
+    // window clipped by the image edge may have the blob itself on its border), so that a sloped
+    // background or a nearby glow does not pull the centroid. Coordinates are taken about the
+    // window's centre.
+    const double xc = 0.5 * (wx0 + wx1), yc = 0.5 * (wy0 + wy1);
+    double bn = 0, bx = 0, by = 0, bxx = 0, byy = 0, bxy = 0, bv = 0, bvx = 0, bvy = 0;
     auto border = [&](int x, int y) {
       const int v = image[size_t(y) * stride + x];
-      if (v <= o_.threshold) {
-        bsum += v;
-        ++bn;
-      }
+      if (v > thr) return;
+      const double dx = x - xc, dy = y - yc;
+      bn += 1;
+      bx += dx;
+      by += dy;
+      bxx += dx * dx;
+      byy += dy * dy;
+      bxy += dx * dy;
+      bv += v;
+      bvx += v * dx;
+      bvy += v * dy;
     };
     for (int x = wx0; x <= wx1; ++x) {
       border(x, wy0);
@@ -293,23 +356,37 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
       border(wx0, y);
       if (wx1 != wx0) border(wx1, y);
     }
-    const double bg = bn > 0 ? bsum / bn : 0.0;
+    double b0 = bn > 0 ? bv / bn : stats_.background, gx = 0, gy = 0;
+    if (bn >= 8 && mm > 0) {
+      Eigen::Matrix3d A;
+      A << bn, bx, by, bx, bxx, bxy, by, bxy, byy;
+      const Eigen::Vector3d rhs(bv, bvx, bvy);
+      const Eigen::Vector3d plane = A.ldlt().solve(rhs);
+      if (plane.allFinite()) {
+        b0 = plane[0];
+        gx = plane[1];
+        gy = plane[2];
+      }
+    }
     double w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
     int peak = 0;
     bool saturated = false;
     for (int y = wy0; y <= wy1; ++y) {
       const uint8_t* row = image + size_t(y) * stride;
+      const double row_bg = b0 + gy * (y - yc);
       double rw = 0, rwx = 0, rwxx = 0;
       for (int x = wx0; x <= wx1; ++x) {
         const int v = row[x];
         // Without a margin only the blob's own light counts (a neighbour is close).
-        if (mm == 0 && v <= o_.threshold) continue;
-        const double d = v - bg;
+        if (mm == 0 && v <= thr) continue;
+        const double d = v - (row_bg + gx * (x - xc));
+        peak = std::max(peak, v);
+        saturated = saturated || v == 255;
+        // Only light that stands out of the noise: the rest adds noise, not position.
+        if (d <= weight_floor) continue;
         rw += d;
         rwx += d * x;
         rwxx += d * x * x;
-        peak = std::max(peak, v);
-        saturated = saturated || v == 255;
       }
       w += rw;
       wx += rwx;
@@ -325,10 +402,11 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     Observation o;
     o.x = static_cast<float>(wx / w);
     o.y = static_cast<float>(wy / w);
+    const double local_bg = b0 + gx * (o.x - xc) + gy * (o.y - yc);
     o.area = static_cast<float>(a.area);
-    o.peak = static_cast<float>(peak - bg);
+    o.peak = static_cast<float>(peak - local_bg);
     o.roundness = roundness;
-    if (o_.min_contrast > 0 && o.peak < o_.min_contrast) {
+    if (o.peak < min_contrast) {
       ++stats_.rejected_contrast;
       continue;
     }
@@ -340,9 +418,18 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     if (a.x0 == 0 || a.y0 == 0 || a.x1 == width - 1 || a.y1 == height - 1)
       o.flags |= Observation::kClipped;
     const bool elongated = roundness < o_.merged_roundness && a.area >= o_.merged_min_area;
-    const bool oversized = median_area > 0 && a.area >= o_.merged_min_area &&
+    // Larger than the frame's markers and not quite round: two markers one behind the other. Not
+    // for a saturated blob, whose size says how bright it is (a near or strong LED, blooming) more
+    // than how many it holds; its cores say that.
+    const bool oversized = !saturated && median_area > 0 && a.area >= o_.merged_min_area &&
                            a.area > o_.merged_area_ratio * median_area &&
                            roundness < o_.merged_area_roundness;
+    // A saturated blob may be several LEDs or markers whose blooming joined them: its saturated
+    // cores tell. (Unsaturated markers that overlap have one core where they overlap, and are
+    // told apart by their shape below.)
+    if (o_.split_merged && saturated && a.area >= o_.merged_min_area &&
+        SplitAtCores(image, width, height, stride, a, local_bg, peak, o, out))
+      continue;
     if (elongated || oversized) {
       o.flags |= Observation::kMerged;
       if (o_.split_merged) {
@@ -350,7 +437,8 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
         // exceeds the one across it by d². Each half is placed at centroid ± d.
         const double vx = wxx / w - double(o.x) * o.x, vy = wyy / w - double(o.y) * o.y;
         const double vxy = wxy / w - double(o.x) * o.y;
-        const double t2 = (vx + vy) / 2, dd = std::sqrt(std::max(0.0, (vx - vy) * (vx - vy) / 4 + vxy * vxy));
+        const double t2 = (vx + vy) / 2,
+                     dd = std::sqrt(std::max(0.0, (vx - vy) * (vx - vy) / 4 + vxy * vxy));
         const double major = t2 + dd, minor = t2 - dd;
         const double half = std::sqrt(std::max(0.0, major - minor));
         double ux = 1, uy = 0;
@@ -380,6 +468,122 @@ void BlobDetector::Detect(const uint8_t* image, int width, int height, int strid
     stats_.dropped_over_max = static_cast<int>(out->size()) - o_.max_blobs;
     out->resize(o_.max_blobs);
   }
+}
+
+bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int stride,
+                                const Acc& a, double bg, int peak, const Observation& whole,
+                                std::vector<Observation>* out) {
+  // The cores: the blob's saturated pixels. Separate LEDs whose halos joined them at the threshold
+  // still have saturated cores of their own; one oval or blooming LED has one.
+  const int level = 255;
+  const int bw = a.x1 - a.x0 + 1, bh = a.y1 - a.y0 + 1;
+  core_label_.assign(static_cast<size_t>(bw) * bh, -1);
+  cores_.clear();
+  constexpr int kMinCorePixels = 3;
+  for (int y = a.y0; y <= a.y1; ++y)
+    for (int x = a.x0; x <= a.x1; ++x) {
+      const size_t li = size_t(y - a.y0) * bw + (x - a.x0);
+      if (core_label_[li] != -1 || image[size_t(y) * stride + x] < level) continue;
+      // Flood fill one core (8-connected).
+      const int label = static_cast<int>(cores_.size());
+      Core c{0, 0, 0};
+      stack_.clear();
+      stack_.push_back(static_cast<int>(li));
+      core_label_[li] = label;
+      while (!stack_.empty()) {
+        const int k = stack_.back();
+        stack_.pop_back();
+        const int kx = k % bw, ky = k / bw;
+        c.n += 1;
+        c.sx += kx + a.x0;
+        c.sy += ky + a.y0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int nx = kx + dx, ny = ky + dy;
+            if (nx < 0 || ny < 0 || nx >= bw || ny >= bh) continue;
+            const size_t ni = size_t(ny) * bw + nx;
+            if (core_label_[ni] != -1) continue;
+            if (image[size_t(ny + a.y0) * stride + nx + a.x0] < level) continue;
+            core_label_[ni] = label;
+            stack_.push_back(static_cast<int>(ni));
+          }
+      }
+      cores_.push_back(c);
+    }
+  // A core stands on its own only where the light dips well below the core level between it and
+  // every larger core (separate LEDs have darker halo between them; noise at the edge of one
+  // saturated plateau makes islands with no dip).
+  std::vector<size_t>& order = core_order_;
+  order.clear();
+  for (size_t k = 0; k < cores_.size(); ++k)
+    if (cores_[k].n >= kMinCorePixels) order.push_back(k);
+  std::sort(order.begin(), order.end(),
+            [&](size_t p, size_t q) { return cores_[p].n > cores_[q].n; });
+  const double dip = level - 0.2 * (level - bg);
+  auto min_between = [&](const Core& p, const Core& q) {
+    const double px = p.sx / p.n, py = p.sy / p.n, qx = q.sx / q.n, qy = q.sy / q.n;
+    const int steps = std::max(1, static_cast<int>(std::ceil(2 * std::hypot(qx - px, qy - py))));
+    int lowest = 255;
+    for (int i = 0; i <= steps; ++i) {
+      const double t = static_cast<double>(i) / steps;
+      const int x = std::clamp(static_cast<int>(std::lround(px + t * (qx - px))), 0, width - 1);
+      const int y = std::clamp(static_cast<int>(std::lround(py + t * (qy - py))), 0, height - 1);
+      lowest = std::min<int>(lowest, image[size_t(y) * stride + x]);
+    }
+    return lowest;
+  };
+  for (size_t i = 0; i < order.size(); ++i) {
+    Core& c = cores_[order[i]];
+    for (size_t j = 0; j < i && c.n > 0; ++j) {
+      const Core& bigger = cores_[order[j]];
+      if (bigger.n >= kMinCorePixels && min_between(c, bigger) > dip) c.n = -c.n;  // part of it
+    }
+  }
+  int big = 0;
+  for (const Core& c : cores_) big += c.n >= kMinCorePixels;
+  if (big < 2) return false;
+  // Every pixel of the blob above a quarter of its height goes to the nearest core (nearest to its
+  // edge: the distance to its centre less its radius), and each part is measured on its own with
+  // the light above that level. Lower, the neighbours' halos would pull each part towards them;
+  // higher, a saturated part would be little more than its flat core.
+  const double half = bg + 0.25 * (std::min(peak, 255) - bg);
+  parts_.assign(cores_.size(), Part{});
+  for (int y = a.y0; y <= a.y1; ++y)
+    for (int x = a.x0; x <= a.x1; ++x) {
+      const int v = image[size_t(y) * stride + x];
+      if (v <= half) continue;
+      int best = -1;
+      double best_d = 1e300;
+      for (size_t k = 0; k < cores_.size(); ++k) {
+        const Core& c = cores_[k];
+        if (c.n < kMinCorePixels) continue;
+        const double d = std::hypot(x - c.sx / c.n, y - c.sy / c.n) - std::sqrt(c.n / M_PI);
+        if (d < best_d) {
+          best_d = d;
+          best = static_cast<int>(k);
+        }
+      }
+      Part& p = parts_[best];
+      const double wgt = v - half;
+      p.w += wgt;
+      p.wx += wgt * x;
+      p.wy += wgt * y;
+      p.n += 1;
+      p.peak = std::max(p.peak, v);
+    }
+  for (size_t k = 0; k < cores_.size(); ++k) {
+    const Part& p = parts_[k];
+    if (cores_[k].n < kMinCorePixels || !(p.w > 0)) continue;
+    Observation o = whole;
+    o.x = static_cast<float>(p.wx / p.w);
+    o.y = static_cast<float>(p.wy / p.w);
+    o.area = static_cast<float>(p.n);
+    o.peak = static_cast<float>(p.peak - bg);
+    o.flags |= Observation::kMerged | Observation::kSplit;
+    if (p.peak < 255) o.flags &= ~Observation::kSaturated;
+    out->push_back(o);
+  }
+  return true;
 }
 
 }  // namespace yubi

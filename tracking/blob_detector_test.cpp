@@ -75,6 +75,8 @@ TEST(BlobDetector, CentroidAccuracyNoiseOffAndDemoNoise) {
         EXPECT_EQ(o.flags & Observation::kMerged, 0);
       }
     }
+    std::printf("diameter %4.1f px: centroid RMS %.4f px noise-free, %.4f px with noise 2\n",
+                diameter, std::sqrt(sq_off / n), std::sqrt(sq_noise / n));
     EXPECT_LE(std::sqrt(sq_off / n), 0.03) << "noise off, diameter " << diameter;
     EXPECT_LE(std::sqrt(sq_noise / n), 0.1) << "noise 2, diameter " << diameter;
   }
@@ -91,6 +93,7 @@ TEST(BlobDetector, AgreesWithOpenCvConnectedComponents) {
     for (int k = 0; k < 5; ++k)
       cv::line(img, {ux(rng), uy(rng)}, {ux(rng), uy(rng)}, cv::Scalar(200), 1, cv::LINE_8);
     BlobDetectorOptions o;
+    o.threshold_mode = ThresholdMode::kFixed;  // the same threshold as OpenCV's below
     o.min_area = 0;
     o.min_roundness = 0;
     o.margin = 0;
@@ -165,7 +168,9 @@ TEST(BlobDetector, FiltersAndMask) {
 }
 
 TEST(BlobDetector, BadFramesGiveDefinedResultsQuickly) {
-  BlobDetector det;
+  // A fixed threshold: a frame of noise then holds far more light than markers (a following
+  // threshold would rise above it, see TheThresholdFollowsTheBackground).
+  BlobDetector det(BlobDetectorOptions{.threshold_mode = ThresholdMode::kFixed});
   std::vector<Observation> obs;
   std::vector<uint8_t> img(size_t(kW) * kH, 0);
   det.Detect(img.data(), kW, kH, kW, &obs);  // empty
@@ -203,6 +208,132 @@ TEST(BlobDetector, OddWidthsAndStrides) {
     ASSERT_EQ(obs.size(), 1u) << w;
     EXPECT_EQ(obs[0].area, w) << w;
   }
+}
+
+// Blobs like a real IR camera's (the renderer's real-blob look): a brighter background with its
+// noise and a slope, markers that saturate, bloom and are not round, from 4-px dim spots to
+// 80-px bright ones. The default options find each once (a single bloomed or oval blob is not
+// split) and keep its centre; two bright ones whose halos join are split at their cores.
+TEST(BlobDetector, RealLookingBlobsKeepTheirCentres) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> unit(0, 1);
+  BlobDetector det;
+  std::vector<Observation> obs;
+  double sq = 0;
+  int n = 0;
+  for (int rep = 0; rep < 8; ++rep) {
+    std::vector<uint8_t> img(size_t(kW) * kH);
+    std::normal_distribution<double> noise(30, 3.7);
+    for (auto& p : img) p = uint8_t(std::clamp(std::lround(noise(rng)), 0L, 255L));
+    AddSlope(img.data(), kW, kH, kW, 0.02, 2 * M_PI * unit(rng));
+    std::vector<Disc> discs = RandomDiscs(rng, 12, 8);
+    for (size_t k = 0; k < discs.size(); ++k) {
+      discs[k].radius = 1.2 + 4.0 * k / (discs.size() - 1);  // 4 px to 80 px
+      BlobLook look;
+      look.aspect = 1 + 0.3 * unit(rng);
+      look.angle = M_PI * unit(rng);
+      look.halo = 0.15;
+      look.halo_sigma = 2.0;
+      const double peak = k < 2 ? 90 : 450;  // dim ones, and ones the sensor cannot hold
+      DrawMarkerBlob(img.data(), kW, kH, kW, discs[k].uv, discs[k].radius, peak, 0.6, look);
+    }
+    det.Detect(img.data(), kW, kH, kW, &obs);
+    ASSERT_EQ(obs.size(), discs.size()) << "frame " << rep;
+    for (const Observation& o : obs) EXPECT_EQ(o.flags & Observation::kSplit, 0);
+    sq += std::pow(CentroidRms(discs, obs), 2) * discs.size();
+    n += static_cast<int>(discs.size());
+    EXPECT_NEAR(det.stats().background, 30, 1.0);
+    // The slope (±6 grey levels over the image) widens the spread a little.
+    EXPECT_GT(det.stats().noise, 3.2);
+    EXPECT_LT(det.stats().noise, 5.5);
+  }
+  const double rms = std::sqrt(sq / n);
+  std::printf("real-looking blobs: centroid RMS %.3f px over %d blobs\n", rms, n);
+  EXPECT_LE(rms, 0.1);
+
+  // Two saturated, blooming LEDs 9 px apart: their halos join them at the threshold.
+  std::vector<uint8_t> img(size_t(kW) * kH, 30);
+  const std::vector<Disc> pair = {{{300.3, 200.6}, 3}, {{309.1, 202.4}, 3}};
+  BlobLook look;
+  look.halo = 0.25;
+  look.halo_sigma = 3;
+  for (const Disc& d : pair) DrawMarkerBlob(img.data(), kW, kH, kW, d.uv, d.radius, 500, 0.6, look);
+  det.Detect(img.data(), kW, kH, kW, &obs);
+  ASSERT_EQ(obs.size(), 2u);
+  for (const Observation& o : obs) EXPECT_TRUE(o.flags & Observation::kSplit);
+  EXPECT_LT(CentroidRms(pair, obs), 0.15);
+}
+
+// The threshold follows the image: the same markers on a dark and on a bright, noisy background
+// are found alike, with no threshold set; a fixed threshold stays available.
+TEST(BlobDetector, TheThresholdFollowsTheBackground) {
+  std::mt19937 rng(5);
+  const auto discs = RandomDiscs(rng, 6, 6);
+  for (const auto& [bg, sigma] : {std::pair{8.0, 2.0}, {30.0, 3.7}, {70.0, 6.0}}) {
+    std::vector<uint8_t> img(size_t(kW) * kH);
+    std::normal_distribution<double> noise(bg, sigma);
+    for (auto& p : img) p = uint8_t(std::clamp(std::lround(noise(rng)), 0L, 255L));
+    for (const Disc& d : discs) DrawMarkerDisc(img.data(), kW, kH, kW, d.uv, d.radius, 150, 0.6);
+    BlobDetector det;
+    std::vector<Observation> obs;
+    det.Detect(img.data(), kW, kH, kW, &obs);
+    EXPECT_EQ(obs.size(), discs.size()) << "background " << bg;
+    EXPECT_NEAR(det.stats().threshold, bg + std::max(32.0, 8 * sigma), 2.5) << "background " << bg;
+    EXPECT_LT(CentroidRms(discs, obs), 0.1) << "background " << bg;
+    // A fixed threshold of 40 sits in the bright backgrounds' noise: it keeps its value and
+    // scans thousands of runs of noise (the contrast test then turns most of them away).
+    BlobDetector fixed(BlobDetectorOptions{.threshold_mode = ThresholdMode::kFixed});
+    fixed.Detect(img.data(), kW, kH, kW, &obs);
+    EXPECT_EQ(fixed.stats().threshold, 40);
+    if (bg >= 30) {
+      EXPECT_GT(fixed.stats().runs, 300) << "background " << bg;
+    }
+  }
+}
+
+// The simulator's real-blob look on the demo rig (saturated, blooming, oval markers on a sloped
+// background): every marker a camera sees is found where it projects.
+TEST(BlobDetector, SimulatedRealBlobsOnTheDemoRig) {
+  SimOptions o;
+  o.motion.kind = MotionKind::kGrasp;
+  o.render.real.on = true;
+  o.render.background = 30;
+  o.render.noise_sigma = 3.7;
+  const SyntheticWorld world(Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml"), o,
+                             120);
+  BlobDetector det;
+  std::vector<Observation> obs;
+  std::vector<uint8_t> img(1280 * 1024);
+  double sq = 0;
+  int n = 0, saturated = 0;
+  for (int f = 0; f < 60; f += 6) {
+    const FrameTruth truth = world.Truth(f);
+    for (int cam = 0; cam < 6; cam += 2) {
+      world.Render(cam, truth, img.data(), 1280);
+      det.Detect(img.data(), 1280, 1024, 1280, &obs);
+      for (const MarkerView& v : truth.views[cam]) {
+        if (!v.visible) continue;
+        double best = 1e9;
+        for (const Observation& b : obs) {
+          best = std::min(best, (Eigen::Vector2d(b.x, b.y) - v.uv).norm());
+          saturated += (b.flags & Observation::kSaturated) != 0;
+        }
+        // Markers that overlap in the image are another test's business.
+        bool apart = true;
+        for (const MarkerView& w : truth.views[cam])
+          apart = apart && (&w == &v || !w.visible || (w.uv - v.uv).norm() > 3 * v.radius_px + 4);
+        if (!apart) continue;
+        EXPECT_LT(best, 0.5) << "frame " << f << " camera " << cam;
+        sq += best * best;
+        ++n;
+      }
+    }
+  }
+  ASSERT_GT(n, 100);
+  EXPECT_GT(saturated, 0);  // the look does saturate
+  const double rms = std::sqrt(sq / n);
+  std::printf("simulated real-looking markers on the demo rig: centroid RMS %.3f px over %d\n", rms, n);
+  EXPECT_LE(rms, 0.1);
 }
 
 }  // namespace

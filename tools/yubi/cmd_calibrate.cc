@@ -288,7 +288,8 @@ void RunGround(const GroundArgs& a) {
 
 void AddCalibrateCommand(CLI::App& app) {
   CLI::App* cal = app.add_subcommand(
-      "calibrate", "Calibration: intrinsics, wand (camera poses), ground (world frame)");
+      "calibrate",
+      "Calibration: intrinsics, wand (camera poses), ground (world frame), subject, mask");
   cal->require_subcommand(1);
 
   {
@@ -377,6 +378,7 @@ void AddCalibrateCommand(CLI::App& app) {
     cmd->callback([a] { RunGround(*a); });
   }
   AddCalibrateSubjectCommand(cal);  // cmd_subject.cc
+  AddCalibrateMaskCommand(cal);     // cmd_detect.cc
 }
 
 }  // namespace yubi::tools

@@ -19,6 +19,8 @@ namespace yubi::tools {
 void AddSynthCommand(CLI::App& app);
 void AddCalibrateCommand(CLI::App& app);
 void AddCalibrateSubjectCommand(CLI::App* calibrate);
+void AddCalibrateMaskCommand(CLI::App* calibrate);
+void AddDetectCommand(CLI::App& app);
 
 // The rig of a recording's cameras: from rig_path, or the recording's own. Throws InputError when
 // a camera is missing or has another size.

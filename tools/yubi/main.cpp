@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   yubi::tools::AddCtlCommand(app);
   yubi::tools::AddSynthCommand(app);
   yubi::tools::AddCalibrateCommand(app);
+  yubi::tools::AddDetectCommand(app);
   yubi::tools::AddRecordCommand(app);
   yubi::tools::AddTrackCommand(app);
   yubi::tools::AddEvalCommand(app);

@@ -36,8 +36,8 @@ inline std::string RealDataPath(const std::string& relative) {
 
 }  // namespace yubi::testing
 
-#define YUBI_REQUIRE_REAL_DATA(var, relative)                                                  \
-  const std::string var = ::yubi::testing::RealDataPath(relative);                            \
-  if (var.empty())                                                                             \
-  GTEST_SKIP() << "real data '" << (relative) << "' is absent (looked in '"                  \
+#define YUBI_REQUIRE_REAL_DATA(var, relative)                               \
+  const std::string var = ::yubi::testing::RealDataPath(relative);          \
+  if (var.empty())                                                          \
+  GTEST_SKIP() << "real data '" << (relative) << "' is absent (looked in '" \
                << ::yubi::testing::RealDataDir() << "'; set YUBI_REALDATA to its folder)"
