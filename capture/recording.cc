@@ -406,6 +406,21 @@ void RecordingWriter::Finish() {
   WriteSessionFile();
 }
 
+namespace {
+
+// Frame numbers run on from the frames before them (a recording counts its frame sets from 0, with
+// gaps where sets were dropped): a jump of more than this is a broken file. Readers size their
+// per-frame tables by the highest frame number, so it must stay near the data.
+constexpr int64_t kMaxFrameJump = int64_t{1} << 20;  // 2.4 hours at 120 fps
+
+void CheckFrameJump(const CsvReader& csv, int64_t frame, int64_t frames_before) {
+  if (frame > frames_before + kMaxFrameJump)
+    csv.Fail("frame: " + std::to_string(frame) + " is more than " + std::to_string(kMaxFrameJump) +
+             " frames past the " + std::to_string(frames_before) + " frame(s) before it");
+}
+
+}  // namespace
+
 RecordingReader RecordingReader::Open(const std::string& dir, const Options& options) {
   RecordingReader r;
   r.dir_ = dir;
@@ -431,6 +446,7 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
         csv.Fail("video: missing");
       row.frame = csv.ToInt(f[0], "frame");
       if (row.frame < 0) csv.Fail("frame: must not be negative");
+      CheckFrameJump(csv, row.frame, r.frame_count_);
       row.camera = r.info_.FindCamera(f[1]);
       if (row.camera < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
       row.timestamp_ns = csv.ToInt(f[2], "timestamp_ns");
@@ -527,6 +543,7 @@ std::vector<std::vector<std::vector<Observation>>> RecordingReader::ReadBlobs() 
   while (csv.Next(&f)) {
     const int64_t frame = csv.ToInt(f[0], "frame");
     if (frame < 0) csv.Fail("frame: must not be negative");
+    CheckFrameJump(csv, frame, static_cast<int64_t>(out.size()));
     const int cam = info_.FindCamera(f[1]);
     if (cam < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
     Observation o;
@@ -557,6 +574,7 @@ std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
     TruthRow t;
     t.frame = csv.ToInt(f[0], "frame");
     if (t.frame < 0) csv.Fail("frame: must not be negative");
+    CheckFrameJump(csv, t.frame, static_cast<int64_t>(out.size()));
     t.timestamp_ns = csv.ToInt(f[1], "timestamp_ns");
     t.label = f[2];
     t.position = {csv.ToDouble(f[3], "x"), csv.ToDouble(f[4], "y"), csv.ToDouble(f[5], "z")};

@@ -106,6 +106,7 @@ struct Service::Impl {
   void ControlLoop(zmq::socket_t* rep);
   void ZapLoop(zmq::socket_t* zap);
   std::string HandleControl(const std::string& request);
+  std::string AnswerControl(const std::string& request);
   std::unique_ptr<LiveRecorder> MakeRecorder(const std::string& dir, bool video);
   std::string StatusJson();
   std::string FrameJson(const FrameSet& set, const MarkerFrame& markers, const HandJoints& hand,
@@ -366,12 +367,7 @@ void Service::Impl::ControlLoop(zmq::socket_t* rep) {
     if (multipart) {
       reply = Dump({{"ok", false}, {"error", "malformed request: one frame expected"}});
     } else {
-      // Whatever a request holds, it is answered and the service goes on.
-      try {
-        reply = HandleControl(text);
-      } catch (const std::exception& e) {
-        reply = Dump({{"ok", false}, {"error", std::string("request failed: ") + e.what()}});
-      }
+      reply = AnswerControl(text);
     }
     try {
       rep->send(zmq::buffer(reply), zmq::send_flags::none);
@@ -662,6 +658,19 @@ Service::~Service() {
 }
 
 void Service::RequestStop() { impl_->stop = true; }
+
+std::string Service::Impl::AnswerControl(const std::string& request) {
+  // Whatever a request holds, it is answered and the service goes on.
+  try {
+    return HandleControl(request);
+  } catch (const std::exception& e) {
+    return Dump({{"ok", false}, {"error", std::string("request failed: ") + e.what()}});
+  }
+}
+
+std::string Service::AnswerControl(const std::string& request) {
+  return impl_->AnswerControl(request);
+}
 
 ServiceStats Service::stats() const {
   const Impl& m = *impl_;

@@ -47,6 +47,9 @@ class Service {
   // Asks a running service to stop (thread- and signal-safe).
   void RequestStop();
   ServiceStats stats() const;
+  // The reply the control socket sends to one single-frame request of any bytes (docs/protocol.md),
+  // with the request's effects (record-start makes the recording it names).
+  std::string AnswerControl(const std::string& request);
 
   struct Impl;
 

@@ -19,6 +19,7 @@ PACKAGES=(
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg
   libgtest-dev libgmock-dev
   libbenchmark-dev
+  clang libclang-rt-14-dev
   python3-zmq
   iproute2 util-linux
 )

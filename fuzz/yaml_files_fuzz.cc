@@ -1,0 +1,36 @@
+// The YAML files yubi reads that stand alone, parsed from memory as their loaders parse a file's
+// text: a rig (calibration/rig.cc), a marker set (tracking/marker_set.cc), a subject's hand
+// (sim/hand.cc) and a regression model (model/model.cc). One target a format, chosen at build time
+// by YUBI_FUZZ_YAML_KIND, so that each one's corpus stays of its own format.
+
+#include <cstdint>
+#include <string>
+
+#include "calibration/rig.h"
+#include "fuzz/fuzz_util.h"
+#include "model/model.h"
+#include "sim/hand.h"
+#include "tracking/marker_set.h"
+#include "util/yaml.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string text(yubi::fuzz::AsText(data, size));
+  yubi::fuzz::ExpectInputErrorOnly([&] {
+    const yubi::YamlNode root = yubi::YamlNode::LoadString(text, "fuzz.yaml");
+#if YUBI_FUZZ_YAML_KIND == 1
+    const yubi::Rig rig = yubi::Rig::FromYaml(root);
+    (void)rig.ToYamlString();
+#elif YUBI_FUZZ_YAML_KIND == 2
+    const yubi::MarkerSet set = yubi::MarkerSet::FromYaml(root);
+    (void)set.ToYamlString();
+#elif YUBI_FUZZ_YAML_KIND == 3
+    (void)yubi::HandParams::FromYaml(root);
+#elif YUBI_FUZZ_YAML_KIND == 4
+    const yubi::RegressionModel model = yubi::RegressionModel::FromYaml(root);
+    (void)model.ToYamlString();
+#else
+#error "YUBI_FUZZ_YAML_KIND must be 1 (rig), 2 (marker set), 3 (subject) or 4 (model)"
+#endif
+  });
+  return 0;
+}
