@@ -1,5 +1,5 @@
 yubi_add_library(NAME yubi_tracking
-  SRCS markers_csv.cc c3d_writer.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
+  SRCS markers_csv.cc c3d_writer.cc c3d_reader.cc trc.cc qtm_tsv.cc marker_files.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
        marker_set.cc labeler.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
@@ -7,6 +7,9 @@ target_compile_definitions(yubi_tracking PRIVATE YUBI_VERSION="${PROJECT_VERSION
 
 yubi_add_test(NAME tracking/markers_csv_test SRCS markers_csv_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/c3d_test SRCS c3d_test.cpp LINK_LIBS yubi_tracking)
+# C3D, TRC and QTM TSV files of other systems (the real ones skip when absent).
+yubi_add_test(NAME tracking/c3d_reader_test SRCS c3d_reader_test.cpp LINK_LIBS yubi_tracking)
+yubi_add_test(NAME tracking/marker_files_test SRCS marker_files_test.cpp LINK_LIBS yubi_tracking)
 # Tests may use the synthetic world (a higher layer) as their source of known answers.
 yubi_add_test(NAME tracking/blob_detector_test SRCS blob_detector_test.cpp
   LINK_LIBS yubi_tracking yubi_sim opencv_imgproc)

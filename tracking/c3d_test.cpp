@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <random>
 
-#include "tests/c3d_reader.h"
+#include "tracking/c3d_reader.h"
 #include "util/error.h"
 
 namespace fs = std::filesystem;
@@ -63,21 +63,58 @@ C3dWriteOptions JointOptions() {
 
 size_t Blocks(size_t bytes) { return (bytes + 511) / 512; }
 
+// The reader (tracking/c3d_reader.*) shares no code with the writer: a misreading of the format
+// in one is not mirrored in the other.
+const C3dParameter& Get(const C3dFile& f, const std::string& group, const std::string& name) {
+  const C3dParameter* p = f.Find(group, name);
+  if (!p) throw std::runtime_error("no parameter " + group + ":" + name);
+  return *p;
+}
+bool HasGroup(const C3dFile& f, const std::string& name) {
+  for (const C3dGroup& g : f.groups)
+    if (g.name == name) return true;
+  return false;
+}
+std::vector<int> Ints(const C3dParameter& p) {
+  EXPECT_EQ(p.type, 2) << p.name;
+  return std::vector<int>(p.values.begin(), p.values.end());
+}
+std::vector<unsigned> UInts(const C3dParameter& p) {  // 16-bit integers read as unsigned
+  EXPECT_EQ(p.type, 2) << p.name;
+  std::vector<unsigned> v;
+  for (double x : p.values) v.push_back(static_cast<unsigned>(x < 0 ? x + 65536 : x));
+  return v;
+}
+std::vector<float> Floats(const C3dParameter& p) {
+  EXPECT_EQ(p.type, 4) << p.name;
+  return std::vector<float>(p.values.begin(), p.values.end());
+}
+std::string String(const C3dParameter& p) {
+  const auto v = p.Strings();
+  return v.empty() ? std::string() : v[0];
+}
+int DataStart(const C3dFile& f) { return static_cast<int>(f.data_offset / 512 + 1); }
+std::array<float, 3> Xyz(const C3dSample& s) {
+  return {static_cast<float>(s.position.x()), static_cast<float>(s.position.y()),
+          static_cast<float>(s.position.z())};
+}
+int ResidualByte(const C3dSample& s) { return s.residual_word & 0xFF; }
+
 TEST(C3dWriter, HeaderFollowsTheSpec) {
   const std::string path = TempPath("header");
   WriteC3d(path, JointOptions(), RandomFrames(100, 9, 1));
-  const test_c3d::File f = test_c3d::Read(path);
-  const test_c3d::Header& h = f.header;
+  const C3dFile f = ReadC3d(path);
+  const C3dHeader& h = f.header;
   EXPECT_EQ(h.parameter_block, 2);
   EXPECT_EQ(h.format_key, 0x50);
-  EXPECT_EQ(f.processor_type, 84);
+  EXPECT_EQ(f.processor, C3dProcessor::kIntel);
   EXPECT_EQ(h.points, 9);
   EXPECT_EQ(h.analog_per_frame, 0);
   EXPECT_EQ(h.first_frame, 1);
   EXPECT_EQ(h.last_frame, 100);
   EXPECT_LT(h.scale, 0.0f);
   EXPECT_EQ(h.scale, f.scale);
-  EXPECT_EQ(h.data_start, f.data_start);
+  EXPECT_EQ(h.data_start, DataStart(f));
   EXPECT_EQ(h.data_start, 2 + f.parameter_blocks);
   EXPECT_EQ(h.analog_samples, 0);
   EXPECT_EQ(h.frame_rate, 240.0f);
@@ -85,41 +122,41 @@ TEST(C3dWriter, HeaderFollowsTheSpec) {
   EXPECT_EQ(h.event_label_key, 12345);
   EXPECT_EQ(h.events, 0);
   // Whole blocks: header, parameters, data.
-  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512 + Blocks(100 * 9 * 16) * 512);
+  EXPECT_EQ(f.file_bytes, (DataStart(f) - 1) * 512 + Blocks(100 * 9 * 16) * 512);
   fs::remove(path);
 }
 
 TEST(C3dWriter, ParametersDescribeThePoints) {
   const std::string path = TempPath("params");
   WriteC3d(path, JointOptions(), RandomFrames(100, 9, 2));
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   for (const char* g : {"POINT", "ANALOG", "TRIAL", "MANUFACTURER"})
-    EXPECT_NE(f.FindGroup(g), nullptr) << g;
+    EXPECT_TRUE(HasGroup(f, g)) << g;
 
-  EXPECT_EQ(f.Get("POINT", "USED").Ints(), std::vector<int>{9});
-  EXPECT_EQ(f.Get("POINT", "FRAMES").type, 2);
-  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{100});
+  EXPECT_EQ(Ints(Get(f, "POINT", "USED")), std::vector<int>{9});
+  EXPECT_EQ(Get(f, "POINT", "FRAMES").type, 2);
+  EXPECT_EQ(UInts(Get(f, "POINT", "FRAMES")), std::vector<unsigned>{100});
   EXPECT_EQ(f.Find("POINT", "LONG_FRAMES"), nullptr);
-  EXPECT_EQ(f.Get("POINT", "SCALE").type, 4);
+  EXPECT_EQ(Get(f, "POINT", "SCALE").type, 4);
   EXPECT_LT(f.scale, 0.0f);
-  EXPECT_EQ(f.rate, 240.0f);
+  EXPECT_EQ(f.frame_rate, 240.0);
   EXPECT_EQ(f.units, "mm");
   EXPECT_EQ(f.points, 9);
 
-  const test_c3d::Parameter& labels = f.Get("POINT", "LABELS");
+  const C3dParameter& labels = Get(f, "POINT", "LABELS");
   EXPECT_EQ(labels.type, -1);
   EXPECT_EQ(labels.dims, (std::vector<int>{32, 9}));
   EXPECT_EQ(f.labels, JointLabels());
-  EXPECT_EQ(f.Get("POINT", "DESCRIPTIONS").dims, (std::vector<int>{32, 9}));
+  EXPECT_EQ(Get(f, "POINT", "DESCRIPTIONS").dims, (std::vector<int>{32, 9}));
   EXPECT_EQ(f.descriptions, JointDescriptions());
 
-  EXPECT_EQ(f.Get("ANALOG", "USED").Ints(), std::vector<int>{0});
+  EXPECT_EQ(Ints(Get(f, "ANALOG", "USED")), std::vector<int>{0});
   EXPECT_NE(f.Find("ANALOG", "RATE"), nullptr);
-  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_START_FIELD").UInts(), (std::vector<unsigned>{1, 0}));
-  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_END_FIELD").UInts(), (std::vector<unsigned>{100, 0}));
-  EXPECT_EQ(f.Get("MANUFACTURER", "COMPANY").String(), "yubi");
-  EXPECT_EQ(f.Get("MANUFACTURER", "SOFTWARE").String(), "yubi");
-  EXPECT_FALSE(f.Get("MANUFACTURER", "VERSION_LABEL").String().empty());
+  EXPECT_EQ(UInts(Get(f, "TRIAL", "ACTUAL_START_FIELD")), (std::vector<unsigned>{1, 0}));
+  EXPECT_EQ(UInts(Get(f, "TRIAL", "ACTUAL_END_FIELD")), (std::vector<unsigned>{100, 0}));
+  EXPECT_EQ(String(Get(f, "MANUFACTURER", "COMPANY")), "yubi");
+  EXPECT_EQ(String(Get(f, "MANUFACTURER", "SOFTWARE")), "yubi");
+  EXPECT_FALSE(String(Get(f, "MANUFACTURER", "VERSION_LABEL")).empty());
   EXPECT_EQ(f.first_frame, 1);
   EXPECT_EQ(f.frame_count, 100);
   fs::remove(path);
@@ -131,8 +168,8 @@ TEST(C3dWriter, VersionLabelAndMissingDescriptions) {
   o.descriptions.clear();
   o.version_label = "1.2.3";
   WriteC3d(path, o, RandomFrames(3, 9, 3));
-  const test_c3d::File f = test_c3d::Read(path);
-  EXPECT_EQ(f.Get("MANUFACTURER", "VERSION_LABEL").String(), "1.2.3");
+  const C3dFile f = ReadC3d(path);
+  EXPECT_EQ(String(Get(f, "MANUFACTURER", "VERSION_LABEL")), "1.2.3");
   EXPECT_EQ(f.descriptions, std::vector<std::string>(9, ""));
   fs::remove(path);
 }
@@ -141,27 +178,27 @@ TEST(C3dWriter, DataReadsBackAsWritten) {
   const std::string path = TempPath("data");
   const Frames frames = RandomFrames(200, 9, 4);
   WriteC3d(path, JointOptions(), frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   ASSERT_EQ(f.frames.size(), frames.size());
-  const float unit = std::fabs(f.scale);
+  const float unit = static_cast<float>(std::fabs(f.scale));
   int invalid = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
     ASSERT_EQ(f.frames[i].size(), 9u);
     for (size_t p = 0; p < 9; ++p) {
       const C3dPoint& w = frames[i][p];
-      const test_c3d::Sample& r = f.frames[i][p];
+      const C3dSample& r = f.frames[i][p];
       ASSERT_EQ(r.valid, w.valid) << "frame " << i << " point " << p;
       if (!w.valid) {
         ++invalid;
         // The spec's missing point: residual word -1, coordinates zero.
-        EXPECT_EQ(r.word4, -1.0f);
-        EXPECT_EQ(r.residual, -1.0f);
-        EXPECT_EQ(r.xyz, (std::array<float, 3>{0, 0, 0}));
+        EXPECT_EQ(r.residual_word, -1);
+        EXPECT_EQ(r.residual, -1.0);
+        EXPECT_EQ(Xyz(r), (std::array<float, 3>{0, 0, 0}));
         continue;
       }
-      EXPECT_EQ(r.xyz, (std::array<float, 3>{w.pos.x(), w.pos.y(), w.pos.z()}));
+      EXPECT_EQ(Xyz(r), (std::array<float, 3>{w.pos.x(), w.pos.y(), w.pos.z()}));
       EXPECT_EQ(r.camera_mask, w.camera_mask & 0x7F);
-      EXPECT_GE(r.residual_byte, 1);
+      EXPECT_GE(ResidualByte(r), 1);
       EXPECT_NEAR(r.residual, w.residual_mm, unit / 2 + 1e-6f);
     }
   }
@@ -180,18 +217,18 @@ TEST(C3dWriter, ResidualWordEdgeCases) {
   frames[0][2] = {{1, 2, 3}, 50.0f, 0x40, true};     // large: the scale widens to keep it
   frames[0][3] = {{7, 8, 9}, 0.5f, 0x7F, false};     // missing
   WriteC3d(path, o, frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   const auto& s = f.frames.at(0);
   EXPECT_TRUE(s[0].valid);
   EXPECT_EQ(s[0].camera_mask, 0x7F);
-  EXPECT_EQ(s[0].residual_byte, 0);
+  EXPECT_EQ(ResidualByte(s[0]), 0);
   EXPECT_EQ(s[1].camera_mask, 0x01);
-  EXPECT_EQ(s[1].residual_byte, 1);
+  EXPECT_EQ(ResidualByte(s[1]), 1);
   EXPECT_EQ(s[2].camera_mask, 0x40);
-  EXPECT_LE(s[2].residual_byte, 255);
+  EXPECT_LE(ResidualByte(s[2]), 255);
   EXPECT_NEAR(s[2].residual, 50.0f, std::fabs(f.scale) / 2 + 1e-4f);
   EXPECT_FALSE(s[3].valid);
-  EXPECT_EQ(s[3].xyz, (std::array<float, 3>{0, 0, 0}));
+  EXPECT_EQ(Xyz(s[3]), (std::array<float, 3>{0, 0, 0}));
   fs::remove(path);
 }
 
@@ -205,17 +242,17 @@ TEST(C3dWriter, ModelFilledJointsAreStoredAsNotMeasured) {
   ASSERT_EQ(row.size(), 9u);
   const std::string path = TempPath("filled");
   WriteC3d(path, JointOptions(), Frames{row});
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   const auto& s = f.frames.at(0);
   EXPECT_TRUE(s[0].valid);
-  EXPECT_GE(s[0].residual_byte, 1);  // measured
+  EXPECT_GE(ResidualByte(s[0]), 1);  // measured
   EXPECT_EQ(s[0].camera_mask, 0x07);
   EXPECT_TRUE(s[2].valid);           // J3: filled by the model
-  EXPECT_EQ(s[2].residual_byte, 0);  // the spec's "not measured"
+  EXPECT_EQ(ResidualByte(s[2]), 0);  // the spec's "not measured"
   EXPECT_EQ(s[2].camera_mask, 0);
-  EXPECT_EQ(s[2].xyz, (std::array<float, 3>{4, 5, 6}));
+  EXPECT_EQ(Xyz(s[2]), (std::array<float, 3>{4, 5, 6}));
   EXPECT_TRUE(s[5].valid);
-  EXPECT_GE(s[5].residual_byte, 1);  // measured, residual unknown: still measured
+  EXPECT_GE(ResidualByte(s[5]), 1);  // measured, residual unknown: still measured
   for (int j : {1, 3, 4, 6, 7, 8}) EXPECT_FALSE(s[static_cast<size_t>(j)].valid) << j;
   fs::remove(path);
 }
@@ -229,7 +266,7 @@ TEST(C3dWriter, ScaleFollowsTheLargestCoordinate) {
   frames[0][0] = {{1600, 0, 0}, 0.3f, 0x03, true};
   frames[1][0] = {{0, -200, 10}, 0.2f, 0x03, true};
   WriteC3d(path, o, frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   EXPECT_NEAR(f.scale, -1600.0f / 32000.0f, 1e-6f);
   EXPECT_EQ(f.header.scale, f.scale);
   fs::remove(path);
@@ -244,26 +281,26 @@ TEST(C3dWriter, FrameCountsBeyondSixteenBitsUseTrialAndLongFrames) {
       frames[i][p] = {{static_cast<float>(i % 1000), static_cast<float>(p), 1.5f}, 0.25f, 0x3F,
                       (i + p) % 97 != 0};
   WriteC3d(path, JointOptions(), frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   EXPECT_EQ(f.header.first_frame, 1);
   EXPECT_EQ(f.header.last_frame, 65535);
-  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{65535});
-  EXPECT_EQ(f.Get("POINT", "LONG_FRAMES").Floats(), std::vector<float>{70000.0f});
-  EXPECT_EQ(f.Get("TRIAL", "ACTUAL_END_FIELD").UInts(),
+  EXPECT_EQ(UInts(Get(f, "POINT", "FRAMES")), std::vector<unsigned>{65535});
+  EXPECT_EQ(Floats(Get(f, "POINT", "LONG_FRAMES")), std::vector<float>{70000.0f});
+  EXPECT_EQ(UInts(Get(f, "TRIAL", "ACTUAL_END_FIELD")),
             (std::vector<unsigned>{70000 & 0xFFFF, 70000 >> 16}));
   ASSERT_EQ(f.frame_count, n);
   ASSERT_EQ(f.frames.size(), static_cast<size_t>(n));
   for (int i : {0, 65534, 65535, 65536, n - 1})
     for (int p = 0; p < 9; ++p) {
-      const test_c3d::Sample& s = f.frames[i][p];
+      const C3dSample& s = f.frames[i][p];
       ASSERT_EQ(s.valid, frames[i][p].valid) << i << " " << p;
       if (s.valid) {
-        EXPECT_EQ(s.xyz[0], static_cast<float>(i % 1000));
-        EXPECT_EQ(s.xyz[1], static_cast<float>(p));
+        EXPECT_EQ(Xyz(s)[0], static_cast<float>(i % 1000));
+        EXPECT_EQ(Xyz(s)[1], static_cast<float>(p));
         EXPECT_EQ(s.camera_mask, 0x3F);
       }
     }
-  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512 + Blocks(size_t{70000} * 9 * 16) * 512);
+  EXPECT_EQ(f.file_bytes, (DataStart(f) - 1) * 512 + Blocks(size_t{70000} * 9 * 16) * 512);
   fs::remove(path);
 }
 
@@ -274,9 +311,9 @@ TEST(C3dWriter, FrameCountsAbove32767AreUnsigned) {
   o.labels = {"J1"};
   Frames frames(40000, std::vector<C3dPoint>(1, C3dPoint{{1, 2, 3}, 0.1f, 1, true}));
   WriteC3d(path, o, frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   EXPECT_EQ(f.header.last_frame, 40000);
-  EXPECT_EQ(f.Get("POINT", "FRAMES").UInts(), std::vector<unsigned>{40000});
+  EXPECT_EQ(UInts(Get(f, "POINT", "FRAMES")), std::vector<unsigned>{40000});
   EXPECT_EQ(f.Find("POINT", "LONG_FRAMES"), nullptr);
   EXPECT_EQ(f.frame_count, 40000);
   fs::remove(path);
@@ -285,10 +322,10 @@ TEST(C3dWriter, FrameCountsAbove32767AreUnsigned) {
 TEST(C3dWriter, EmptyRecording) {
   const std::string path = TempPath("empty");
   WriteC3d(path, JointOptions(), {});
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   EXPECT_EQ(f.frame_count, 0);
   EXPECT_EQ(f.labels, JointLabels());
-  EXPECT_EQ(f.file_bytes, (f.data_start - 1) * 512u);
+  EXPECT_EQ(f.file_bytes, (DataStart(f) - 1) * 512u);
   fs::remove(path);
 }
 
@@ -300,14 +337,14 @@ TEST(C3dWriter, MoreThan255PointsContinueInLabels2) {
   Frames frames(2, std::vector<C3dPoint>(300));
   for (int p = 0; p < 300; ++p) frames[1][p] = {{static_cast<float>(p), 0, 0}, 0.1f, 0, true};
   WriteC3d(path, o, frames);
-  const test_c3d::File f = test_c3d::Read(path);
+  const C3dFile f = ReadC3d(path);
   EXPECT_EQ(f.header.points, 300);
-  EXPECT_EQ(f.Get("POINT", "LABELS").dims, (std::vector<int>{32, 255}));
-  EXPECT_EQ(f.Get("POINT", "LABELS2").dims, (std::vector<int>{32, 45}));
-  EXPECT_EQ(f.Get("POINT", "DESCRIPTIONS2").dims, (std::vector<int>{32, 45}));
+  EXPECT_EQ(Get(f, "POINT", "LABELS").dims, (std::vector<int>{32, 255}));
+  EXPECT_EQ(Get(f, "POINT", "LABELS2").dims, (std::vector<int>{32, 45}));
+  EXPECT_EQ(Get(f, "POINT", "DESCRIPTIONS2").dims, (std::vector<int>{32, 45}));
   EXPECT_EQ(f.labels, o.labels);
   EXPECT_FALSE(f.frames[0][299].valid);
-  EXPECT_EQ(f.frames[1][299].xyz[0], 299.0f);
+  EXPECT_EQ(Xyz(f.frames[1][299])[0], 299.0f);
   fs::remove(path);
 }
 
@@ -372,7 +409,7 @@ TEST(C3dWriter, BadInputIsRejectedBeforeWriting) {
   bad = ok;
   bad[1][4] = {{0, std::nanf(""), 0}, -3.0f, 1, false};
   WriteC3d(path, o, bad);
-  EXPECT_FALSE(test_c3d::Read(path).frames[1][4].valid);
+  EXPECT_FALSE(ReadC3d(path).frames[1][4].valid);
   fs::remove(path);
 }
 
