@@ -5,6 +5,7 @@ yubi_add_test(NAME tests/serve_test SRCS serve_test.cpp
 set_tests_properties(tests/serve_test PROPERTIES TIMEOUT 300)
 yubi_add_test(NAME tests/record_cli_test SRCS record_cli_test.cpp LINK_LIBS yubi_capture)
 yubi_add_test(NAME tests/detect_cli_test SRCS detect_cli_test.cpp LINK_LIBS yubi_util)
+yubi_add_test(NAME tests/convert_cli_test SRCS convert_cli_test.cpp LINK_LIBS yubi_util)
 # GigE Vision over loopback: only ever inside a private network namespace of its own.
 if(YUBI_BUILD_TESTS)
   add_executable(test_tests_gige_serve_test gige_serve_test.cpp)
@@ -19,5 +20,5 @@ if(YUBI_BUILD_TESTS)
 endif()
 # The end-to-end tests run processes and sockets; the sanitizer job runs the unit tests.
 set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_test tests/synth_cli_test
-  tests/detect_cli_test
+  tests/detect_cli_test tests/convert_cli_test
   PROPERTIES LABELS e2e)

@@ -201,8 +201,7 @@ MarkerWriteReport WriteMarkerRecording(const std::string& path, const MarkerReco
                            "markers CSV cannot hold");
     WriteMarkersCsv(path, rec.frames);
     MarkerWriteReport report;
-    report.frames = static_cast<int64_t>(rec.frames.size());
-    report.frame_rate = rec.frame_rate;
+    report.frames = static_cast<int64_t>(rec.frames.size());  // a CSV holds no frame rate
     return report;
   }
   if (ext != ".c3d" && ext != ".trc")

@@ -11,6 +11,7 @@
 #include "model/fit.h"
 #include "model/model.h"
 #include "tools/yubi/commands.h"
+#include "tracking/marker_files.h"
 #include "tracking/markers_csv.h"
 #include "util/error.h"
 
@@ -121,7 +122,7 @@ void RunFit(const FitArgs& args) {
                      ShortestDouble(args.segment_gap));
   options.holdout = args.holdout;
 
-  const std::vector<MarkerFrame> frames = ReadMarkersCsv(args.markers);
+  const std::vector<MarkerFrame> frames = ReadMarkersFile(args.markers);
   std::vector<LabelledMarkers> labelled;
   labelled.reserve(frames.size());
   for (const MarkerFrame& f : frames) labelled.push_back(ToLabelled(f));
@@ -234,7 +235,7 @@ void AddFitCommand(CLI::App& app) {
       "the "
       "coefficients (table 1 layout) and R / R2 per joint coordinate (table 2 layout)");
   cmd->add_option("--markers", args->markers,
-                  "markers CSV (frame,timestamp_ns,label,x,y,z,...; yubi track output)")
+                  "markers file: yubi's CSV (yubi track output), .c3d, .trc or .tsv")
       ->required();
   cmd->add_option("--out", args->out, "model YAML to write")->required();
   cmd->add_option("--frame", args->frame, "model frame: world | wrist | hand")

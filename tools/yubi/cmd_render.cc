@@ -21,6 +21,7 @@
 #include "model/features.h"
 #include "model/model.h"
 #include "tools/yubi/commands.h"
+#include "tracking/marker_files.h"
 #include "tracking/markers_csv.h"
 #include "util/error.h"
 #include "util/progress.h"
@@ -337,7 +338,7 @@ void RunRender(const RenderArgs& args) {
   if (video && (width % 2 != 0 || height % 2 != 0))
     throw InputError("--size: an mp4 video needs an even width and height");
 
-  const std::vector<MarkerFrame> frames = ReadMarkersCsv(args.markers);
+  const std::vector<MarkerFrame> frames = ReadMarkersFile(args.markers);
   if (frames.empty()) throw InputError(args.markers + ": no frames to draw");
   std::optional<RegressionModel> model;
   if (!args.model.empty()) model = RegressionModel::Load(args.model);
@@ -525,7 +526,7 @@ void AddRenderCommand(CLI::App& app) {
       "render",
       "Draw the measured hand (left) and the model's hand (right) from one viewpoint, as the "
       "paper's figures 2 and 5, into an mp4 video or a folder of PNG frames");
-  cmd->add_option("--markers", args->markers, "markers CSV (frame,timestamp_ns,label,x,y,z,...)")
+  cmd->add_option("--markers", args->markers, "markers file: yubi's CSV, .c3d, .trc or .tsv")
       ->required();
   cmd->add_option("--model", args->model,
                   "model YAML; its J2, J3, J4, J5, J7, J8 are drawn with the measured J1, J6, J9. "

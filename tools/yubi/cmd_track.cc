@@ -14,6 +14,7 @@
 #include "tracking/c3d_writer.h"
 #include "tracking/evaluation.h"
 #include "tracking/frame_tracker.h"
+#include "tracking/marker_files.h"
 #include "util/progress.h"
 #include "util/thread_pool.h"
 
@@ -170,7 +171,7 @@ void RunEval(const EvalArgs& a) {
   if (!rec.has_truth())
     throw InputError(a.recording + ": the recording has no ground_truth.csv to score against");
   const auto truth = rec.ReadTruth();
-  const std::vector<MarkerFrame> frames = ReadMarkersCsv(a.markers);
+  const std::vector<MarkerFrame> frames = ReadMarkersFile(a.markers);
   std::vector<std::vector<TrackedPoint>> points(truth.size());
   for (const MarkerFrame& f : frames) {
     if (f.frame < 0 || static_cast<size_t>(f.frame) >= points.size())
@@ -208,7 +209,7 @@ void AddEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand("eval", "Score markers against a recording's ground truth");
   cmd->add_option("--recording", args->recording, "Recording folder with ground_truth.csv")->required();
-  cmd->add_option("--markers", args->markers, "Markers CSV (yubi track's output)")
+  cmd->add_option("--markers", args->markers, "Markers file (yubi track's .csv or .c3d; .trc, .tsv)")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_flag("--json", args->json, "Print JSON");

@@ -34,6 +34,7 @@ void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& dete
                      const FrameSetVisitor& visit);
 void AddFitCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
+void AddConvertCommand(CLI::App& app);
 void AddRecordCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   yubi::tools::AddEvalCommand(app);
   yubi::tools::AddFitCommand(app);
   yubi::tools::AddRenderCommand(app);
+  yubi::tools::AddConvertCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
