@@ -325,6 +325,7 @@ std::string Service::Impl::HandleControl(const std::string& request) {
                      {"video_hz", s.video_hz},
                      {"video_budget", s.video_budget},
                      {"skipped_images", skipped},
+                     {"dropped_images", skipped},  // the name of schema 1's field: kept for clients
                      {"cameras", cams}});
   }
   if (cmd == "shutdown") {

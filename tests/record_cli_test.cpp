@@ -40,12 +40,13 @@ class RecordCli : public ::testing::Test {
 
 TEST_F(RecordCli, RecordsSyntheticCamerasWithVideoAndObservations) {
   const std::string cfg = TestConfig(dir_, "", "config.yaml", 30);
-  const auto r = RunCommand(Yubi() + " record --config " + cfg + " --seconds 2 --out " +
+  // 4 s: the recorder first times its encoder (up to 2 s) before the video starts.
+  const auto r = RunCommand(Yubi() + " record --config " + cfg + " --seconds 4 --out " +
                             (dir_ / "rec").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const RecordingReader rec = RecordingReader::Open((dir_ / "rec").string());
   EXPECT_TRUE(rec.info().complete);
-  EXPECT_GE(rec.frame_count(), 25);  // 2 s at 30 Hz, less start-up, on a loaded machine
+  EXPECT_GE(rec.frame_count(), 50);  // 4 s at 30 Hz, less start-up, on a loaded machine
   EXPECT_TRUE(rec.has_video());
   EXPECT_TRUE(rec.has_blobs());
   // Every frame has its 2-D row; every image the video keeps is there and decodes.
@@ -55,7 +56,7 @@ TEST_F(RecordCli, RecordsSyntheticCamerasWithVideoAndObservations) {
       ok += row.ok;
       video += row.video;
     }
-  EXPECT_GE(ok, 25);
+  EXPECT_GE(ok, 50);
   EXPECT_GE(video, 1);
   EXPECT_GE(rec.info().video_every, 1);
   auto stream = rec.OpenCamera(0);
