@@ -1,8 +1,8 @@
 # libFuzzer targets of every parser of outside input (fuzz/README.md). Built with clang when
-# YUBI_FUZZ is on, in the sanitizer build: the targets land in build-asan/fuzz/.
+# YUBI_FUZZ is on (the preset fuzz, with the sanitizers): the targets land in build-fuzz/fuzz/.
 
 # Coverage feedback from the parsers themselves (and the harnesses): the rest of the libraries
-# stays uninstrumented, so that the unit tests of the same build do not pay for it.
+# stays uninstrumented, so that unit tests built in the same tree do not pay for it.
 set(_yubi_fuzz_instrumented
   util/yaml.cc util/csv.cc
   calibration/rig.cc calibration/camera.cc
