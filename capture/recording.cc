@@ -500,9 +500,10 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
           n = 0;
         }
       }
-      // After a crash the video holds fewer frames than the rows that name one (the encoder was
-      // behind, the last packets were not flushed); a finished recording must match exactly.
-      if (n != video_rows[i] && (complete || n > video_rows[i]))
+      // After a crash the video may hold fewer frames than the rows that name one (the encoder was
+      // behind, the last packets were not flushed), or more (the rows of the last moment were not
+      // flushed: those frames are left unread); a finished recording must match exactly.
+      if (n != video_rows[i] && complete)
         throw InputError(path + ": video of camera '" + c.name + "' has " + std::to_string(n) +
                          " frames but frames.csv lists " + std::to_string(video_rows[i]) +
                          " frames with video");

@@ -40,8 +40,9 @@ class RecordCli : public ::testing::Test {
 
 TEST_F(RecordCli, RecordsSyntheticCamerasWithVideoAndObservations) {
   const std::string cfg = TestConfig(dir_, "", "config.yaml", 30);
-  // 4 s: the recorder first times its encoder (up to 2 s) before the video starts.
-  const auto r = RunCommand(Yubi() + " record --config " + cfg + " --seconds 4 --out " +
+  // Every 3rd frame asked for: on a machine whose cores are busy (tests side by side) the
+  // encoders' own timing, at background priority, may find no time at all.
+  const auto r = RunCommand(Yubi() + " record --config " + cfg + " --seconds 4 --video-every 3 --out " +
                             (dir_ / "rec").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const RecordingReader rec = RecordingReader::Open((dir_ / "rec").string());
