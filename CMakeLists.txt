@@ -28,9 +28,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   add_compile_options(-Wno-restrict)
 endif()
-if(CMAKE_BUILD_TYPE STREQUAL "Release" OR CMAKE_BUILD_TYPE STREQUAL "RelWithDebInfo")
-  add_compile_options(-O3)
-endif()
+# Optimisation comes from the build type's flags alone (Release: CMake's -O3 -DNDEBUG), so that a
+# preset's own CMAKE_CXX_FLAGS_<TYPE> (the sanitizer builds' -O1) is what the compiler gets.
 if(YUBI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

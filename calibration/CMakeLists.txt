@@ -18,7 +18,7 @@ yubi_add_test(NAME calibration/intrinsics_test SRCS intrinsics_test.cpp NOT_SANI
 # Real boards filmed by other people (skipped when the real data is absent): no simulator.
 yubi_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.cpp
   LINK_LIBS yubi_calibration opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
-if(TARGET opencv_aruco)
+if(TARGET opencv_aruco AND TARGET test_calibration_intrinsics_real_test)
   target_link_libraries(test_calibration_intrinsics_real_test PRIVATE opencv_aruco)
 endif()
 yubi_add_test(NAME calibration/wand_test SRCS wand_test.cpp LINK_LIBS yubi_calibration yubi_tracking yubi_sim)

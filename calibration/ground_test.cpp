@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <random>
 
-#include "calibration/calibration_testing.h"
+#include "sim/testing/calibration_testing.h"
 #include "sim/synth.h"
 #include "tracking/calibration_input.h"
 

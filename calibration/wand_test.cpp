@@ -8,7 +8,7 @@
 #include <memory>
 #include <random>
 
-#include "calibration/calibration_testing.h"
+#include "sim/testing/calibration_testing.h"
 #include "calibration/ground.h"
 #include "sim/motion.h"
 #include "tracking/evaluation.h"

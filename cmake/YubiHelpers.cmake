@@ -4,12 +4,33 @@
 #   yubi_add_bench(SRCS a_bench.cpp LINK_LIBS ...)   collected into the one binary yubi-bench
 
 set_property(GLOBAL PROPERTY YUBI_BENCH_SRCS "")
+
+# Each folder is its own include root: build/include/<folder>/<folder> links to the folder, and a
+# target gets <folder>'s root only by linking <folder>'s library (or by asking for it here). So
+# `#include "sim/world.h"` compiles in a target that links yubi_sim, and an upward include (tracking
+# including sim) fails to compile.
+#   yubi_include_root(TARGET PUBLIC|PRIVATE folder)
+function(yubi_include_root target visibility folder)
+  set(root ${CMAKE_BINARY_DIR}/include/${folder})
+  if(NOT EXISTS ${root}/${folder})
+    file(MAKE_DIRECTORY ${root})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${root}/${folder} SYMBOLIC)
+  endif()
+  target_include_directories(${target} ${visibility} ${root})
+endfunction()
+
+# The folder of the current CMakeLists.txt, relative to the source root.
+function(yubi_current_folder out)
+  file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  set(${out} ${folder} PARENT_SCOPE)
+endfunction()
 set_property(GLOBAL PROPERTY YUBI_BENCH_LIBS "")
 
 function(yubi_add_library)
   cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_LINK_LIBS;PRIVATE_LINK_LIBS" ${ARGN})
   add_library(${ARG_NAME} STATIC ${ARG_SRCS})
-  target_include_directories(${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  yubi_current_folder(folder)
+  yubi_include_root(${ARG_NAME} PUBLIC ${folder})
   target_link_libraries(${ARG_NAME} PUBLIC ${ARG_PUBLIC_LINK_LIBS} PRIVATE ${ARG_PRIVATE_LINK_LIBS})
 endfunction()
 
@@ -23,6 +44,9 @@ function(yubi_add_test)
   string(REPLACE "/" "_" target "test_${ARG_NAME}")
   add_executable(${target} ${ARG_SRCS})
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS} GTest::gtest GTest::gtest_main)
+  # A test sees its own folder (its library's headers, or the integration tests' helpers).
+  yubi_current_folder(folder)
+  yubi_include_root(${target} PRIVATE ${folder})
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   target_compile_definitions(${target} PRIVATE
       YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin"

@@ -24,6 +24,7 @@ function(yubi_add_fuzzer name src)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(${target} PRIVATE ${ARG_LINK_LIBS})
+  yubi_include_root(${target} PRIVATE fuzz)
   target_compile_definitions(${target} PRIVATE YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              ${ARG_DEFINITIONS})
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)

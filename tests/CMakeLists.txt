@@ -11,6 +11,7 @@ if(YUBI_BUILD_TESTS)
   add_executable(test_tests_gige_serve_test gige_serve_test.cpp)
   target_link_libraries(test_tests_gige_serve_test PRIVATE yubi_client yubi_calibration yubi_capture
     nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  yubi_include_root(test_tests_gige_serve_test PRIVATE tests)
   target_compile_definitions(test_tests_gige_serve_test PRIVATE
     YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   set_target_properties(test_tests_gige_serve_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -10,7 +10,7 @@
 
 #include <unistd.h>
 
-#include "calibration/calibration_testing.h"
+#include "sim/testing/calibration_testing.h"
 #include "capture/frame_sync.h"
 #include "sim/synth.h"
 #include "tracking/calibration_input.h"
