@@ -7,6 +7,8 @@
 #include <functional>
 #include <numeric>
 
+#include "util/stats.h"
+
 namespace yubi {
 namespace {
 
@@ -14,12 +16,6 @@ std::string Fmt(const char* format, double a, double b = 0, double c = 0) {
   char buf[256];
   std::snprintf(buf, sizeof buf, format, a, b, c);
   return buf;
-}
-
-double MedianOf(std::vector<double> v) {
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
 }
 
 }  // namespace
@@ -176,7 +172,7 @@ GroundResult SetGroundFromLFrame(const Rig& rig,
                 "the L-frame was found in " + std::to_string(r.frames_found) + " of " +
                     std::to_string(frames.size()) + " frames (need " +
                     std::to_string(o.min_frames) + "; a median of " +
-                    (c.empty() ? std::string("0") : Fmt("%.0f", MedianOf(c))) +
+                    (c.empty() ? std::string("0") : Fmt("%.0f", Median(c))) +
                     " points per frame, " + std::to_string(k) +
                     " markers expected): is it in view, and are its geometry and the rig's scale "
                     "(the wand's length) right?");
@@ -186,8 +182,8 @@ GroundResult SetGroundFromLFrame(const Rig& rig,
   }
   // The median over frames resists a frame where a stray took a marker's place.
   for (size_t m = 0; m < k; ++m)
-    r.markers_old.emplace_back(MedianOf(coords[m][0]), MedianOf(coords[m][1]),
-                               MedianOf(coords[m][2]));
+    r.markers_old.emplace_back(Median(coords[m][0]), Median(coords[m][1]),
+                               Median(coords[m][2]));
   double known_from_measured = 1;
   r.new_from_old = FitRigidTransform(r.markers_old, o.lframe.markers, &known_from_measured);
   r.scale = 1 / known_from_measured;

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "util/error.h"
+#include "util/stats.h"
 
 #if __has_include(<opencv2/aruco/charuco.hpp>)
 #include <opencv2/aruco/charuco.hpp>
@@ -59,13 +60,6 @@ cv::Ptr<cv::aruco::CharucoBoard> MakeCharucoBoard(const BoardSpec& b) {
                                          cv::aruco::getPredefinedDictionary(d->id));
 }
 #endif
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
-}
 
 double Bilinear(const uint8_t* img, int w, int h, int stride, double x, double y) {
   x = std::clamp(x, 0.0, w - 1.001);

@@ -4,6 +4,8 @@
 #include <fstream>
 #include <set>
 
+#include "util/file.h"
+
 namespace yubi {
 
 int Rig::Find(const std::string& name) const {
@@ -176,14 +178,7 @@ std::string Rig::ToYamlString() const {
 
 void Rig::Save(const std::string& path) const {
   const std::string text = ToYamlString();
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw InputError(path + ": cannot be written");
-    f << text;
-    if (!f) throw InputError(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw InputError(path + ": cannot be written");
+  WriteFileAtomically(path, text);
 }
 
 }  // namespace yubi

@@ -15,6 +15,8 @@
 #include <opencv2/calib3d.hpp>
 #include <sstream>
 
+#include "util/stats.h"
+
 namespace yubi {
 namespace {
 
@@ -25,24 +27,6 @@ void SpacingWindow(double f, double k_max, double* lo, double* hi) {
   auto image_fraction = [f](double k) { return f * k / ((1 - f) + f * k); };
   *lo = image_fraction(1.0 / k_max);
   *hi = image_fraction(k_max);
-}
-
-double Mean(const std::vector<double>& v) {
-  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
-double Std(const std::vector<double>& v) {
-  if (v.size() < 2) return 0.0;
-  const double m = Mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / (v.size() - 1));
 }
 
 std::string Fmt(const char* format, double a, double b = 0, double c = 0) {

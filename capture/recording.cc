@@ -17,6 +17,7 @@
 #include "capture/frame.h"
 
 #include "util/csv.h"
+#include "util/file.h"
 #include "util/thread_pool.h"
 
 namespace fs = std::filesystem;
@@ -102,24 +103,6 @@ std::string SessionInfoToYaml(const SessionInfo& info) {
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }
-
-namespace {
-
-void WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw InputError(path + ": cannot be written");
-    f << text;
-    f.flush();
-    if (!f) throw InputError(path + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw InputError(path + ": cannot be written: " + ec.message());
-}
-
-}  // namespace
 
 void LowerThreadToBackground() {
   // SCHED_BATCH: never preempts a waking thread; nice 19: the smallest share beside any other.

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "util/error.h"
+#include "util/stats.h"
 
 namespace yubi {
 namespace {
@@ -216,13 +217,8 @@ std::vector<size_t> FindSegments(const std::vector<MarkerFrame>& frames, double 
     steps.push_back(static_cast<double>(df));
     if (dt > 0) periods.push_back(static_cast<double>(dt) / static_cast<double>(df));
   }
-  auto median = [](std::vector<double>& v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
-  const double step = std::max(median(steps), 1.0);
-  const double period_ns = median(periods);  // 0: the timestamps say nothing
+  const double step = std::max(Median(steps), 1.0);
+  const double period_ns = Median(periods);  // 0: the timestamps say nothing
   for (size_t i = 1; i < frames.size(); ++i) {
     const int64_t df = frames[i].frame - frames[i - 1].frame;
     const int64_t dt = frames[i].timestamp_ns - frames[i - 1].timestamp_ns;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "util/error.h"
+#include "util/file.h"
 
 namespace yubi {
 namespace {
@@ -261,15 +262,7 @@ void RegressionModel::Emit(YAML::Emitter& out, bool nested) const {
 
 void RegressionModel::Save(const std::string& path) const {
   const std::string text = ToYamlString();
-  // Written beside the target and renamed, so a failed write never leaves half a model.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw InputError(path + ": cannot be written");
-    f << text;
-    if (!f) throw InputError(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw InputError(path + ": cannot be written");
+  WriteFileAtomically(path, text);  // a failed write never leaves half a model
 }
 
 void RegressionModel::WrapAngles(InputVector* inputs) const {
