@@ -1,6 +1,6 @@
 yubi_add_library(NAME yubi_tracking
   SRCS markers_csv.cc c3d_writer.cc c3d_reader.cc trc.cc qtm_tsv.cc marker_files.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
-       marker_set.cc labeler.cc calibration_input.cc
+       marker_set.cc marker_set_learn.cc labeler.cc offline_labelling.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_compile_definitions(yubi_tracking PRIVATE YUBI_VERSION="${PROJECT_VERSION}")
@@ -23,5 +23,9 @@ yubi_add_bench(SRCS reconstruction_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/marker_set_test SRCS marker_set_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/labeler_test SRCS labeler_test.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_bench(SRCS labeler_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
+# Marker sets learnt from labelled captures, and whole captures labelled (the real glove capture
+# skips when absent).
+yubi_add_test(NAME tracking/offline_labelling_test SRCS offline_labelling_test.cpp
+  LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/time_alignment_test SRCS time_alignment_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
