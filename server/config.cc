@@ -39,12 +39,9 @@ void ReadDetection(const YamlNode& n, BlobDetectorOptions* d) {
   // threshold: auto (follows the image's background and noise) or a fixed grey level.
   if (n.Has("threshold")) {
     const YamlNode t = n["threshold"];
-    if (t.IsScalar() && t.AsString() == "auto") {
-      d->threshold_mode = ThresholdMode::kAuto;
-    } else {
-      d->threshold_mode = ThresholdMode::kFixed;
-      d->threshold = static_cast<int>(n.GetInt("threshold", d->threshold, 0, 254));
-    }
+    const std::string err =
+        t.IsScalar() ? d->SetThreshold(t.AsString()) : "is neither auto nor a grey level 0-254";
+    if (!err.empty()) t.Fail(err);
   }
   d->min_step = static_cast<int>(n.GetInt("min_step", d->min_step, 1, 254));
   d->noise_k = static_cast<float>(n.Get("noise_k", d->noise_k, 0, 100));

@@ -79,6 +79,24 @@ TEST(Config, SyncModes) {
             std::string::npos);
 }
 
+TEST(Config, DetectionThresholdIsAutoOrAGreyLevel) {
+  const fs::path p = fs::path(kConfigs) / ("test_threshold_" + std::to_string(getpid()) + ".yaml");
+  std::ofstream(p) << "rig: demo_rig.yaml\ndetection: {threshold: 55}\n";
+  const Config fixed = Config::Load(p.string());
+  std::ofstream(p) << "rig: demo_rig.yaml\ndetection: {threshold: auto}\n";
+  const Config automatic = Config::Load(p.string());
+  fs::remove(p);
+  EXPECT_EQ(fixed.detection.threshold_mode, ThresholdMode::kFixed);
+  EXPECT_EQ(fixed.detection.threshold, 55);
+  EXPECT_EQ(automatic.detection.threshold_mode, ThresholdMode::kAuto);
+  for (const char* bad : {"300", "-1", "bright", "40.5", "[40]"}) {
+    const std::string err =
+        LoadError(std::string("rig: demo_rig.yaml\ndetection: {threshold: ") + bad + "}\n");
+    EXPECT_NE(err.find(":2:24: detection.threshold: "), std::string::npos) << bad << ": " << err;
+    EXPECT_NE(err.find("neither auto nor a grey level 0-254"), std::string::npos) << err;
+  }
+}
+
 TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(LoadError("rig: demo_rig.yaml\nfps: fast\n").find(":2:6: fps: expected a number"),
             std::string::npos);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
 
@@ -83,6 +84,20 @@ bool HaveAvx2() {
 }
 
 }  // namespace
+
+std::string BlobDetectorOptions::SetThreshold(const std::string& text) {
+  if (text == "auto") {
+    threshold_mode = ThresholdMode::kAuto;
+    return "";
+  }
+  int t = -1;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), t);
+  if (ec != std::errc() || end != text.data() + text.size() || t < 0 || t > 254)
+    return "'" + text + "' is neither auto nor a grey level 0-254";
+  threshold_mode = ThresholdMode::kFixed;
+  threshold = t;
+  return "";
+}
 
 std::string BlobDetectorOptions::Check() const {
   if (threshold < 0 || threshold > 254) return "threshold must be in [0, 254]";

@@ -52,6 +52,9 @@ struct BlobDetectorOptions {
   bool split_merged = true;  // report a merged blob as the markers it most likely is
   // Names the first option out of range, or returns "".
   std::string Check() const;
+  // Sets the threshold from its written form, "auto" or a grey level 0-254 (a config's
+  // `detection.threshold`, `yubi detect --threshold`). Returns "" or what is wrong with `text`.
+  std::string SetThreshold(const std::string& text);
 };
 
 // A mask of image regions to ignore (static reflections). 0 = ignore, nonzero = use.

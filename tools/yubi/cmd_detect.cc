@@ -122,22 +122,8 @@ void RunDetect(const DetectArgs& a) {
     throw InputError("--camera needs --config (the camera's mask comes from the session config)");
   }
   if (!a.threshold.empty()) {
-    if (a.threshold == "auto") {
-      options.threshold_mode = ThresholdMode::kAuto;
-    } else {
-      size_t used = 0;
-      int t = -1;
-      try {
-        t = std::stoi(a.threshold, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != a.threshold.size() || t < 0 || t > 254)
-        throw InputError("--threshold: '" + a.threshold +
-                         "' is neither auto nor a grey level 0-254");
-      options.threshold_mode = ThresholdMode::kFixed;
-      options.threshold = t;
-    }
+    if (const std::string e = options.SetThreshold(a.threshold); !e.empty())
+      throw InputError("--threshold: " + e);
   }
   if (const std::string e = options.Check(); !e.empty()) throw InputError("detection: " + e);
   if (!a.annotate.empty()) {
