@@ -97,6 +97,25 @@ TEST(Hand, FingersTouchButNeverPassThrough) {
   EXPECT_EQ(c.thumb_cm_abd, d.thumb_cm_abd);
 }
 
+TEST(Hand, LongMotionHoldsConstantMemoryAndTheSamePoses) {
+  // A live session asks for ever later times: the motion keeps a bounded number of states, and a
+  // time older than those it keeps is reached from the start again, to the same pose.
+  MotionOptions o;
+  o.kind = MotionKind::kFree;
+  const auto walked = MakeMotion(o), fresh = MakeMotion(o);
+  for (double t = 0; t <= 100.0; t += 0.5) walked->HandPoseAt(t);
+  EXPECT_EQ(walked->kept_states(), 64u);  // one a second, the last 64 seconds
+  walked->HandPoseAt(150.0);
+  EXPECT_EQ(walked->kept_states(), 64u);
+  for (const double t : {149.5, 97.25, 5.5}) {  // the last one from the start again
+    const HandPose a = *walked->HandPoseAt(t), b = *fresh->HandPoseAt(t);
+    EXPECT_EQ(a.index_mp_flex, b.index_mp_flex) << t;
+    EXPECT_EQ(a.index_pip, b.index_pip) << t;
+    EXPECT_EQ(a.thumb_ip, b.thumb_ip) << t;
+    EXPECT_TRUE(a.world_from_hand.isApprox(b.world_from_hand, 0)) << t;
+  }
+}
+
 TEST(Hand, MotionsMoveAndStaticDoesNot) {
   for (MotionKind kind : {MotionKind::kGrasp, MotionKind::kIndexRotation, MotionKind::kFree}) {
     MotionOptions o;

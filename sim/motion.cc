@@ -1,6 +1,7 @@
 #include "sim/motion.h"
 
 #include <cmath>
+#include <deque>
 #include <mutex>
 
 #include "util/error.h"
@@ -62,7 +63,14 @@ class HandMotion : public Motion {
   // The pose is integrated from t = 0 in steps of kStep: each step moves every joint toward its
   // target, no faster than kMaxSpeed, and stops where thumb and index touch; blocked, they slide
   // along each other joint by joint where that is free. Unblocked, the pose is the target exactly.
-  // States are kept once a second, so any t is reached from the one before it.
+  // States are kept once a second for the last kKeptStates seconds reached, so any recent t is
+  // reached from the one before it (an older t from the start again, to the same pose): a motion
+  // that runs for hours holds constant memory.
+  size_t kept_states() const override {
+    std::lock_guard<std::mutex> lock(mu_);
+    return kept_.size();
+  }
+
   std::optional<HandPose> HandPoseAt(double t) const override {
     if (t <= 0) return Start();
     const int64_t k = static_cast<int64_t>(std::floor(t / kStep + 1e-9));
@@ -77,6 +85,7 @@ class HandMotion : public Motion {
   static constexpr double kStep = 1.0 / 960;    // s
   static constexpr double kMaxSpeed = 200.0;    // degrees per second, any joint
   static constexpr int64_t kKeepEvery = 960;    // steps between kept states
+  static constexpr size_t kKeptStates = 64;     // kept states, the newest
 
   HandPose Start() const {
     HandPose open;  // the default pose has the fingers apart
@@ -88,20 +97,34 @@ class HandMotion : public Motion {
   HandPose StateAt(int64_t k) const {
     if (kept_.empty()) {
       kept_.push_back(Start());
+      kept_first_ = 0;
       last_k_ = 0;
       last_ = kept_[0];
     }
     if (k < last_k_ || k - last_k_ > kKeepEvery) {
-      // Start again from the kept state before k (making any missing ones on the way).
-      const int64_t want = std::min<int64_t>(k / kKeepEvery, static_cast<int64_t>(kept_.size()) - 1);
-      last_k_ = want * kKeepEvery;
-      last_ = kept_[want];
+      // Start again from the kept state before k (making any missing ones on the way), or from the
+      // start when k is older than every kept state.
+      const int64_t newest = kept_first_ + static_cast<int64_t>(kept_.size()) - 1;
+      const int64_t want = std::min<int64_t>(k / kKeepEvery, newest);
+      if (want >= kept_first_) {
+        last_k_ = want * kKeepEvery;
+        last_ = kept_[want - kept_first_];
+      } else if (k < last_k_) {
+        last_k_ = 0;
+        last_ = Start();
+      }
     }
     while (last_k_ < k) {
       ++last_k_;
       last_ = Step(last_, TargetPose(last_k_ * kStep), kStep);
-      if (last_k_ % kKeepEvery == 0 && last_k_ / kKeepEvery == static_cast<int64_t>(kept_.size()))
+      if (last_k_ % kKeepEvery == 0 &&
+          last_k_ / kKeepEvery == kept_first_ + static_cast<int64_t>(kept_.size())) {
         kept_.push_back(last_);
+        if (kept_.size() > kKeptStates) {
+          kept_.pop_front();
+          ++kept_first_;
+        }
+      }
     }
     return last_;
   }
@@ -198,7 +221,8 @@ class HandMotion : public Motion {
   StrayPaths strays_;
   double period_ = 2.5;
   mutable std::mutex mu_;
-  mutable std::vector<HandPose> kept_;  // the state every kKeepEvery steps
+  mutable std::deque<HandPose> kept_;  // the state every kKeepEvery steps, the newest ones
+  mutable int64_t kept_first_ = 0;      // kept_[i] is the state after (kept_first_ + i) · kKeepEvery
   mutable int64_t last_k_ = 0;
   mutable HandPose last_;
 };

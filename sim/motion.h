@@ -66,6 +66,8 @@ class Motion {
   virtual Scene At(double t) const = 0;
   // The hand's pose at t for hand motions; nothing for props.
   virtual std::optional<HandPose> HandPoseAt(double t) const { return std::nullopt; }
+  // The states a motion keeps to answer At() quickly (bounded, whatever t reaches).
+  virtual size_t kept_states() const { return 0; }
 };
 
 struct MotionOptions {
