@@ -501,7 +501,7 @@ bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int
       if (core_label_[li] != -1 || image[size_t(y) * stride + x] < level) continue;
       // Flood fill one core (8-connected).
       const int label = static_cast<int>(cores_.size());
-      Core c{0, 0, 0};
+      Core c{0, 0, 0, false};
       stack_.clear();
       stack_.push_back(static_cast<int>(li));
       core_label_[li] = label;
@@ -530,8 +530,10 @@ bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int
   // saturated plateau makes islands with no dip).
   std::vector<size_t>& order = core_order_;
   order.clear();
+  // A core of its own: large enough, and not joined to a larger one.
+  auto stands = [&](const Core& c) { return !c.joined && c.n >= kMinCorePixels; };
   for (size_t k = 0; k < cores_.size(); ++k)
-    if (cores_[k].n >= kMinCorePixels) order.push_back(k);
+    if (stands(cores_[k])) order.push_back(k);
   std::sort(order.begin(), order.end(),
             [&](size_t p, size_t q) { return cores_[p].n > cores_[q].n; });
   const double dip = level - 0.2 * (level - bg);
@@ -549,13 +551,13 @@ bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int
   };
   for (size_t i = 0; i < order.size(); ++i) {
     Core& c = cores_[order[i]];
-    for (size_t j = 0; j < i && c.n > 0; ++j) {
+    for (size_t j = 0; j < i && !c.joined; ++j) {
       const Core& bigger = cores_[order[j]];
-      if (bigger.n >= kMinCorePixels && min_between(c, bigger) > dip) c.n = -c.n;  // part of it
+      if (stands(bigger) && min_between(c, bigger) > dip) c.joined = true;
     }
   }
   int big = 0;
-  for (const Core& c : cores_) big += c.n >= kMinCorePixels;
+  for (const Core& c : cores_) big += stands(c);
   if (big < 2) return false;
   // Every pixel of the blob above a quarter of its height goes to the nearest core (nearest to its
   // edge: the distance to its centre less its radius), and each part is measured on its own with
@@ -571,7 +573,7 @@ bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int
       double best_d = 1e300;
       for (size_t k = 0; k < cores_.size(); ++k) {
         const Core& c = cores_[k];
-        if (c.n < kMinCorePixels) continue;
+        if (!stands(c)) continue;
         const double d = std::hypot(x - c.sx / c.n, y - c.sy / c.n) - std::sqrt(c.n / M_PI);
         if (d < best_d) {
           best_d = d;
@@ -588,7 +590,7 @@ bool BlobDetector::SplitAtCores(const uint8_t* image, int width, int height, int
     }
   for (size_t k = 0; k < cores_.size(); ++k) {
     const Part& p = parts_[k];
-    if (cores_[k].n < kMinCorePixels || !(p.w > 0)) continue;
+    if (!stands(cores_[k]) || !(p.w > 0)) continue;
     Observation o = whole;
     o.x = static_cast<float>(p.wx / p.w);
     o.y = static_cast<float>(p.wy / p.w);
