@@ -11,7 +11,7 @@
 
 namespace yubi {
 
-// Ground-plane calibration: an L-frame lying on the floor sets the world frame (DESIGN.md: X
+// Ground-plane calibration: an L-frame lying on the floor sets the world frame (docs/formats.md: X
 // horizontal, Y up, Z depth; mm). Its markers, reconstructed with a wand-calibrated rig, are
 // identified from their known layout, and the rigid transform that carries them onto their known
 // positions is applied to every camera. The scale stays the wand's.

@@ -20,7 +20,7 @@ using testing::CompareRigs;
 using testing::ConfigRig;
 using testing::IntrinsicsOnly;
 
-// The figures the issue asks of a wand calibration, after the L-frame has set the world.
+// The accuracy a wand calibration must reach, after the L-frame has set the world.
 struct Figures {
   WandCalibrationResult wand;
   GroundResult ground;

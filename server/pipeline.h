@@ -24,7 +24,7 @@ struct CapturePipelineOptions {
   int image_pool = 32;         // image buffers per camera when keep_images
 };
 
-// Cameras → detection on each camera's thread → frame-set sync, as DESIGN.md draws it. The
+// Cameras → detection on each camera's thread → frame-set sync, as docs/architecture.md draws it. The
 // consumer (one thread) calls Poll() for frame sets. A camera that fails to start is reported and
 // the others run.
 class CapturePipeline {

@@ -22,7 +22,7 @@ struct SynthSummary {
   int64_t marker_views = 0;  // visible (marker, camera) pairs
 };
 
-// Writes a recording of the world (DESIGN.md's format, with ground_truth.csv) into `dir`. The
+// Writes a recording of the world (docs/formats.md, with ground_truth.csv) into `dir`. The
 // session stays marked incomplete unless every frame was written. Throws InputError for an
 // unusable output folder.
 SynthSummary WriteSyntheticRecording(const SyntheticWorld& world, const std::string& dir,

@@ -174,7 +174,7 @@ TEST_P(MotionTest, LabelsTheDefaultSubject) {
 
 // The whole pipeline: rendered images of the demo rig (default noise, occlusion, two static
 // reflections per camera and a moving stray), detection, reconstruction, then labelling. 20 s of each
-// motion by default; YUBI_PIPELINE_FRAMES=7200 gives the 60 s figures of the note.
+// motion by default; YUBI_PIPELINE_FRAMES=7200 gives 60 s of motion.
 TEST_P(MotionTest, LabelsThroughTheWholePipeline) {
   const char* env = std::getenv("YUBI_PIPELINE_FRAMES");
   const int frames = env ? std::atoi(env) : 2400;

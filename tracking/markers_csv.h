@@ -12,7 +12,7 @@
 
 namespace yubi {
 
-// The paper's nine markers, J1..J9 (DESIGN.md): index 0 is J1, index 8 is J9.
+// The paper's nine markers, J1..J9 (docs/formats.md): index 0 is J1, index 8 is J9.
 inline constexpr int kNumJoints = 9;
 
 // 0..8 for "J1".."J9", -1 for any other label ("unlabeled", other marker-set names).
@@ -68,7 +68,7 @@ struct LabelledMarkers {
 // reader rejects, but a caller may build such a frame) keeps its first point.
 LabelledMarkers ToLabelled(const MarkerFrame& frame);
 
-// Markers CSV (DESIGN.md, docs/formats.md):
+// Markers CSV (docs/formats.md):
 //   frame,timestamp_ns,label,x,y,z[,residual_mm,cameras][,filled][,source]
 // One row per point per frame, rows of a frame together, frames in ascending order. x, y, z are
 // world millimetres; an empty residual_mm means unknown; filled is 0 or 1; source is measured,

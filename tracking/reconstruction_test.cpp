@@ -158,7 +158,7 @@ void ExpectAccuracy(const Run& r, const char* what) {
 }
 
 // 10 s of each motion by default (one ghost frame in 1000 is what the target allows);
-// YUBI_RECON_FRAMES=7200 gives the 60 s figures of the note.
+// YUBI_RECON_FRAMES=7200 gives 60 s of motion.
 int Frames() {
   const char* env = std::getenv("YUBI_RECON_FRAMES");
   return env ? std::atoi(env) : 1200;
