@@ -29,3 +29,5 @@ yubi_add_test(NAME tracking/offline_labelling_test SRCS offline_labelling_test.c
   LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/time_alignment_test SRCS time_alignment_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
+yubi_add_test(NAME tracking/reduced_set_test SRCS reduced_set_test.cpp
+  LINK_LIBS yubi_tracking yubi_sim)

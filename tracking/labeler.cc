@@ -187,6 +187,11 @@ class LabelSearch {
   std::vector<double> miss;       // [label] → cost of leaving it out
   int max_missing = 0;
   double cost_cap = 9;
+  // Free ends (a chain's end on no other chain) and the marker set's end clearance: a solution that
+  // puts a free end on a point with points outside the solution on two opposite sides (within
+  // end_clearance mm) costs end_penalty more; 0 clearance: no such cost.
+  std::vector<int> ends;
+  double end_clearance = 0, end_penalty = 0;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded
   // frame, not for one limited by prediction gates).
@@ -502,8 +507,36 @@ class LabelSearch {
     assign_[l] = -1;
   }
 
+  // The cost of the free ends this solution places in the middle of a row of points: the point
+  // of a marker the set does not have (a finger joint, when only the tips are worn) lies between
+  // two others, where a limb's last marker has points on one side only.
+  double EndPenalty() {
+    if (end_clearance <= 0) return 0;
+    const auto& pts = *pts_;
+    const double r2 = end_clearance * end_clearance;
+    double pen = 0;
+    for (int l : ends) {
+      const int p = assign_[l];
+      if (p < 0 || fixed[l] >= 0) continue;
+      near_.clear();
+      evals_ += static_cast<int64_t>(pts.size());
+      for (size_t q = 0; q < pts.size(); ++q) {
+        if (used_[q] || !Finite(pts[q])) continue;
+        const Eigen::Vector3d d = pts[q] - pts[p];
+        const double d2 = d.squaredNorm();
+        if (d2 <= r2 && d2 > 1e-6) near_.push_back(d);
+      }
+      bool between = false;
+      for (size_t i = 0; i < near_.size() && !between; ++i)
+        for (size_t j = i + 1; j < near_.size() && !between; ++j) between = near_[i].dot(near_[j]) < 0;
+      if (between) pen += end_penalty;
+    }
+    return pen;
+  }
+
   void Record(double cost) {
     const int k = g_.k;
+    cost += EndPenalty();
     if (best_ >= 0 && cost >= sol_cost_[best_] + margin_) return;
     int slot = n_sol_;
     if (n_sol_ == kMaxSolutions) {
@@ -566,6 +599,7 @@ class LabelSearch {
   std::vector<double> sol_cost_;
   std::vector<int> sol_tag_;
   std::vector<char> keep_;  // Compact's marks, [solution]
+  std::vector<Eigen::Vector3d> near_;  // EndPenalty's points around a free end
 };
 
 // How much a label's motion tells about another's, by the number of segments between them.
@@ -753,6 +787,18 @@ struct MarkerTracker::Impl {
     seg_len_frame.assign(set.segments.size(), -1);
     for (const MarkerSet::Segment& seg : set.segments)
       loose_reach = std::max(loose_reach, seg.max_mm * set.scale_max + o.range_margin_mm);
+    // A free end on a point between two others costs more than leaving it out, by the margin.
+    // Free ends: a chain's first or last marker that is on no other chain.
+    std::vector<int> chains_of(k, 0);
+    for (const MarkerSet::Chain& c : set.chains)
+      for (int m : c.markers) ++chains_of[m];
+    for (const MarkerSet::Chain& c : set.chains)
+      for (int m : {c.markers.front(), c.markers.back()})
+        if (chains_of[m] == 1 &&
+            std::find(search.ends.begin(), search.ends.end(), m) == search.ends.end())
+          search.ends.push_back(m);
+    search.end_clearance = set.end_clearance_mm * set.scale_max;
+    search.end_penalty = o.missing_cost + o.ambiguity_margin;
   }
 
   void Reset() {
@@ -1243,6 +1289,11 @@ struct MarkerTracker::Impl {
         }
       }
     }
+    // A free end on a point between two unlabelled points (the marker set's end clearance) is in
+    // the middle of a limb, where a marker the set lacks took it while the end was hidden: it is
+    // searched again, and the limb's last point wins it back.
+    for (int l : search.ends)
+      if (label_point[l] >= 0 && !(*repair)[l] && EndBetween(label_point[l])) (*repair)[l] = 1;
     // A label that lost its lengths may have swapped with a marker that passed close by (a
     // fingertip over the other): labels on points near it are searched again with it.
     const double r2 = o.swap_radius_mm * o.swap_radius_mm;
@@ -1261,6 +1312,23 @@ struct MarkerTracker::Impl {
         if ((*repair)[l] == 1) ++stats.repairs;
       }
   }
+
+  // Whether point p has unlabelled points on two opposite sides within the end clearance.
+  bool EndBetween(int p) {
+    if (search.end_clearance <= 0) return false;
+    const double r2 = search.end_clearance * search.end_clearance;
+    end_near.clear();
+    for (int i = 0; i < static_cast<int>(pts.size()); ++i) {
+      if (i == p || !valid[i] || point_label[i] >= 0) continue;
+      const Eigen::Vector3d d = pts[i] - pts[p];
+      if (d.squaredNorm() <= r2 && d.squaredNorm() > 1e-6) end_near.push_back(d);
+    }
+    for (size_t i = 0; i < end_near.size(); ++i)
+      for (size_t j = i + 1; j < end_near.size(); ++j)
+        if (end_near[i].dot(end_near[j]) < 0) return true;
+    return false;
+  }
+  std::vector<Eigen::Vector3d> end_near;
 
   // Segment limits for searches while tracking: tracked lengths where known, else the marker set's.
   void TrackingSegParams() {

@@ -272,14 +272,15 @@ bool MarkerSet::IsValid(std::string* error) const {
 }
 
 MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
-  root.CheckKeys({"format", "name", "marker_diameter_mm", "scale_range", "subject", "markers",
-                  "chains", "segments", "angles"});
+  root.CheckKeys({"format", "name", "marker_diameter_mm", "scale_range", "end_clearance_mm",
+                  "subject", "markers", "chains", "segments", "angles"});
   const YamlNode format = root["format"];
   if (format.AsString() != kFormat)
     format.Fail("expected format " + std::string(kFormat) + ", got '" + format.AsString() + "'");
   MarkerSet s;
   s.name = root.Get("name", std::string());
   s.marker_diameter_mm = root.Get("marker_diameter_mm", 5.0, 0.1, 99);
+  s.end_clearance_mm = root.Get("end_clearance_mm", 0.0, 0.0, 500.0);
   if (root.Has("scale_range")) {
     const auto r = root["scale_range"].AsDoubles(2);
     s.scale_min = r[0];
@@ -431,6 +432,7 @@ std::string MarkerSet::ToYamlString() const {
   os << "marker_diameter_mm: " << Round(marker_diameter_mm) << "\n";
   if (scale_min != 1 || scale_max != 1)
     os << "scale_range: [" << Round(scale_min) << ", " << Round(scale_max) << "]\n";
+  if (end_clearance_mm > 0) os << "end_clearance_mm: " << Round(end_clearance_mm) << "\n";
   if (has_subject) {
     os << "subject: {name: " << quote(subject.name) << ", frames: " << subject.frames
        << ", scale: " << Round(subject.scale, 4) << "}\n";

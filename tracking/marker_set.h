@@ -64,6 +64,13 @@ class MarkerSet {
   std::vector<Chain> chains;
   std::vector<Segment> segments;
   std::vector<Angle> angles;
+  // For a set whose limbs carry markers only at their ends (a fingertip and the back of the hand):
+  // a free end (the first or last marker of a chain that is on no other chain, such as a
+  // fingertip) is the last point of its limb, so a point with other points on two opposite sides
+  // within this distance (mm; more than 90° apart as seen from it) is in the middle of a limb —
+  // the point of a marker the set does not have — and the labeller gives it the free end's label
+  // only when nothing else fits. 0: off.
+  double end_clearance_mm = 0;
   bool has_subject = false;
   SubjectInfo subject;
 
