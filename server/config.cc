@@ -204,11 +204,17 @@ Config Config::Load(const std::string& path) {
       if (n.Has("faults")) {
         if (cc.backend != "synthetic") n["faults"].Fail("only synthetic cameras take faults");
         const YamlNode f = n["faults"];
-        f.CheckKeys({"unplug_at_s", "unplug_for_s", "stall_at_s", "stall_for_s"});
+        f.CheckKeys({"unplug_at_s", "unplug_for_s", "stall_at_s", "stall_for_s", "repeat_every_s"});
         cc.faults.unplug_at_s = f.Get("unplug_at_s", -1.0, -1, 1e6);
         cc.faults.unplug_for_s = f.Get("unplug_for_s", 0.0, 0, 1e6);
         cc.faults.stall_at_s = f.Get("stall_at_s", -1.0, -1, 1e6);
         cc.faults.stall_for_s = f.Get("stall_for_s", 0.0, 0, 1e6);
+        cc.faults.repeat_every_s = f.Get("repeat_every_s", 0.0, 0, 1e6);
+        const double every = cc.faults.repeat_every_s;
+        if (every > 0 && (cc.faults.unplug_at_s + cc.faults.unplug_for_s >= every ||
+                          cc.faults.stall_at_s + cc.faults.stall_for_s >= every))
+          f["repeat_every_s"].Fail("a repeated fault must end within its period (at_s + for_s < " +
+                                   std::to_string(every) + ")");
       }
       if (n.Has("mask")) {
         cc.mask = n.ResolvePath(n["mask"].AsString());

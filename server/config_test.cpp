@@ -37,6 +37,23 @@ TEST(Config, DemoConfigLoads) {
   EXPECT_EQ(c.synthetic.motion.hand.index_proximal, 40.0);
 }
 
+TEST(Config, RepeatedCameraFaults) {
+  const std::string head = "format: yubi.config/1\nrig: demo_rig.yaml\ncameras:\n";
+  const fs::path p = fs::path(kConfigs) / ("test_faults_" + std::to_string(getpid()) + ".yaml");
+  std::ofstream(p) << head
+                   << "  - {name: cam0, faults: {unplug_at_s: 2, unplug_for_s: 1.5, stall_at_s: 6,"
+                      " stall_for_s: 1, repeat_every_s: 10}}\n";
+  const Config c = Config::Load(p.string());
+  fs::remove(p);
+  EXPECT_EQ(c.cameras[0].faults.repeat_every_s, 10);
+  EXPECT_EQ(c.cameras[0].faults.stall_at_s, 6);
+  // A fault that would outlast its period is refused, by key.
+  EXPECT_NE(LoadError(head + "  - {name: cam0, faults: {unplug_at_s: 9, unplug_for_s: 2, "
+                             "repeat_every_s: 10}}\n")
+                .find("repeat_every_s: a repeated fault must end within its period"),
+            std::string::npos);
+}
+
 TEST(Config, ExampleRigsOfRealCamerasLoad) {
   const Config v = Config::Load(kConfigs + "/v4l2_six.yaml");
   ASSERT_EQ(v.cameras.size(), 6u);

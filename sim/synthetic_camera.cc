@@ -15,7 +15,9 @@ SyntheticCamera::SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, in
       options_(options) {}
 
 double SyntheticCamera::Elapsed() const {
-  return first_start_ns_ < 0 ? 0.0 : (MonotonicNs() - first_start_ns_) * 1e-9;
+  const double t = first_start_ns_ < 0 ? 0.0 : (MonotonicNs() - first_start_ns_) * 1e-9;
+  const double every = options_.faults.repeat_every_s;
+  return every > 0 ? std::fmod(t, every) : t;
 }
 
 Status SyntheticCamera::Open() {
@@ -78,6 +80,13 @@ GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
   if (f.stall_at_s >= 0 && t >= f.stall_at_s && t < f.stall_at_s + f.stall_for_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
     return GrabStatus::kTimeout;
+  }
+  if (options_.paced) {
+    // A camera whose reader falls behind does not hold its frames without limit: once its buffers
+    // are full, the frames not taken are lost and the ids skip to the newest, as a real camera's.
+    const int64_t newest =
+        static_cast<int64_t>(std::floor((MonotonicNs() - start_ns_) * 1e-9 * world_->fps()));
+    if (newest - next_frame_ >= std::max(2, actual_.buffer_count)) next_frame_ = newest;
   }
   // Skip the frames this camera drops.
   const FrameTruth* truth_ptr = nullptr;

@@ -15,6 +15,8 @@ struct SyntheticFaults {
   double unplug_for_s = 0;    // ...for this long; then Reopen() brings it back
   double stall_at_s = -1;     // from this time on it delivers nothing (timeouts)...
   double stall_for_s = 0;     // ...for this long
+  // >0: the faults above come back with this period (their times are then within one period).
+  double repeat_every_s = 0;
 };
 
 struct SyntheticCameraOptions {

@@ -75,6 +75,53 @@ TEST(SyntheticCamera, DroppedFramesSkipIds) {
 
 // A camera with a time offset exposes each frame that much later: its timestamps say so, and it
 // sees the motion where it is then.
+TEST(SyntheticCamera, AReaderThatFallsBehindLosesFramesNotTime) {
+  // Like a real camera whose buffers are full: the frames not taken are gone, the next is the newest.
+  auto world = World();
+  SyntheticCamera cam(world, 0, SyntheticCameraOptions());
+  ASSERT_TRUE(cam.Open().ok);
+  ASSERT_TRUE(cam.Configure(CameraSettings()).ok);  // 8 buffers
+  ASSERT_TRUE(cam.Start().ok);
+  Frame f;
+  ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+  EXPECT_EQ(f.frame_id, 0u);
+  ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+  EXPECT_EQ(f.frame_id, 1u);  // in time: the next frame
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // 36 frame periods at 120 Hz
+  ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
+  EXPECT_GE(f.frame_id, 36u);
+  EXPECT_LE(f.frame_id, 60u);  // (a loaded machine may sleep longer)
+}
+
+TEST(SyntheticCamera, RepeatedFaultsComeBackEveryPeriod) {
+  auto world = World();
+  SyntheticCameraOptions o;
+  o.faults = {.unplug_at_s = 0.05, .unplug_for_s = 0.1, .repeat_every_s = 0.3};
+  SyntheticCamera cam(world, 1, o);
+  ASSERT_TRUE(cam.Open().ok);
+  ASSERT_TRUE(cam.Configure(CameraSettings()).ok);
+  ASSERT_TRUE(cam.Start().ok);
+  const int64_t start = MonotonicNs();
+  int losses = 0, frames_between = 0;
+  bool lost = false;
+  Frame f;
+  while (MonotonicNs() - start < 900000000LL) {  // unplugged at 0.05, 0.35 and 0.65 s
+    if (lost) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (cam.Reopen().ok && cam.Start().ok) lost = false;
+      continue;
+    }
+    const GrabStatus g = cam.Grab(20, &f);
+    if (g == GrabStatus::kLost) {
+      ++losses;
+      lost = true;
+    }
+    frames_between += g == GrabStatus::kFrame;
+  }
+  EXPECT_EQ(losses, 3);
+  EXPECT_GT(frames_between, 50);  // 0.6 s of the 0.9 s at 120 Hz
+}
+
 TEST(SyntheticCamera, TimeOffsetShiftsExposureAndTimestamps) {
   SimOptions o;
   o.motion.kind = MotionKind::kWand;
@@ -149,8 +196,12 @@ TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
   auto world = World();
   ResultQueue queue(6, 16);
   std::vector<std::unique_ptr<AcquisitionThread>> threads;
+  // Frame 0 together, as the pipeline's cameras (not each at its own start: a loaded machine may
+  // start them frames apart).
+  const int64_t epoch = MonotonicNs() + 20000000;
   for (int c = 0; c < 6; ++c) {
     SyntheticCameraOptions o;
+    o.epoch_ns = epoch;
     if (c == 4) o.faults = {.unplug_at_s = 0.3, .unplug_for_s = 0.3};
     auto cam = std::make_unique<SyntheticCamera>(world, c, o);
     cam->set_index(c);
