@@ -1,5 +1,6 @@
 yubi_add_library(NAME yubi_capture
   SRCS camera.cc convert.cc video.cc recording.cc result_queue.cc acquisition.cc frame_sync.cc
+       set_gate.cc
        playback/playback_camera.cc v4l2/v4l2_device.cc v4l2/v4l2_camera.cc aravis/aravis_camera.cc
   PUBLIC_LINK_LIBS yubi_calibration yubi_util
   PRIVATE_LINK_LIBS PkgConfig::LIBAV PkgConfig::LIBV4L2 PkgConfig::ARAVIS opencv_imgcodecs opencv_core)

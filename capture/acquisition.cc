@@ -93,6 +93,10 @@ void AcquisitionThread::Run() {
           if (wrong_size_++ == 0) SetError(why);
           break;
         }
+        if (options_.admit && !options_.admit(frame.frame_id)) {
+          ++shed_;
+          break;
+        }
         CameraResult r;
         r.camera = camera_->index();
         r.frame_id = frame.frame_id;
@@ -147,6 +151,7 @@ CameraStats AcquisitionThread::stats() const {
   s.timeouts = timeouts_;
   s.lost = lost_;
   s.wrong_size = wrong_size_;
+  s.shed = shed_;
   s.fps = fps_;
   s.busy_ns = busy_ns_;
   std::lock_guard<std::mutex> lock(error_mu_);

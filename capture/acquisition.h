@@ -25,6 +25,10 @@ struct AcquisitionOptions {
   // calibration, the detection's mask and the recording all assume this size.
   int expected_width = 0;
   int expected_height = 0;
+  // Whether to process a frame at all (whole-set admission under overload, SetGate): called with
+  // the frame's id before the processor; a frame it turns away is not processed nor handed on, and
+  // is counted as `shed`. Unset: every frame is processed.
+  std::function<bool(uint64_t frame_id)> admit;
 };
 
 // Counters of one camera thread (a snapshot).
@@ -37,6 +41,7 @@ struct CameraStats {
   uint64_t timeouts = 0;
   uint64_t lost = 0;        // times the camera was lost
   uint64_t wrong_size = 0;  // frames of another size than the calibrated one, discarded
+  uint64_t shed = 0;        // frames not processed because their frame set was dropped (overload)
   double fps = 0;           // over the last second or so
   int64_t busy_ns = 0;      // time spent in the processor (total)
   std::string error;        // last error
@@ -87,7 +92,7 @@ class AcquisitionThread {
 
   std::atomic<int> state_{static_cast<int>(CameraState::kClosed)};
   std::atomic<uint64_t> frames_{0}, dropped_{0}, incomplete_{0}, timeouts_{0}, lost_{0},
-      wrong_size_{0};
+      wrong_size_{0}, shed_{0};
   std::atomic<int64_t> busy_ns_{0};
   std::atomic<double> fps_{0};
   mutable std::mutex error_mu_;

@@ -20,6 +20,8 @@ struct FrameSet {
   std::vector<std::optional<CameraResult>> cameras;  // [camera]
   int present = 0;
   int expected = 0;               // cameras that were being waited for
+  // Whole frame sets the source dropped (overload) since it started, up to this one's hand-out.
+  uint64_t dropped_sets = 0;
   bool complete() const { return present >= expected; }
 };
 
@@ -68,6 +70,7 @@ class FrameSync {
   uint64_t late(int camera) const { return late_[camera]; }
   uint64_t late_total() const;
   uint64_t incomplete_sets() const { return incomplete_sets_; }
+  size_t pending() const { return pending_.size(); }  // sets waiting for members
   // The unwrapped frame id of a raw id from this camera (id mode).
   int64_t Unwrap(int camera, uint64_t raw);
 

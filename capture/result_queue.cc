@@ -1,5 +1,6 @@
 #include "capture/result_queue.h"
 
+#include <algorithm>
 #include <chrono>
 
 namespace yubi {
@@ -20,6 +21,7 @@ bool ResultQueue::Push(CameraResult&& r) {
     }
     lane.push_back(std::move(r));
     ++queued_;
+    peak_ = std::max(peak_, queued_);
   }
   cv_.notify_one();
   return kept_all;
@@ -53,6 +55,11 @@ void ResultQueue::Wake() {
 uint64_t ResultQueue::dropped(int camera) const {
   std::lock_guard<std::mutex> lock(mu_);
   return dropped_.at(camera);
+}
+
+size_t ResultQueue::peak() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return peak_;
 }
 
 }  // namespace yubi

@@ -26,6 +26,8 @@ class ResultQueue {
   void Wake();
 
   uint64_t dropped(int camera) const;
+  // The most results that were ever waiting at once (all lanes).
+  size_t peak() const;
 
  private:
   mutable std::mutex mu_;
@@ -34,6 +36,7 @@ class ResultQueue {
   std::vector<uint64_t> dropped_;
   size_t capacity_;
   size_t queued_ = 0;
+  size_t peak_ = 0;
   bool woken_ = false;
 };
 

@@ -111,6 +111,7 @@ FrameMessage Subscriber::ParseFrame(const std::string& text) {
     f.latency_us = j.at("latency_us");
     f.cameras_expected = j.at("cameras").at("expected");
     f.cameras_present = j.at("cameras").at("present");
+    f.dropped_sets = j.value("dropped_sets", int64_t{0});
     f.markers = Points(j.at("markers"));
     f.unlabeled = Points(j.at("unlabeled"));
     f.joints = Points(j.at("joints"));

@@ -50,6 +50,9 @@ struct FrameMessage {
   int64_t timestamp_ns = 0;
   int64_t latency_us = 0;
   int cameras_expected = 0, cameras_present = 0;
+  // Whole frame sets the service has dropped so far because it was behind (0 from a service that
+  // does not send it).
+  int64_t dropped_sets = 0;
   int schema_version = 0;        // 1 or 2 (yubi.frame/N)
   std::vector<Point> markers;    // labelled: measured, or filled (Point::source)
   std::vector<Point> unlabeled;  // measured, not a marker of the set

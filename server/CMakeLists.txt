@@ -4,4 +4,5 @@ yubi_add_library(NAME yubi_server
   PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)
+yubi_add_test(NAME server/pipeline_test SRCS pipeline_test.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)

@@ -1,5 +1,8 @@
 #include "server/pipeline.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "tracking/blob_detector.h"
 
 namespace yubi {
@@ -74,6 +77,20 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
       options_(options),
       queue_(static_cast<int>(config.cameras.size()), options.queue_capacity),
       sync_(static_cast<int>(config.cameras.size()), SyncOptionsFor(config)) {
+  // A live session sheds load; a replay or unpaced synthetic cameras are never dropped from.
+  const bool live = !config.AllBackends("playback") &&
+                    !(config.AllBackends("synthetic") && !sources.synthetic_paced);
+  if (live && options_.max_lag_ns > 0) {
+    max_lag_ns_ = options_.max_lag_ns;
+    const FrameSyncOptions so = SyncOptionsFor(config);
+    if (so.mode == FrameSyncOptions::Mode::kFrameId) {
+      // Room for the sync's wait for a late camera, and a few frames more.
+      const int deadline_frames = static_cast<int>(std::ceil(so.deadline_ns * 1e-9 * config.fps));
+      const int lag = std::max(static_cast<int>(std::llround(max_lag_ns_ * 1e-9 * config.fps)),
+                               deadline_frames + 4);
+      gate_ = std::make_unique<SetGate>(lag, so.frame_id_bits);
+    }
+  }
   for (size_t i = 0; i < config_.cameras.size(); ++i) {
     const CameraConfig& cc = config_.cameras[i];
     std::unique_ptr<Camera> cam = MakeCamera(cc, sources);
@@ -117,6 +134,7 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     ao.settings = cc.settings;
     ao.expected_width = rig_.cameras[i].width;  // the rig holds the config's cameras in order
     ao.expected_height = rig_.cameras[i].height;
+    if (gate_) ao.admit = [gate = gate_.get()](uint64_t id) { return gate->Admit(id); };
     threads_.push_back(
         std::make_unique<AcquisitionThread>(std::move(cam), std::move(process), &queue_, ao));
   }
@@ -150,11 +168,36 @@ void CapturePipeline::Stop() {
 }
 
 void CapturePipeline::Poll(int64_t timeout_ns, std::vector<FrameSet>* out) {
+  // The consumer has dealt with what the last Poll handed out.
+  if (gate_ && handed_out_) gate_->Done(static_cast<uint64_t>(last_handed_));
+  handed_out_ = false;
   scratch_.clear();
-  queue_.PopAll(timeout_ns, &scratch_);
+  queue_.PopAll(max_lag_ns_ > 0 && !ready_.empty() ? 0 : timeout_ns, &scratch_);
   const int64_t now = MonotonicNs();
   for (auto& r : scratch_) sync_.Add(std::move(r), now);
-  sync_.Collect(now, out);
+  if (max_lag_ns_ <= 0) {
+    sync_.Collect(now, out);
+  } else {
+    // One set at a time, the oldest that is still fresh: a set that waited too long for the
+    // consumer goes whole (the newest always goes out), so none waits longer than max_lag_ns.
+    collected_.clear();
+    sync_.Collect(now, &collected_);
+    for (FrameSet& s : collected_) ready_.push_back(std::move(s));
+    while (ready_.size() > 1 && now - ready_.front().last_arrival_ns > max_lag_ns_) {
+      ready_.pop_front();
+      stale_dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (!ready_.empty()) {
+      handed_out_ = true;
+      last_handed_ = ready_.front().frame;
+      out->push_back(std::move(ready_.front()));
+      ready_.pop_front();
+      out->back().dropped_sets = dropped_sets();
+    } else if (gate_ && scratch_.empty() && sync_.pending() == 0) {
+      gate_->Idle();  // nothing queued, pending, ready or handed out: nothing is in flight
+    }
+  }
+  peak_pending_ = std::max(peak_pending_, sync_.pending() + ready_.size());
   // A finite source that has ended: hand out what is still waiting.
   bool all_done = true;
   for (size_t i = 0; i < threads_.size(); ++i)
@@ -163,6 +206,8 @@ void CapturePipeline::Poll(int64_t timeout_ns, std::vector<FrameSet>* out) {
     scratch_.clear();
     queue_.PopAll(0, &scratch_);
     for (auto& r : scratch_) sync_.Add(std::move(r), now);
+    for (FrameSet& s : ready_) out->push_back(std::move(s));
+    ready_.clear();
     sync_.Flush(out);
     flushed_ = true;
   }
@@ -173,6 +218,10 @@ bool CapturePipeline::finished() const {
   for (size_t i = 0; i < threads_.size(); ++i)
     if (started_[i] && !threads_[i]->ended()) return false;
   return true;
+}
+
+uint64_t CapturePipeline::dropped_sets() const {
+  return (gate_ ? gate_->dropped() : 0) + stale_dropped_.load(std::memory_order_relaxed);
 }
 
 std::vector<CameraStats> CapturePipeline::stats() const {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -10,6 +11,7 @@
 #include "capture/frame_sync.h"
 #include "capture/recording.h"
 #include "capture/result_queue.h"
+#include "capture/set_gate.h"
 #include "server/cameras.h"
 #include "server/config.h"
 
@@ -22,6 +24,13 @@ struct CapturePipelineOptions {
   std::shared_ptr<std::atomic<int>> image_every;
   size_t queue_capacity = 64;  // results per camera waiting for the consumer (~0.25 s at 240 Hz)
   int image_pool = 32;         // image buffers per camera when keep_images
+  // Overload: a live session drops whole frame sets rather than fall behind. Poll then hands out
+  // one set at a time; a set that has waited longer than this since its last camera frame is
+  // dropped whole unless it is the newest (any sync), and a set is turned away before detection
+  // while the consumer is this far behind (in frame periods: max_lag_ns × fps, frame-id sync).
+  // 0: never (replays, and cameras that are not paced, deliver every set however slow the
+  // consumer is; Poll hands out every set that is ready).
+  int64_t max_lag_ns = 100000000;
 };
 
 // Cameras → detection on each camera's thread → frame-set sync, as docs/architecture.md draws it. The
@@ -51,6 +60,13 @@ class CapturePipeline {
     uint64_t run_limit_frames = 0;  // frames with more light than detection takes
   };
   std::vector<DetectionTotals> detection() const;
+  // Whole frame sets dropped because the consumer was behind (before detection, or waiting too
+  // long when polled), since Start.
+  uint64_t dropped_sets() const;
+  // The most camera results that ever waited for the consumer at once, and the most frame sets that
+  // ever waited in the sync (both are bounded under any load).
+  size_t peak_queued_results() const { return queue_.peak(); }
+  size_t peak_pending_sets() const { return peak_pending_; }
   const FrameSync& sync() const { return sync_; }
   const Rig& rig() const { return rig_; }
   int cameras() const { return static_cast<int>(threads_.size()); }
@@ -76,6 +92,15 @@ class CapturePipeline {
   std::vector<std::unique_ptr<ImagePool>> pools_;
   std::vector<CameraResult> scratch_;
   bool flushed_ = false;
+  // Overload (see CapturePipelineOptions::max_lag_ns).
+  std::unique_ptr<SetGate> gate_;  // frame-id sync of live cameras only
+  int64_t max_lag_ns_ = 0;         // 0: no dropping
+  bool handed_out_ = false;        // the last Poll handed out sets, the newest being last_handed_
+  int64_t last_handed_ = 0;
+  std::vector<FrameSet> collected_;
+  std::deque<FrameSet> ready_;  // sets out of the sync, waiting to be handed out
+  std::atomic<uint64_t> stale_dropped_{0};
+  size_t peak_pending_ = 0;
 };
 
 // The sync options a config implies: as configured, or by frame id for synthetic and playback

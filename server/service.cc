@@ -167,6 +167,7 @@ void Service::Impl::Setup() {
   CapturePipelineOptions po;
   po.keep_images = options.record_video;
   po.image_every = image_every;
+  if (options.max_lag_ns >= 0) po.max_lag_ns = options.max_lag_ns;
   {
     auto p = std::make_unique<CapturePipeline>(config, sources, po);
     std::lock_guard<std::mutex> lock(pipeline_mu);
@@ -393,6 +394,7 @@ std::string Service::Impl::StatusJson() {
                     {"incomplete", s.incomplete},
                     {"lost", s.lost},
                     {"wrong_size", s.wrong_size},
+                    {"shed", s.shed},
                     {"error", s.error},
                     {"detection",
                      {{"threshold", d.threshold},
@@ -413,6 +415,7 @@ std::string Service::Impl::StatusJson() {
             {"pipeline",
              {{"frames", published.load()},
               {"incomplete_sets", pipeline->sync().incomplete_sets()},
+              {"dropped_sets", pipeline->dropped_sets()},
               {"late", pipeline->sync().late_total()},
               {"latency_us", {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}}}}},
             {"endpoints", {{"pub", config.server.pub}, {"ctl", config.server.ctl}}}};
@@ -476,7 +479,8 @@ std::string Service::Impl::FrameJson(const FrameSet& set, const MarkerFrame& m,
          ",\"timestamp_ns\":" + std::to_string(set.timestamp_ns) +
          ",\"latency_us\":" + std::to_string(latency_us) +
          ",\"cameras\":{\"expected\":" + std::to_string(set.cameras.size()) +
-         ",\"present\":" + std::to_string(set.present) + "}";
+         ",\"present\":" + std::to_string(set.present) + "}" +
+         ",\"dropped_sets\":" + std::to_string(set.dropped_sets);
   auto num = [&](double v) { out += std::isfinite(v) ? Fmt(v) : std::string("null"); };
   auto vec = [&](const Eigen::Vector3d& p) {
     out += "[" + Fmt(p.x()) + "," + Fmt(p.y()) + "," + Fmt(p.z()) + "]";
@@ -685,6 +689,7 @@ ServiceStats Service::stats() const {
   if (m.pipeline) {
     s.incomplete_sets = m.pipeline->sync().incomplete_sets();
     s.late = m.pipeline->sync().late_total();
+    s.dropped_sets = m.pipeline->dropped_sets();
     for (const CameraStats& c : m.pipeline->stats()) {
       s.dropped_results += c.dropped;
       s.camera_frames += c.frames;

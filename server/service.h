@@ -16,6 +16,7 @@ struct ServiceStats {
   int64_t latency_p50_us = 0, latency_p99_us = 0, latency_max_us = 0;  // over the last 4096 sets
   uint64_t dropped_results = 0;  // camera results dropped because the pipeline was behind
   uint64_t camera_frames = 0;
+  uint64_t dropped_sets = 0;     // whole frame sets dropped because the service was behind
 };
 
 struct ServiceOptions {
@@ -30,6 +31,9 @@ struct ServiceOptions {
   bool record_video = false;
   bool record_raw = false;      // raw video instead of FFV1
   int record_video_every = 0;   // keep every k-th frame in the video (0: from the encode budget)
+  // Overload: how long a frame set may wait before it is dropped whole (CapturePipelineOptions);
+  // <0: the pipeline's default, 0: never drop.
+  int64_t max_lag_ns = -1;
 };
 
 // The live service: cameras → detection → sync → reconstruction → labelling → model → ZeroMQ.

@@ -291,6 +291,9 @@ TEST_F(Serve, UnpluggedCameraIsShownAndRejoins) {
   const json s = Ctl(serve.ctl(), R"({"cmd":"status"})");
   EXPECT_GT(s["pipeline"]["frames"].get<int64_t>(), frames_while_lost + 100);  // frames went on
   EXPECT_EQ(s["cameras"]["cam2"]["lost"].get<int>(), 1);
+  // A camera away is no overload: its sets go out without it, none is dropped.
+  EXPECT_EQ(s["pipeline"]["dropped_sets"].get<int64_t>(), 0);
+  EXPECT_EQ(f->dropped_sets, 0);
   Ctl(serve.ctl(), R"({"cmd":"shutdown"})");
   EXPECT_EQ(serve.Wait(10), 0);
 }

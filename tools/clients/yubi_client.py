@@ -45,6 +45,8 @@ def summary(msg):
         star = "" if m.get("source", "measured") == "measured" else "*"
         return f"{m['label']}{star}=({m['pos'][0]:.1f},{m['pos'][1]:.1f},{m['pos'][2]:.1f})"
     text = f"frame {msg['frame']} latency {msg['latency_us']} us " + " ".join(mark(m) for m in msg["markers"])
+    if msg.get("dropped_sets"):
+        text += f" | {msg['dropped_sets']} sets dropped"
     flexion = msg.get("flexion_deg")
     if flexion:
         text += " | flexion " + " ".join(
