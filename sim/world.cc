@@ -99,10 +99,16 @@ std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) co
   return out;
 }
 
+bool SimOptions::Worn(const std::string& label) const {
+  if (markers_worn.empty() || label.empty() || label[0] != 'J') return true;
+  return std::find(markers_worn.begin(), markers_worn.end(), label) != markers_worn.end();
+}
+
 SimOptions SimOptions::FromYaml(const YamlNode& n) {
   // paced and prerender describe the synthetic cameras, not the world: the session config reads them.
   n.CheckKeys({"motion", "seed", "subject", "render", "occlusion", "stray_reflections",
-               "dropped_frames", "wand", "volume", "paced", "prerender", "time_offsets_ms"});
+               "dropped_frames", "wand", "volume", "paced", "prerender", "time_offsets_ms",
+               "markers_worn"});
   SimOptions o;
   if (n.Has("motion")) {
     try {
@@ -165,6 +171,20 @@ SimOptions SimOptions::FromYaml(const YamlNode& n) {
       const std::string name = kv.first.as<std::string>();
       o.time_offsets_ms[name] = t[name].AsDouble(0, 1000);
     }
+  }
+  if (n.Has("markers_worn")) {
+    const YamlNode w = n["markers_worn"];
+    w.RequireSequence();
+    const auto& labels = HandMarkerLabels();
+    for (size_t i = 0; i < w.size(); ++i) {
+      const std::string l = w[i].AsString();
+      if (std::find(labels.begin(), labels.end(), l) == labels.end())
+        w[i].Fail("'" + l + "' is not a hand marker (J1 to J9)");
+      if (std::find(o.markers_worn.begin(), o.markers_worn.end(), l) != o.markers_worn.end())
+        w[i].Fail("'" + l + "' is listed twice");
+      o.markers_worn.push_back(l);
+    }
+    if (o.markers_worn.empty()) w.Fail("list the markers worn (or leave the key out: all nine)");
   }
   if (n.Has("volume")) {
     const YamlNode v = n["volume"];
@@ -279,6 +299,7 @@ void SyntheticWorld::ComputeViews(size_t c, const Scene& scene,
   for (size_t m = 0; m < scene.markers.size(); ++m) {
     const SceneMarker& mk = scene.markers[m];
     MarkerView& v = (*views)[m];
+    if (!options_.Worn(mk.label)) continue;
     const Eigen::Vector3d p_cam = cam.CamFromWorld(mk.position);
     if (p_cam.z() <= mk.radius * 2 || !cam.Project(mk.position, &v.uv)) continue;
     const double d2 = p_cam.squaredNorm() - mk.radius * mk.radius;

@@ -49,6 +49,11 @@ struct SimOptions {
   // Free-running cameras: camera name → when it exposes after the frame's nominal time (ms, in
   // [0, one frame period)). Cameras not named expose at the nominal time.
   std::map<std::string, double> time_offsets_ms;
+  // The hand markers the subject wears (labels J1…J9); empty: all nine. A marker not worn is never
+  // seen by any camera, but stays in the ground truth (with no cameras), where the joint is.
+  std::vector<std::string> markers_worn;
+  // Whether the marker of this scene label is worn (props and strays always are).
+  bool Worn(const std::string& label) const;
   // Reads a `synthetic:` section; every key optional. Relative subject paths resolve against the
   // file. Throws InputError naming file, line and key.
   static SimOptions FromYaml(const YamlNode& node);
