@@ -1,5 +1,6 @@
 add_executable(yubi yubi/main.cpp yubi/cmd_serve.cc yubi/cmd_synth.cc yubi/cmd_fit.cc yubi/cmd_calibrate.cc yubi/cmd_subject.cc
-  yubi/cmd_render.cc yubi/cmd_record.cc yubi/cmd_track.cc yubi/cmd_convert.cc yubi/cmd_detect.cc)
+  yubi/cmd_render.cc yubi/cmd_record.cc yubi/cmd_track.cc yubi/cmd_convert.cc yubi/cmd_detect.cc
+  yubi/cmd_label.cc)
 target_link_libraries(yubi PRIVATE yubi_server yubi_sim yubi_model yubi_client
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 yubi_include_root(yubi PRIVATE tools)

@@ -35,6 +35,8 @@ void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& dete
 void AddFitCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddConvertCommand(CLI::App& app);
+void AddMarkersetCommand(CLI::App& app);
+void AddLabelCommand(CLI::App& app);
 void AddRecordCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   yubi::tools::AddFitCommand(app);
   yubi::tools::AddRenderCommand(app);
   yubi::tools::AddConvertCommand(app);
+  yubi::tools::AddMarkersetCommand(app);
+  yubi::tools::AddLabelCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
