@@ -1,11 +1,13 @@
 yubi_add_library(NAME yubi_capture
-  SRCS camera.cc convert.cc video.cc recording.cc result_queue.cc acquisition.cc frame_sync.cc
+  SRCS camera.cc convert.cc video.cc recording.cc regions.cc result_queue.cc acquisition.cc frame_sync.cc
        set_gate.cc
        playback/playback_camera.cc v4l2/v4l2_device.cc v4l2/v4l2_camera.cc aravis/aravis_camera.cc
   PUBLIC_LINK_LIBS yubi_calibration yubi_util
-  PRIVATE_LINK_LIBS PkgConfig::LIBAV PkgConfig::LIBV4L2 PkgConfig::ARAVIS opencv_imgcodecs opencv_core)
+  PRIVATE_LINK_LIBS PkgConfig::LIBAV PkgConfig::LIBV4L2 PkgConfig::ARAVIS PkgConfig::ZSTD
+                    opencv_imgcodecs opencv_core)
 
 yubi_add_test(NAME capture/recording_test SRCS recording_test.cpp LINK_LIBS yubi_capture)
+yubi_add_test(NAME capture/regions_test SRCS regions_test.cpp LINK_LIBS yubi_capture)
 yubi_add_test(NAME capture/frame_sync_test SRCS frame_sync_test.cpp LINK_LIBS yubi_capture)
 yubi_add_test(NAME capture/convert_test SRCS convert_test.cpp
   LINK_LIBS yubi_capture opencv_imgcodecs opencv_core)

@@ -31,6 +31,10 @@ struct Frame {
   const uint8_t* pixels = nullptr;         // Mono8
   // A replay of recorded 2-D observations: these instead of pixels (null) and detection.
   const std::vector<Observation>* observations = nullptr;
+  // A replay of marker regions: the background level and noise the live detection measured on the
+  // whole image (the pixels hold only the regions), to detect with instead of measuring them.
+  bool given_background = false;
+  float background = 0, noise = 0;
 };
 
 // The host's CLOCK_MONOTONIC in nanoseconds.

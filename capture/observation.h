@@ -6,6 +6,8 @@
 
 namespace yubi {
 
+struct RegionFrame;  // capture/regions.h
+
 // A marker seen in one image: what detection hands from a camera thread to reconstruction.
 struct Observation {
   float x = 0, y = 0;      // sub-pixel centroid (distorted pixels, OpenCV convention)
@@ -29,6 +31,8 @@ struct CameraResult {
   std::vector<Observation> blobs;
   // A copy of the image, when the session records video (from a recycled pool; width×height bytes).
   std::shared_ptr<const std::vector<uint8_t>> image;
+  // The marker regions of the frame, when the session records them.
+  std::shared_ptr<const RegionFrame> regions;
   int width = 0, height = 0;
 };
 

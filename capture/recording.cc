@@ -43,7 +43,7 @@ SessionInfo ParseSessionInfo(const YamlNode& n) {
   if (cams.size() == 0) cams.Fail("a recording needs at least one camera");
   for (size_t i = 0; i < cams.size(); ++i) {
     const YamlNode c = cams[i];
-    c.CheckKeys({"name", "width", "height", "video"});
+    c.CheckKeys({"name", "width", "height", "video", "regions"});
     RecordingCamera rc;
     rc.name = c["name"].AsString();
     rc.width = static_cast<int>(c["width"].AsInt(1, 65536));
@@ -51,6 +51,9 @@ SessionInfo ParseSessionInfo(const YamlNode& n) {
     rc.video = c.Get("video", std::string());
     if (rc.video.find('/') != std::string::npos || rc.video == "..")
       c["video"].Fail("a video must be a file name inside the recording");
+    rc.regions = c.Get("regions", std::string());
+    if (rc.regions.find('/') != std::string::npos || rc.regions == "..")
+      c["regions"].Fail("marker regions must be a file name inside the recording");
     if (info.FindCamera(rc.name) >= 0) c["name"].Fail("camera '" + rc.name + "' named twice");
     info.cameras.push_back(rc);
   }
@@ -87,6 +90,7 @@ std::string SessionInfoToYaml(const SessionInfo& info) {
     out << YAML::Key << "width" << YAML::Value << c.width;
     out << YAML::Key << "height" << YAML::Value << c.height;
     if (!c.video.empty()) out << YAML::Key << "video" << YAML::Value << c.video;
+    if (!c.regions.empty()) out << YAML::Key << "regions" << YAML::Value << c.regions;
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;
@@ -177,6 +181,14 @@ RecordingWriter::RecordingWriter(const std::string& dir, SessionInfo info,
   const char* ext = options.codec == VideoCodec::kFfv1 ? ".mkv" : ".avi";
   for (size_t i = 0; i < info_.cameras.size(); ++i)
     info_.cameras[i].video = options.video ? "cam" + std::to_string(i) + ext : "";
+  for (size_t i = 0; i < info_.cameras.size(); ++i) {
+    RecordingCamera& c = info_.cameras[i];
+    c.regions = options.regions ? "cam" + std::to_string(i) + ".regions" : "";
+    if (!options.regions) continue;
+    regions_.push_back(std::make_unique<RegionWriter>(dir + "/" + c.regions, c.width, c.height,
+                                                      options.region_margin));
+    region_frames_.push_back(std::make_unique<std::atomic<int64_t>>(0));
+  }
   WriteSessionFile();
   frames_csv_.Open(dir + "/frames.csv");
   frames_csv_.buf() = "frame,camera,timestamp_ns,status,video\n";
@@ -357,8 +369,21 @@ void RecordingWriter::WriteBlobs(int64_t frame, int camera, const std::vector<Ob
   }
 }
 
+void RecordingWriter::WriteRegions(int64_t frame, int camera, const RegionFrame& regions) {
+  if (regions_.empty()) throw InputError(dir_ + ": the recording has no marker regions");
+  regions_.at(camera)->Append(regions, frame);
+  ++*region_frames_[camera];
+}
+
+int64_t RecordingWriter::region_frames(int camera) const {
+  if (region_frames_.empty()) return 0;
+  return region_frames_.at(camera)->load();
+}
+
 void RecordingWriter::FlushAll() {
   last_flush_ns_ = MonotonicNs();
+  // Regions first too: every ok row on disk has them.
+  for (auto& r : regions_) r->Flush();
   // Observations before the rows that point at them, so that a crash between the two leaves no
   // ok row whose blobs are missing.
   if (blobs_csv_.is_open()) blobs_csv_.Flush();
@@ -384,6 +409,14 @@ void RecordingWriter::Finish() {
   frames_csv_.Close();
   truth_csv_.Close();
   blobs_csv_.Close();
+  for (auto& r : regions_) r->Close();
+  // A camera that delivered no pixels (a replay of observations) has no regions: none are listed.
+  for (size_t i = 0; i < regions_.size(); ++i)
+    if (region_frames_[i]->load() == 0) {
+      std::error_code ec;
+      fs::remove(dir_ + "/" + info_.cameras[i].regions, ec);
+      info_.cameras[i].regions.clear();
+    }
   finished_ = true;
   info_.complete = true;
   WriteSessionFile();
@@ -516,6 +549,25 @@ bool RecordingReader::has_video() const {
 
 bool RecordingReader::has_truth() const { return fs::exists(dir_ + "/ground_truth.csv"); }
 bool RecordingReader::has_blobs() const { return fs::exists(dir_ + "/blobs.csv"); }
+
+bool RecordingReader::has_regions() const {
+  for (const auto& c : info_.cameras)
+    if (c.regions.empty()) return false;
+  return true;
+}
+
+RegionReader RecordingReader::OpenRegions(int camera) const {
+  const RecordingCamera& c = info_.cameras.at(camera);
+  if (c.regions.empty())
+    throw InputError(dir_ + "/session.yaml: camera '" + c.name + "' has no marker regions");
+  RegionReader r(dir_ + "/" + c.regions, !info_.complete);
+  if (r.width() != c.width || r.height() != c.height)
+    throw InputError(r.path() + ": marker regions of camera '" + c.name + "' are " +
+                     std::to_string(r.width()) + "x" + std::to_string(r.height()) +
+                     ", session.yaml says " + std::to_string(c.width) + "x" +
+                     std::to_string(c.height));
+  return r;
+}
 
 std::vector<std::vector<std::vector<Observation>>> RecordingReader::ReadBlobs() const {
   // The flags column is optional (older files).

@@ -13,6 +13,7 @@
 
 #include "calibration/rig.h"
 #include "capture/observation.h"
+#include "capture/regions.h"
 #include "capture/video.h"
 
 namespace yubi {
@@ -25,12 +26,14 @@ class ThreadPool;
 //                     the frame's image is in the camera's video)
 //   blobs.csv         the 2-D observations of every 'ok' frame
 //   cam<N>.mkv|.avi   optional: one 8-bit grey video frame per row with video 1 of that camera
+//   cam<N>.regions    optional: every ok frame's marker regions (capture/regions.h)
 //   ground_truth.csv  synthetic only: frame,timestamp_ns,label,x,y,z,visible_cameras
 struct RecordingCamera {
   std::string name;
   int width = 0;
   int height = 0;
   std::string video;  // file name inside the recording; empty when the recording has no video
+  std::string regions;  // the marker regions' file inside the recording; empty: none
 };
 
 struct SessionInfo {
@@ -68,6 +71,8 @@ struct RecordingWriterOptions {
   bool video = true;
   VideoCodec codec = VideoCodec::kFfv1;
   bool overwrite = false;  // allow writing into a non-empty folder
+  bool regions = false;     // cam<N>.regions: every frame's marker regions (WriteRegions)
+  int region_margin = 4;    // px around each blob's box the regions hold
   int encoder_threads = 2;  // cameras encoded in parallel by WriteFrameSet
   int slice_threads = 1;    // threads of each camera's FFV1 encoder
   // The video encoders (and their slice threads) run below every other thread of the process, so
@@ -120,6 +125,9 @@ class RecordingWriter {
   void WriteTruth(const std::vector<TruthRow>& rows);
   // 2-D observations of one camera's frame (blobs.csv).
   void WriteBlobs(int64_t frame, int camera, const std::vector<Observation>& blobs);
+  // Marker regions of one camera's frame (with options.regions; compressed at each flush).
+  void WriteRegions(int64_t frame, int camera, const RegionFrame& regions);
+  int64_t region_frames(int camera) const;
   // Finalises videos and files and marks the session complete.
   void Finish();
 
@@ -158,6 +166,8 @@ class RecordingWriter {
   RowFile truth_csv_;
   RowFile blobs_csv_;
   std::vector<std::unique_ptr<Video>> videos_;
+  std::vector<std::unique_ptr<RegionWriter>> regions_;
+  std::vector<std::unique_ptr<std::atomic<int64_t>>> region_frames_;
   std::unique_ptr<ThreadPool> pool_;
   int64_t last_flush_ns_ = 0;
   bool finished_ = false;
@@ -186,6 +196,11 @@ class RecordingReader {
   bool video_complete() const;
   bool has_truth() const;
   bool has_blobs() const;
+  // Every camera has marker regions (cam<N>.regions).
+  bool has_regions() const;
+  // A camera's marker regions, record by record (throws InputError naming the file; a file cut by
+  // a crash is read to its last whole flush when the recording is read with allow_incomplete).
+  RegionReader OpenRegions(int camera) const;
   // blobs.csv: [frame][camera] → observations. Throws if the recording has none.
   using Blobs = std::vector<std::vector<std::vector<Observation>>>;
   Blobs ReadBlobs() const;

@@ -25,9 +25,12 @@ std::unique_ptr<Camera> MakeCamera(const CameraConfig& c, const CameraSources& s
     const int index = s.recording->info().FindCamera(c.name);
     if (index < 0)
       throw InputError(s.recording->dir() + ": the recording has no camera '" + c.name + "'");
-    return std::make_unique<PlaybackCamera>(s.recording, index,
-                                            PlaybackOptions{s.playback_paced, s.playback_loop,
-                                                            s.playback_from_blobs});
+    PlaybackOptions o;
+    o.paced = s.playback_paced;
+    o.loop = s.playback_loop;
+    o.from_blobs = s.playback_from_blobs;
+    o.from_regions = s.playback_from_regions && !s.playback_from_blobs;
+    return std::make_unique<PlaybackCamera>(s.recording, index, o);
   }
   if (c.backend == "v4l2") return std::make_unique<V4l2Camera>(c.name, c.device);
   if (c.backend == "aravis") return std::make_unique<AravisCamera>(c.name, c.id);

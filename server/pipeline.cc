@@ -106,15 +106,29 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     if (!cc.mask.empty()) mask = std::make_shared<BlobMask>(BlobMask::Load(cc.mask));
     const bool keep = options_.keep_images;
     const std::shared_ptr<std::atomic<int>> every = options_.image_every;
+    const std::shared_ptr<std::atomic<int>> region_margin = options_.region_margin;
     auto counters = std::make_shared<DetectionCounters>();
     detection_.push_back(counters);
-    FrameProcessor process = [detector, mask, keep, every, pool_ptr, counters](const Frame& f,
-                                                                               CameraResult* r) {
+    FrameProcessor process = [detector, mask, keep, every, region_margin, pool_ptr, counters](
+                                 const Frame& f, CameraResult* r) {
       if (f.observations) {
         r->blobs = *f.observations;
       } else {
-        detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+        if (f.given_background) {
+          detector->DetectWithBackground(f.pixels, f.width, f.height, f.stride, f.background,
+                                         f.noise, &r->blobs, mask.get());
+        } else {
+          detector->Detect(f.pixels, f.width, f.height, f.stride, &r->blobs, mask.get());
+        }
         counters->Add(detector->stats());
+        // The pixels re-detection needs: a copy of a few small windows (compressed and written by
+        // the recorder's thread).
+        const int margin = region_margin ? region_margin->load(std::memory_order_relaxed) : 0;
+        if (margin > 0 && f.pixels) {
+          auto regions = std::make_shared<RegionFrame>();
+          detector->ExtractRegions(f.pixels, f.width, f.height, f.stride, margin, regions.get());
+          r->regions = std::move(regions);
+        }
       }
       r->width = f.width;
       r->height = f.height;

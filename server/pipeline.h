@@ -22,6 +22,9 @@ struct CapturePipelineOptions {
   // With keep_images: copy only frames whose id is a multiple of this (0: none), as a recorder sets
   // it at run time; unset: every frame.
   std::shared_ptr<std::atomic<int>> image_every;
+  // When set and above 0: the margin (px) of the marker regions every frame's detection extracts
+  // into its CameraResult, as a recorder sets it at run time (0: none).
+  std::shared_ptr<std::atomic<int>> region_margin;
   size_t queue_capacity = 64;  // results per camera waiting for the consumer (~0.25 s at 240 Hz)
   int image_pool = 32;         // image buffers per camera when keep_images
   // Overload: a live session drops whole frame sets rather than fall behind. Poll then hands out

@@ -35,6 +35,10 @@ std::string RecordingSummary::ToText() const {
     std::snprintf(buf, sizeof(buf), "; %s %lld ok, %lld dropped", c.name.c_str(),
                   static_cast<long long>(c.ok), static_cast<long long>(c.dropped));
     s += buf;
+    if (regions) {
+      std::snprintf(buf, sizeof(buf), ", %lld with regions", static_cast<long long>(c.regions));
+      s += buf;
+    }
     if (video_every > 0) {
       std::snprintf(buf, sizeof(buf), ", %lld in video, %lld skipped",
                     static_cast<long long>(c.video), static_cast<long long>(c.skipped));
@@ -61,6 +65,8 @@ LiveRecorder::LiveRecorder(const std::string& dir, const Rig& rig, double fps,
   wo.overwrite = options.overwrite;
   wo.slice_threads = options.slice_threads;
   wo.idle_priority = true;
+  wo.regions = options.region_margin != nullptr;
+  wo.region_margin = options.regions_margin_px;
   writer_ = std::make_unique<RecordingWriter>(dir, info, wo);
   if (options.markers) {
     MarkersCsvOptions mo;
@@ -89,6 +95,7 @@ LiveRecorder::LiveRecorder(const std::string& dir, const Rig& rig, double fps,
   } else {
     SetGate(0);
   }
+  if (options_.region_margin) options_.region_margin->store(options_.regions_margin_px);
   rows_thread_ = std::thread([this] { RunRows(); });
 }
 
@@ -166,6 +173,10 @@ void LiveRecorder::Write(Item& item) {
   writer_->WriteFrameSet(frame, frames);
   for (size_t c = 0; c < cameras_; ++c)
     if (s.cameras[c]) writer_->WriteBlobs(frame, static_cast<int>(c), s.cameras[c]->blobs);
+  if (options_.region_margin)
+    for (size_t c = 0; c < cameras_; ++c)
+      if (s.cameras[c] && s.cameras[c]->regions)
+        writer_->WriteRegions(frame, static_cast<int>(c), *s.cameras[c]->regions);
   if (markers_ && item.has_markers) {
     item.markers.frame = frame;
     markers_->Write(item.markers);
@@ -317,6 +328,7 @@ void LiveRecorder::Fail(const std::string& why) {
   queue_.clear();
   video_state_ = VideoState::kOff;
   SetGate(0);
+  if (options_.region_margin) options_.region_margin->store(0);
   cv_.notify_all();
 }
 
@@ -335,6 +347,7 @@ RecordingSummary LiveRecorder::summary() const {
     s.video_budget = budget_;
   }
   s.video_hz = s.video_every > 0 ? fps_ / s.video_every : 0;
+  s.regions = options_.region_margin != nullptr;
   for (size_t c = 0; c < cameras_; ++c) {
     RecordingSummary::Camera cam;
     cam.name = names_[c];
@@ -342,6 +355,7 @@ RecordingSummary LiveRecorder::summary() const {
     cam.dropped = counters_[c]->dropped;
     cam.skipped = counters_[c]->skipped;
     cam.video = writer_->video_frames(static_cast<int>(c));
+    cam.regions = writer_->region_frames(static_cast<int>(c));
     s.cameras.push_back(cam);
   }
   return s;
@@ -363,6 +377,7 @@ void LiveRecorder::Finish() {
     if (e->thread.joinable()) e->thread.join();
   }
   SetGate(0);
+  if (options_.region_margin) options_.region_margin->store(0);
   if (markers_) markers_->Close();
   writer_->Finish();
 }

@@ -27,6 +27,10 @@ struct LiveRecorderOptions {
   // The pipeline's CapturePipelineOptions::image_every: the recorder has the cameras copy only the
   // images the video keeps (0 when it does not want any).
   std::shared_ptr<std::atomic<int>> image_every;
+  // Marker regions of every frame (cam<N>.regions), extracted by the cameras' detection when the
+  // pipeline's CapturePipelineOptions::region_margin is shared here (the recorder sets it).
+  std::shared_ptr<std::atomic<int>> region_margin;
+  int regions_margin_px = 4;  // px around each blob's box: at least the detection's margin
   size_t queued_images = 8;  // per camera waiting for its encoder; beyond, an image is skipped
   int slice_threads = 2;     // FFV1 slice threads of each camera's encoder
 };
@@ -39,9 +43,11 @@ struct RecordingSummary {
     int64_t dropped = 0;  // frames the camera did not deliver
     int64_t video = 0;    // frames in the video
     int64_t skipped = 0;  // frames the video was to keep but whose image the encoder could not take
+    int64_t regions = 0;  // frames with marker regions
   };
   int64_t sets = 0;          // frame sets written
   int64_t dropped_sets = 0;  // frame sets lost because the writer fell far behind (not written)
+  bool regions = false;      // the recording has marker regions
   int video_every = 0;       // the videos keep every k-th frame (0: no video)
   double video_hz = 0;       // fps / video_every
   std::string video_budget;  // how video_every was decided

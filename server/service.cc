@@ -89,6 +89,8 @@ struct Service::Impl {
   std::unique_ptr<LiveRecorder> recorder;
   // Which frames' images the cameras copy for a recording's video (the recorder sets it).
   std::shared_ptr<std::atomic<int>> image_every = std::make_shared<std::atomic<int>>(0);
+  // The margin of the marker regions the cameras extract for a recording (0: none).
+  std::shared_ptr<std::atomic<int>> region_margin = std::make_shared<std::atomic<int>>(0);
   std::string status_json = "{}";
   LatencyWindow latency;
   std::atomic<int64_t> published{0};
@@ -149,9 +151,15 @@ void Service::Impl::Setup() {
     config.sync_set = false;
     sources.recording = source;
     sources.playback_paced = options.source_paced;
-    // A video that lacks frames (decimated, cut by a crash) cannot replay them: the observations can.
+    // A video that lacks frames (decimated, cut by a crash) cannot replay them: the marker regions
+    // (detected again) or the observations can.
+    const bool video_short = !source->video_complete();
+    sources.playback_from_regions =
+        !options.source_from_blobs &&
+        (options.source_from_regions || (video_short && source->has_regions()));
     sources.playback_from_blobs =
-        options.source_from_blobs || (source->has_blobs() && !source->video_complete());
+        !sources.playback_from_regions &&
+        (options.source_from_blobs || (source->has_blobs() && video_short));
   } else {
     bool any_synthetic = false;
     for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
@@ -167,6 +175,7 @@ void Service::Impl::Setup() {
   CapturePipelineOptions po;
   po.keep_images = options.record_video;
   po.image_every = image_every;
+  po.region_margin = region_margin;
   if (options.max_lag_ns >= 0) po.max_lag_ns = options.max_lag_ns;
   {
     auto p = std::make_unique<CapturePipeline>(config, sources, po);
@@ -343,6 +352,8 @@ std::unique_ptr<LiveRecorder> Service::Impl::MakeRecorder(const std::string& dir
   ro.video_every = options.record_video_every;
   ro.config_path = config.path;
   ro.image_every = image_every;
+  ro.region_margin = region_margin;
+  ro.regions_margin_px = std::max(4, config.detection.margin);
   return std::make_unique<LiveRecorder>(dir, rig, config.fps, config.marker_set_name, ro);
 }
 
@@ -421,14 +432,16 @@ std::string Service::Impl::StatusJson() {
             {"endpoints", {{"pub", config.server.pub}, {"ctl", config.server.ctl}}}};
   if (recorder) {
     const RecordingSummary rs = recorder->summary();
-    int64_t video = 0, skipped = 0;
+    int64_t video = 0, skipped = 0, regions = 0;
     for (const auto& c : rs.cameras) {
       video += c.video;
       skipped += c.skipped;
+      regions += c.regions;
     }
     j["recording"] = {{"dir", recorder->dir()},       {"frames", rs.sets},
                       {"video_every", rs.video_every}, {"video_frames", video},
-                      {"skipped_images", skipped},     {"dropped_sets", rs.dropped_sets}};
+                      {"skipped_images", skipped},     {"dropped_sets", rs.dropped_sets},
+                      {"region_frames", regions}};
     if (const std::string e = recorder->error(); !e.empty()) j["recording"]["error"] = e;
   }
   return Dump(j);

@@ -24,6 +24,8 @@ struct ServiceOptions {
   bool source_paced = true;  // replay at the recording's pace
   bool source_allow_incomplete = false;  // replay a recording whose writer did not finish
   bool source_from_blobs = false;  // replay its 2-D observations (also when its video lacks frames)
+  // Detect on its marker regions (also when its video lacks frames and it has regions).
+  bool source_from_regions = false;
   int64_t frames = 0;        // stop after this many frame sets (0: run until shutdown)
   std::string pub, ctl;      // override the config's endpoints
   bool status_line = true;   // a live status line on a terminal

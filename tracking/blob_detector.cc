@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <opencv2/imgcodecs.hpp>
 
 #include "util/error.h"
@@ -237,10 +238,56 @@ void BlobDetector::ScanRows(const uint8_t* image, int width, int height, int str
 
 void BlobDetector::Detect(const uint8_t* image, int width, int height, int stride,
                           std::vector<Observation>* out, const BlobMask* mask) {
+  DetectImpl(image, width, height, stride, nullptr, out, mask);
+}
+
+void BlobDetector::DetectWithBackground(const uint8_t* image, int width, int height, int stride,
+                                        float background, float noise,
+                                        std::vector<Observation>* out, const BlobMask* mask) {
+  const float given[2] = {background, noise};
+  DetectImpl(image, width, height, stride, given, out, mask);
+}
+
+void BlobDetector::ExtractRegions(const uint8_t* image, int width, int height, int stride,
+                                  int margin, RegionFrame* out) const {
+  out->background = stats_.background;
+  out->noise = stats_.noise;
+  out->threshold = stats_.threshold;
+  out->boxes.clear();
+  out->pixels.clear();
+  // acc_ holds the last frame's blobs only when it had runs (Detect returns before it otherwise).
+  if (image == nullptr || stats_.runs == 0) return;
+  size_t bytes = 0;
+  for (const Acc& a : acc_) {
+    const int x0 = std::max(0, a.x0 - margin), x1 = std::min(width - 1, a.x1 + margin);
+    const int y0 = std::max(0, a.y0 - margin), y1 = std::min(height - 1, a.y1 + margin);
+    RegionBox b;
+    b.x = static_cast<uint16_t>(x0);
+    b.y = static_cast<uint16_t>(y0);
+    b.w = static_cast<uint16_t>(x1 - x0 + 1);
+    b.h = static_cast<uint16_t>(y1 - y0 + 1);
+    out->boxes.push_back(b);
+    bytes += size_t(b.w) * b.h;
+  }
+  out->pixels.resize(bytes);
+  uint8_t* p = out->pixels.data();
+  for (const RegionBox& b : out->boxes)
+    for (int r = 0; r < b.h; ++r, p += b.w)
+      std::memcpy(p, image + size_t(b.y + r) * stride + b.x, b.w);
+}
+
+void BlobDetector::DetectImpl(const uint8_t* image, int width, int height, int stride,
+                              const float* given, std::vector<Observation>* out,
+                              const BlobMask* mask) {
   out->clear();
   stats_ = DetectionStats();
   if (image == nullptr || width <= 0 || height <= 0) return;
-  MeasureBackground(image, width, height, stride);
+  if (given != nullptr) {
+    stats_.background = given[0];
+    stats_.noise = given[1];
+  } else {
+    MeasureBackground(image, width, height, stride);
+  }
   const double noise = stats_.noise;
   int thr = o_.threshold;
   if (o_.threshold_mode == ThresholdMode::kAuto) {

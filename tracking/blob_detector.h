@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "capture/observation.h"
+#include "capture/regions.h"
 
 namespace yubi {
 
@@ -104,6 +105,18 @@ class BlobDetector {
   // Detects blobs in `image` (width×height, row stride in bytes). Appends to *out (cleared first).
   void Detect(const uint8_t* image, int width, int height, int stride,
               std::vector<Observation>* out, const BlobMask* mask = nullptr);
+  // The same with the image's background level and noise given instead of measured (a replay of
+  // marker regions: the values the live detection measured on the whole image).
+  void DetectWithBackground(const uint8_t* image, int width, int height, int stride,
+                            float background, float noise, std::vector<Observation>* out,
+                            const BlobMask* mask = nullptr);
+  // The marker regions of the last Detect on `image`: the box of every group of pixels above its
+  // threshold (every blob found, kept or not), grown by `margin` px and clipped to the image, with
+  // their pixels, and the frame's background, noise and threshold. Detection with these options and
+  // a margin of at most `margin` on an image painted with them (0 elsewhere), given the background
+  // and noise, finds the same observations.
+  void ExtractRegions(const uint8_t* image, int width, int height, int stride, int margin,
+                      RegionFrame* out) const;
   const DetectionStats& stats() const { return stats_; }
   const BlobDetectorOptions& options() const { return o_; }
 
@@ -114,6 +127,8 @@ class BlobDetector {
   };
   struct Acc;
   int Find(int i);
+  void DetectImpl(const uint8_t* image, int width, int height, int stride, const float* given,
+                  std::vector<Observation>* out, const BlobMask* mask);
   void MeasureBackground(const uint8_t* image, int width, int height, int stride);
   void ScanRows(const uint8_t* image, int width, int height, int stride, int threshold);
   // Splits a saturated blob at its separate saturated cores; returns false (nothing appended)

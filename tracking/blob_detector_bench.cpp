@@ -1,5 +1,6 @@
 #include <benchmark/benchmark.h>
 
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "sim/world.h"
@@ -37,6 +38,49 @@ void BM_BlobDetect1280x1024(benchmark::State& state) {
   state.counters["blobs/frame"] = double(blobs) / state.iterations();
 }
 BENCHMARK(BM_BlobDetect1280x1024)->Unit(benchmark::kMicrosecond);
+
+// Detection as a recording camera thread runs it: the marker regions of every frame copied out
+// for the recorder (its compression and writing run on the recorder's thread).
+void BM_BlobDetectWithRegions1280x1024(benchmark::State& state) {
+  const auto& frames = Frames();
+  BlobDetector det;
+  std::vector<Observation> obs;
+  size_t i = 0, bytes = 0;
+  for (auto _ : state) {
+    const uint8_t* img = frames[i++ % frames.size()].data();
+    det.Detect(img, 1280, 1024, 1280, &obs);
+    auto regions = std::make_shared<RegionFrame>();  // handed on, as the pipeline does
+    det.ExtractRegions(img, 1280, 1024, 1280, 4, regions.get());
+    bytes += regions->pixels.size();
+    benchmark::DoNotOptimize(regions.get());
+  }
+  state.counters["region_bytes/frame"] = double(bytes) / state.iterations();
+}
+BENCHMARK(BM_BlobDetectWithRegions1280x1024)->Unit(benchmark::kMicrosecond);
+
+// Replay from regions: an image painted with one frame's regions, detected with the recorded
+// background and noise.
+void BM_BlobDetectOnRegions1280x1024(benchmark::State& state) {
+  const auto& frames = Frames();
+  BlobDetector det;
+  std::vector<Observation> obs;
+  std::vector<RegionFrame> regions(frames.size());
+  for (size_t k = 0; k < frames.size(); ++k) {
+    det.Detect(frames[k].data(), 1280, 1024, 1280, &obs);
+    det.ExtractRegions(frames[k].data(), 1280, 1024, 1280, 4, &regions[k]);
+  }
+  std::vector<uint8_t> image(1280 * 1024, 0);
+  size_t i = 0, prev = 0;
+  for (auto _ : state) {
+    const size_t k = i++ % frames.size();
+    regions[prev].Clear(image.data(), 1280, 1024, 1280, 0);
+    regions[k].Paint(image.data(), 1280, 1024, 1280);
+    det.DetectWithBackground(image.data(), 1280, 1024, 1280, regions[k].background,
+                             regions[k].noise, &obs);
+    prev = k;
+  }
+}
+BENCHMARK(BM_BlobDetectOnRegions1280x1024)->Unit(benchmark::kMicrosecond);
 
 // The baseline a user would write with OpenCV.
 void BM_OpenCvThresholdComponents1280x1024(benchmark::State& state) {

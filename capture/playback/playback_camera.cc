@@ -2,6 +2,8 @@
 
 #include <time.h>
 
+#include "util/error.h"
+
 namespace yubi {
 
 PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording, int camera,
@@ -14,6 +16,21 @@ PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording,
 Status PlaybackCamera::Open() {
   if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
   const auto& c = rec_->info().cameras[cam_];
+  if (options_.from_regions) {
+    try {
+      regions_ = std::make_unique<RegionReader>(rec_->OpenRegions(cam_));
+    } catch (const std::exception& e) {
+      return Status::Error(name_ + ": " + e.what());
+    }
+    rows_.clear();
+    for (const FrameRow& r : rec_->rows())
+      if (r.camera == cam_) rows_.push_back(r);
+    next_row_ = 0;
+    have_next_region_ = false;
+    region_.boxes.clear();
+    state_ = CameraState::kOpen;
+    return Status::Ok();
+  }
   if (options_.from_blobs) {
     if (!rec_->has_blobs())
       return Status::Error(name_ + ": the recording " + rec_->dir() + " has no blobs.csv to replay");
@@ -66,7 +83,18 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
   FrameRow row;
   while (true) {
     bool got;
-    if (options_.from_blobs) {
+    if (options_.from_regions) {
+      got = next_row_ < rows_.size();
+      if (got) {
+        row = rows_[next_row_++];
+        try {
+          // A frame whose regions did not reach the disk (a crash) is not replayed.
+          row.ok = row.ok && RegionsFor(row);
+        } catch (const std::exception&) {
+          return GrabStatus::kEnd;  // damaged regions end the replay of this camera
+        }
+      }
+    } else if (options_.from_blobs) {
       got = next_row_ < rows_.size();
       if (got) row = rows_[next_row_++];
     } else {
@@ -80,7 +108,15 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
     if (!got) {
       if (!options_.loop) return GrabStatus::kEnd;
       ++loops_;
-      if (options_.from_blobs) {
+      if (options_.from_regions) {
+        next_row_ = 0;
+        have_next_region_ = false;
+        try {
+          regions_ = std::make_unique<RegionReader>(rec_->OpenRegions(cam_));
+        } catch (const std::exception&) {
+          return GrabStatus::kEnd;
+        }
+      } else if (options_.from_blobs) {
         next_row_ = 0;
       } else {
         stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
@@ -117,7 +153,31 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
     frame->pixels = image_.data();
     frame->observations = nullptr;
   }
+  frame->given_background = options_.from_regions;
+  if (options_.from_regions) {
+    frame->background = region_.background;
+    frame->noise = region_.noise;
+  }
   return GrabStatus::kFrame;
+}
+
+bool PlaybackCamera::RegionsFor(const FrameRow& row) {
+  while (true) {
+    if (!have_next_region_) {
+      have_next_region_ = regions_->Next(&next_region_);
+      if (!have_next_region_) return false;
+    }
+    if (next_region_.frame > row.frame) return false;
+    have_next_region_ = false;
+    if (next_region_.frame < row.frame) continue;  // a frame without a row (cut rows)
+    const auto& c = rec_->info().cameras[cam_];
+    region_.Clear(image_.data(), c.width, c.height, c.width, 0);
+    std::swap(region_, next_region_);
+    if (!region_.Paint(image_.data(), c.width, c.height, c.width))
+      throw InputError(regions_->path() + ": frame " + std::to_string(row.frame) +
+                       ": regions do not fit the image");
+    return true;
+  }
 }
 
 Status PlaybackCamera::Stop() {

@@ -14,6 +14,9 @@ struct PlaybackOptions {
   // Deliver the recorded 2-D observations (blobs.csv) instead of decoding images: frames without
   // pixels, as fast as reading allows.
   bool from_blobs = false;
+  // Deliver images painted with the recorded marker regions (cam<N>.regions), with the background
+  // and noise the live detection measured: detection on them gives the live observations.
+  bool from_regions = false;
 };
 
 // One camera of a recording, replayed: frame ids are the recording's frame numbers, device
@@ -37,7 +40,12 @@ class PlaybackCamera : public Camera {
   PlaybackOptions options_;
   std::unique_ptr<RecordingReader::CameraStream> stream_;
   RecordingReader::SharedBlobs blobs_;  // from_blobs
-  std::vector<FrameRow> rows_;          // from_blobs: this camera's rows
+  std::unique_ptr<RegionReader> regions_;  // from_regions
+  RegionFrame region_, next_region_;       // the frame painted into image_; the next one read
+  bool have_next_region_ = false;
+  // The next recorded regions of this row's frame; false when the file has none for it.
+  bool RegionsFor(const FrameRow& row);
+  std::vector<FrameRow> rows_;          // from_blobs, from_regions: this camera's rows
   size_t next_row_ = 0;
   std::vector<uint8_t> image_;
   std::vector<Observation> empty_;

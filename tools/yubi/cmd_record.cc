@@ -1,4 +1,5 @@
 // yubi record: captures the configured cameras into a recording.
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <memory>
@@ -36,6 +37,7 @@ void RunRecord(const RecordArgs& a) {
   CapturePipelineOptions po;
   po.keep_images = video;
   po.image_every = std::make_shared<std::atomic<int>>(0);
+  po.region_margin = std::make_shared<std::atomic<int>>(0);
   CapturePipeline pipeline(config, sources, po);
 
   LiveRecorderOptions ro;
@@ -47,6 +49,8 @@ void RunRecord(const RecordArgs& a) {
   ro.config_path = a.config;
   ro.video_every = a.video_every;
   ro.image_every = po.image_every;
+  ro.region_margin = po.region_margin;
+  ro.regions_margin_px = std::max(4, config.detection.margin);
   LiveRecorder recorder(a.out, pipeline.rig(), config.fps, config.marker_set_name, ro);
 
   const auto failures = pipeline.Start();
@@ -80,7 +84,8 @@ void RunRecord(const RecordArgs& a) {
                 static_cast<unsigned long long>(st.frames),
                 static_cast<unsigned long long>(st.dropped),
                 static_cast<unsigned long long>(st.incomplete));
-  std::printf("\n");
+  std::printf(" %llu frame sets dropped whole (the recording fell behind the cameras)\n",
+              static_cast<unsigned long long>(pipeline.dropped_sets()));
 }
 
 }  // namespace

@@ -21,6 +21,7 @@ struct ServeArgs {
   int record_video_every = 0;
   bool allow_incomplete = false;
   bool from_blobs = false;
+  bool from_regions = false;
   bool quiet = false;
 };
 
@@ -38,6 +39,7 @@ void RunServe(const ServeArgs& a) {
   o.record_video_every = a.record_video_every;
   o.source_allow_incomplete = a.allow_incomplete;
   o.source_from_blobs = a.from_blobs;
+  o.source_from_regions = a.from_regions;
   o.status_line = !a.quiet;
   Service service(std::move(config), o);
   StopServiceOnSignals(&service);
@@ -131,7 +133,11 @@ void AddServeCommand(CLI::App& app) {
       ->check(CLI::Range(1, 1 << 20));
   cmd->add_flag("--from-blobs", args->from_blobs,
                 "Replay the --source recording's 2-D observations, not its video (the default when "
-                "its video lacks frames)");
+                "its video lacks frames and it has no marker regions)");
+  cmd->add_flag("--from-regions", args->from_regions,
+                "Detect on the --source recording's marker regions, not its video (the default "
+                "when its video lacks frames): the config's detection, at full rate")
+      ->excludes("--from-blobs");
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Replay a --source recording whose writer did not finish (a crash): what it holds");
   cmd->add_flag("--quiet", args->quiet, "No status line");

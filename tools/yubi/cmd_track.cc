@@ -27,6 +27,7 @@ struct TrackArgs {
   std::string rig;
   std::string config;
   bool from_blobs = false;
+  bool from_regions = false;
   int threads = 2;
   bool allow_incomplete = false;
 };
@@ -47,23 +48,35 @@ Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path) {
 }
 
 void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_opt, bool from_blobs,
-                     int threads, const std::string& what, const FrameSetVisitor& visit) {
+                     int threads, const std::string& what, const FrameSetVisitor& visit,
+                     bool from_regions) {
   const SessionInfo& info = rec.info();
   // A video that keeps only some frames (decimated, or cut by a crash) has no image of the others:
-  // the 2-D observations have them all.
+  // the marker regions and the 2-D observations have them all.
+  const bool use_regions =
+      !from_blobs && (from_regions || (!rec.video_complete() && rec.has_regions()));
   const bool use_blobs =
-      from_blobs || !rec.has_video() || (!rec.video_complete() && rec.has_blobs());
+      !use_regions &&
+      (from_blobs || !rec.has_video() || (!rec.video_complete() && rec.has_blobs()));
   if (use_blobs && !rec.has_blobs())
     throw InputError(rec.dir() + ": the recording has neither video nor blobs.csv to track");
   const size_t n = info.cameras.size();
   std::vector<std::vector<std::vector<Observation>>> blobs;
   if (use_blobs) blobs = rec.ReadBlobs();
   std::vector<RecordingReader::CameraStream> streams;
-  if (!use_blobs)
+  std::vector<RegionReader> regions;
+  std::vector<RegionFrame> region(n), painted(n);
+  std::vector<std::vector<uint8_t>> images(n);
+  if (use_regions) {
+    for (size_t c = 0; c < n; ++c) {
+      regions.push_back(rec.OpenRegions(static_cast<int>(c)));
+      images[c].assign(static_cast<size_t>(info.cameras[c].width) * info.cameras[c].height, 0);
+    }
+  } else if (!use_blobs) {
     for (size_t c = 0; c < n; ++c) streams.push_back(rec.OpenCamera(static_cast<int>(c)));
+  }
   std::vector<FrameRow> pending(n);
   std::vector<bool> have(n, false), done(n, false);
-  std::vector<std::vector<uint8_t>> images(n);
   std::vector<BlobDetector> detectors(n, BlobDetector(det_opt));
   std::vector<std::vector<Observation>> obs(n);
   std::vector<const std::vector<Observation>*> ptrs(n);
@@ -78,6 +91,27 @@ void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_
         if (static_cast<size_t>(f) < blobs.size()) {
           obs[c] = blobs[f][c];
           ptrs[c] = &obs[c];
+        }
+        return;
+      }
+      if (use_regions) {
+        // The next record of this camera at or after frame f (a frame without one: a dropped
+        // frame, or regions that did not reach the disk before a crash).
+        while (!done[c] && (!have[c] || region[c].frame < f)) {
+          have[c] = regions[c].Next(&region[c]);
+          if (!have[c]) done[c] = true;
+        }
+        if (have[c] && region[c].frame == f) {
+          const auto& cam = info.cameras[c];
+          painted[c].Clear(images[c].data(), cam.width, cam.height, cam.width, 0);
+          std::swap(painted[c], region[c]);
+          if (!painted[c].Paint(images[c].data(), cam.width, cam.height, cam.width))
+            throw InputError(regions[c].path() + ": frame " + std::to_string(f) +
+                             ": regions do not fit the image");
+          detectors[c].DetectWithBackground(images[c].data(), cam.width, cam.height, cam.width,
+                                            painted[c].background, painted[c].noise, &obs[c]);
+          ptrs[c] = &obs[c];
+          have[c] = false;
         }
         return;
       }
@@ -138,7 +172,8 @@ void RunTrack(const TrackArgs& a) {
                     } else {
                       frames_out.push_back(mf);
                     }
-                  });
+                  },
+                  a.from_regions);
   if (csv) {
     csv->Close();
   } else {
@@ -198,7 +233,11 @@ void AddTrackCommand(CLI::App& app) {
   cmd->add_option("--config", args->config, "Session config for detection, reconstruction and marker set")
       ->check(CLI::ExistingFile)
       ->default_val(std::string(YUBI_DEFAULT_CONFIG));
-  cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
+  auto* blobs = cmd->add_flag("--from-blobs", args->from_blobs,
+                              "Use the recorded 2-D observations, not the video");
+  cmd->add_flag("--from-regions", args->from_regions,
+                "Detect on the recorded marker regions (the config's detection), not the video")
+      ->excludes(blobs);
   cmd->add_option("--threads", args->threads, "Decoding and detection threads")->check(CLI::Range(1, 64));
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Read a recording whose writer did not finish (a crash): what it holds");

@@ -26,12 +26,13 @@ void AddDetectCommand(CLI::App& app);
 // a camera is missing or has another size.
 Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path);
 // Every frame set of a recording in order, as 2-D observations: detected on its video (decoded and
-// detected in parallel per camera), or read from its blobs.csv. nullptr: camera missing that frame.
+// detected in parallel per camera) or on its marker regions, or read from its blobs.csv. nullptr:
+// camera missing that frame. A video that lacks frames gives way to the regions, else the blobs.
 using FrameSetVisitor = std::function<void(int64_t frame, int64_t timestamp_ns,
                                            const std::vector<const std::vector<Observation>*>&)>;
 void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& detection,
                      bool from_blobs, int threads, const std::string& what,
-                     const FrameSetVisitor& visit);
+                     const FrameSetVisitor& visit, bool from_regions = false);
 void AddFitCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddConvertCommand(CLI::App& app);
