@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <iomanip>
@@ -435,11 +436,45 @@ void CheckFrameJump(const CsvReader& csv, int64_t frame, int64_t frames_before) 
              " frames past the " + std::to_string(frames_before) + " frame(s) before it");
 }
 
+// A bad row's error with the frame it names, when its first field is one.
+std::string WithFrame(const InputError& e, const std::vector<std::string>& fields) {
+  std::string what = e.what();
+  if (!fields.empty() && !fields[0].empty() &&
+      fields[0].find_first_not_of("0123456789") == std::string::npos && fields[0].size() < 19)
+    what += " (frame " + fields[0] + ")";
+  return what;
+}
+
+// A cut last line: a refusal, or (allow) a line left out.
+void CheckCutLine(const CsvReader& csv, bool allow,
+                  const std::function<void(const std::string&)>& skip) {
+  if (csv.cut_line() == 0) return;
+  const std::string what = csv.path() + ":" + std::to_string(csv.cut_line()) +
+                           ": the last line is cut short (no line end)";
+  if (!allow) throw InputError(what + "; read the rows before it with --allow-incomplete");
+  skip(what + ": left out");
+}
+
+const char* const kAllowHint = "; read the rest with --allow-incomplete";
+
+void ReportSkip(const RecordingReader::Options& options, const std::string& what) {
+  if (options.on_skip) {
+    options.on_skip(what);
+  } else {
+    std::fprintf(stderr, "skipped: %s\n", what.c_str());
+  }
+}
+
 }  // namespace
+
+void RecordingReader::Skip(const std::string& what) const { ReportSkip(options_, what); }
 
 RecordingReader RecordingReader::Open(const std::string& dir, const Options& options) {
   RecordingReader r;
   r.dir_ = dir;
+  r.options_ = options;
+  const bool allow = options.allow_incomplete;
+  const auto skip = [&r](const std::string& what) { r.Skip(what); };
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(dir + ": no such recording folder");
   r.info_ = ParseSessionInfo(YamlNode::LoadFile(dir + "/session.yaml"));
@@ -454,8 +489,11 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
   std::vector<std::string> f;
   std::vector<int64_t> last_frame(r.info_.cameras.size(), -1);
   std::vector<int64_t> video_rows(r.info_.cameras.size(), 0);
+  // After a row left out, a camera's images can no longer be matched to its rows.
+  std::vector<bool> images_unmatched(r.info_.cameras.size(), false);
   while (true) {
     FrameRow row;
+    f.clear();
     try {
       if (!csv.Next(&f)) break;
       if (video_col >= 0 && f.size() <= static_cast<size_t>(video_col))
@@ -486,17 +524,26 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
       if (row.frame <= last_frame[row.camera])
         csv.Fail("frame " + std::to_string(row.frame) + " of camera '" + f[1] +
                  "' is not after its previous frame");
-    } catch (const InputError&) {
-      // A writer killed in the middle of a row leaves it cut: the last line of an incomplete
-      // recording may be bad, any other may not.
-      if (complete || csv.Next(&f)) throw;
-      break;
+    } catch (const InputError& e) {
+      // A writer killed in the middle of a row leaves it cut; a damaged file, any row.
+      if (!allow) throw InputError(WithFrame(e, f) + kAllowHint);
+      skip(WithFrame(e, f) + ": row left out");
+      const int cam = f.size() > 1 ? r.info_.FindCamera(f[1]) : -1;
+      for (size_t c = 0; c < images_unmatched.size(); ++c)
+        if (cam < 0 || static_cast<int>(c) == cam) images_unmatched[c] = true;
+      continue;
     }
     last_frame[row.camera] = row.frame;
+    if (images_unmatched[row.camera]) row.video = false;
     if (row.video) ++video_rows[row.camera];
     r.frame_count_ = std::max(r.frame_count_, row.frame + 1);
     r.rows_.push_back(row);
   }
+  CheckCutLine(csv, allow, skip);
+  for (size_t c = 0; c < images_unmatched.size(); ++c)
+    if (images_unmatched[c] && !r.info_.cameras[c].video.empty())
+      skip(dir + "/frames.csv: camera '" + r.info_.cameras[c].name +
+           "': its images after the row left out are not read (its observations are)");
   if (options.check_videos) {
     for (size_t i = 0; i < r.info_.cameras.size(); ++i) {
       const auto& c = r.info_.cameras[i];
@@ -505,29 +552,41 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
       if (!fs::exists(path))
         throw InputError(path + ": video of camera '" + c.name + "' is missing");
       int64_t n = 0;
-      if (complete && video_rows[i] > 0) {
+      try {
         n = CountVideoFrames(path);
-      } else {
+      } catch (const InputError& e) {
         // A video that was to hold no frame (or whose writer was killed before its first packets
         // reached the disk) has a header only, or less, which does not open as a video.
-        try {
-          n = CountVideoFrames(path);
-        } catch (const InputError&) {
-          n = 0;
-        }
+        if (complete && video_rows[i] > 0 && !allow)
+          throw InputError(e.what() + std::string(kAllowHint));
+        if (video_rows[i] > 0) skip(std::string(e.what()) + ": its images are not read");
+        n = 0;
       }
       // After a crash the video may hold fewer frames than the rows that name one (the encoder was
       // behind, the last packets were not flushed), or more (the rows of the last moment were not
-      // flushed: those frames are left unread); a finished recording must match exactly.
-      if (n != video_rows[i] && complete)
+      // flushed: those frames are left unread); a finished recording must match exactly, unless
+      // read as it is (a video cut short).
+      if (n != video_rows[i] && complete && (n > video_rows[i] || !allow)) {
+        std::string first;  // the first row whose image the video lacks
+        int64_t seen = 0;
+        for (const FrameRow& row : r.rows_)
+          if (row.camera == static_cast<int>(i) && row.video && ++seen == n + 1)
+            first = ": its images end before frame " + std::to_string(row.frame) + kAllowHint;
         throw InputError(path + ": video of camera '" + c.name + "' has " + std::to_string(n) +
                          " frames but frames.csv lists " + std::to_string(video_rows[i]) +
-                         " frames with video");
+                         " frames with video" + first);
+      }
       if (n < video_rows[i]) {
         // Those rows keep their observations; their images are gone.
-        int64_t seen = 0;
+        int64_t seen = 0, from = -1;
         for (FrameRow& row : r.rows_)
-          if (row.camera == static_cast<int>(i) && row.video && ++seen > n) row.video = false;
+          if (row.camera == static_cast<int>(i) && row.video && ++seen > n) {
+            if (from < 0) from = row.frame;
+            row.video = false;
+          }
+        skip(path + ": video of camera '" + c.name + "' ends after " + std::to_string(n) + " of " +
+             std::to_string(video_rows[i]) + " frames: frame " + std::to_string(from) +
+             " and the later ones keep their observations without an image");
       }
     }
   }
@@ -576,22 +635,33 @@ std::vector<std::vector<std::vector<Observation>>> RecordingReader::ReadBlobs() 
   std::vector<std::vector<std::vector<Observation>>> out(
       frame_count_, std::vector<std::vector<Observation>>(info_.cameras.size()));
   std::vector<std::string> f;
-  while (csv.Next(&f)) {
-    const int64_t frame = csv.ToInt(f[0], "frame");
-    if (frame < 0) csv.Fail("frame: must not be negative");
-    CheckFrameJump(csv, frame, static_cast<int64_t>(out.size()));
-    const int cam = info_.FindCamera(f[1]);
-    if (cam < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
+  while (true) {
+    f.clear();
+    int64_t frame = 0;
+    int cam = 0;
     Observation o;
-    o.x = static_cast<float>(csv.ToDouble(f[2], "x"));
-    o.y = static_cast<float>(csv.ToDouble(f[3], "y"));
-    o.area = static_cast<float>(csv.ToDouble(f[4], "area"));
-    o.peak = static_cast<float>(csv.ToDouble(f[5], "peak"));
-    if (flags_col >= 0) o.flags = static_cast<uint8_t>(csv.ToInt(f[flags_col], "flags"));
+    try {
+      if (!csv.Next(&f)) break;
+      frame = csv.ToInt(f[0], "frame");
+      if (frame < 0) csv.Fail("frame: must not be negative");
+      CheckFrameJump(csv, frame, static_cast<int64_t>(out.size()));
+      cam = info_.FindCamera(f[1]);
+      if (cam < 0) csv.Fail("camera: '" + f[1] + "' is not a camera of session.yaml");
+      o.x = static_cast<float>(csv.ToDouble(f[2], "x"));
+      o.y = static_cast<float>(csv.ToDouble(f[3], "y"));
+      o.area = static_cast<float>(csv.ToDouble(f[4], "area"));
+      o.peak = static_cast<float>(csv.ToDouble(f[5], "peak"));
+      if (flags_col >= 0) o.flags = static_cast<uint8_t>(csv.ToInt(f[flags_col], "flags"));
+    } catch (const InputError& e) {
+      if (!options_.allow_incomplete) throw InputError(WithFrame(e, f) + kAllowHint);
+      Skip(WithFrame(e, f) + ": observation left out");
+      continue;
+    }
     if (static_cast<size_t>(frame) >= out.size())
       out.resize(frame + 1, std::vector<std::vector<Observation>>(info_.cameras.size()));
     out[frame][cam].push_back(o);
   }
+  CheckCutLine(csv, options_.allow_incomplete, [this](const std::string& w) { Skip(w); });
   return out;
 }
 
@@ -606,14 +676,22 @@ std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
                 {"frame", "timestamp_ns", "label", "x", "y", "z", "visible_cameras"});
   std::vector<std::vector<TruthRow>> out(frame_count_);
   std::vector<std::string> f;
-  while (csv.Next(&f)) {
+  while (true) {
+    f.clear();
     TruthRow t;
-    t.frame = csv.ToInt(f[0], "frame");
-    if (t.frame < 0) csv.Fail("frame: must not be negative");
-    CheckFrameJump(csv, t.frame, static_cast<int64_t>(out.size()));
-    t.timestamp_ns = csv.ToInt(f[1], "timestamp_ns");
-    t.label = f[2];
-    t.position = {csv.ToDouble(f[3], "x"), csv.ToDouble(f[4], "y"), csv.ToDouble(f[5], "z")};
+    try {
+      if (!csv.Next(&f)) break;
+      t.frame = csv.ToInt(f[0], "frame");
+      if (t.frame < 0) csv.Fail("frame: must not be negative");
+      CheckFrameJump(csv, t.frame, static_cast<int64_t>(out.size()));
+      t.timestamp_ns = csv.ToInt(f[1], "timestamp_ns");
+      t.label = f[2];
+      t.position = {csv.ToDouble(f[3], "x"), csv.ToDouble(f[4], "y"), csv.ToDouble(f[5], "z")};
+    } catch (const InputError& e) {
+      if (!options_.allow_incomplete) throw InputError(WithFrame(e, f) + kAllowHint);
+      Skip(WithFrame(e, f) + ": row left out");
+      continue;
+    }
     std::stringstream ss(f[6]);
     std::string name;
     while (std::getline(ss, name, ';'))
@@ -621,12 +699,15 @@ std::vector<std::vector<TruthRow>> RecordingReader::ReadTruth() const {
     if (static_cast<size_t>(t.frame) >= out.size()) out.resize(t.frame + 1);
     out[t.frame].push_back(std::move(t));
   }
+  CheckCutLine(csv, options_.allow_incomplete, [this](const std::string& w) { Skip(w); });
   return out;
 }
 
 RecordingReader::CameraStream RecordingReader::OpenCamera(int camera, int threads) const {
   CameraStream s;
   s.complete_ = info_.complete;
+  s.options_ = options_;
+  s.camera_name_ = info_.cameras.at(camera).name;
   for (const auto& r : rows_)
     if (r.camera == camera) s.rows_.push_back(r);
   const auto& c = info_.cameras.at(camera);
@@ -653,15 +734,34 @@ bool RecordingReader::CameraStream::Next(FrameRow* row, std::vector<uint8_t>* im
     std::vector<uint8_t> scratch;
     std::vector<uint8_t>* dst = image != nullptr ? image : &scratch;
     dst->resize(static_cast<size_t>(video_->width()) * video_->height());
-    if (!video_->Read(dst->data())) {
-      if (complete_)
-        throw InputError(video_path_ + ": video ends before frame " + std::to_string(row->frame));
+    const std::string frame =
+        "frame " + std::to_string(row->frame) + " of camera '" + camera_name_ + "'";
+    bool read = false;
+    try {
+      read = video_->Read(dst->data());
+    } catch (const InputError& e) {
+      // A damaged image (a slice whose checksum fails): the ones after it still decode.
+      const std::string what = std::string(e.what()) + ": the image of " + frame;
+      if (!options_.allow_incomplete) throw InputError(what + kAllowHint);
+      Skip(what + " is left out (its observations are in blobs.csv: --from-blobs)");
+      row->ok = false;
+      return true;
+    }
+    if (!read) {
+      if (complete_ && !options_.allow_incomplete)
+        throw InputError(video_path_ + ": video ends before " + frame + kAllowHint);
       // An incomplete recording's video may end early (the rows were not checked against it).
+      Skip(video_path_ + ": video ends before " + frame +
+           ": its images from there on are left out");
       video_.reset();
       row->ok = false;
     }
   }
   return true;
+}
+
+void RecordingReader::CameraStream::Skip(const std::string& what) const {
+  ReportSkip(options_, what);
 }
 
 }  // namespace yubi

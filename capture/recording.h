@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -178,8 +179,15 @@ class RecordingWriter {
 class RecordingReader {
  public:
   struct Options {
-    bool allow_incomplete = false;  // read a recording whose writer did not finish (after a crash)
-    bool check_videos = true;       // count video frames against frames.csv
+    // Read what a recording holds when its writer did not finish (after a crash) or its files are
+    // damaged (a cut or bad row, a video cut short or with damaged frames): what cannot be read
+    // is left out and said (on_skip). Without it such a recording is refused, the file and frame
+    // named.
+    bool allow_incomplete = false;
+    bool check_videos = true;  // count video frames against frames.csv
+    // Told each thing an allow_incomplete read leaves out (a row, a video's missing or damaged
+    // images), naming the file and frame; empty: written to standard error.
+    std::function<void(const std::string&)> on_skip;
   };
   static RecordingReader Open(const std::string& dir, const Options& options);
   static RecordingReader Open(const std::string& dir) { return Open(dir, Options()); }
@@ -225,7 +233,10 @@ class RecordingReader {
     size_t next_ = 0;
     std::unique_ptr<VideoReader> video_;
     std::string video_path_;
+    std::string camera_name_;
     bool complete_ = true;
+    Options options_;
+    void Skip(const std::string& what) const;
   };
   // `threads` > 1 decodes each image's slices in parallel.
   CameraStream OpenCamera(int camera, int threads = 1) const;
@@ -235,6 +246,8 @@ class RecordingReader {
   SessionInfo info_;
   std::vector<FrameRow> rows_;
   int64_t frame_count_ = 0;
+  Options options_;
+  void Skip(const std::string& what) const;
   struct BlobsCache {
     std::mutex mu;
     SharedBlobs blobs;

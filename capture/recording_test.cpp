@@ -315,9 +315,240 @@ TEST(Recording, AnIncompleteRecordingWithACutLastRowReadsWithTheOption) {
   ASSERT_EQ(r.rows().size(), 7u);
   EXPECT_TRUE(r.rows().back().ok);
   EXPECT_FALSE(r.rows().back().video);
-  // A cut row anywhere but at the end is an error, incomplete or not.
+  // A cut row anywhere but at the end is an error without the option; with it the row is left out
+  // and said, and the images after it (whose rows can no longer be matched) are not read.
   std::ofstream(dir / "frames.csv", std::ios::app) << "\n4,left,40,ok,0\n";
-  EXPECT_THROW(RecordingReader::Open(dir.string(), opt), InputError);
+  EXPECT_THROW(RecordingReader::Open(dir.string()), InputError);
+  std::vector<std::string> said;
+  opt.on_skip = [&](const std::string& s) { said.push_back(s); };
+  const RecordingReader r2 = RecordingReader::Open(dir.string(), opt);
+  EXPECT_EQ(r2.frame_count(), 5);
+  ASSERT_EQ(r2.rows().size(), 8u);
+  EXPECT_FALSE(r2.rows().back().video);
+  ASSERT_FALSE(said.empty());
+  EXPECT_NE(said[0].find("frames.csv:9: expected 5 fields, got 2 (frame 3): row left out"),
+            std::string::npos)
+      << said[0];
+  fs::remove_all(dir);
+}
+
+// A finished recording of noise images (their FFV1 packets hold every byte of the file but its
+// headers), with one observation per frame and camera.
+fs::path NoiseRecording(const std::string& name, int n, std::vector<std::vector<uint8_t>>* images) {
+  const fs::path dir = TempDir(name);
+  std::mt19937 rng(11);
+  RecordingWriter writer(dir.string(), TwoCameras(64, 48), RecordingWriterOptions());
+  for (int f = 0; f < n; ++f) {
+    images->push_back(Noise(rng, 64, 48));
+    const uint8_t* img = images->back().data();
+    writer.WriteFrameSet(f, {{f * 10, img, 64, false}, {f * 10, img, 64, false}});
+    for (int c = 0; c < 2; ++c) writer.WriteBlobs(f, c, {Observation{1.5f + f, 2.5f, 3, 40, 0, 0}});
+  }
+  writer.Finish();
+  return dir;
+}
+
+// The images camera 0's stream gives, by frame (empty: none), and what was said left out.
+std::vector<std::vector<uint8_t>> StreamImages(const fs::path& dir, bool allow,
+                                               std::vector<std::string>* said) {
+  RecordingReader::Options opt;
+  opt.allow_incomplete = allow;
+  opt.on_skip = [said](const std::string& s) { said->push_back(s); };
+  const RecordingReader r = RecordingReader::Open(dir.string(), opt);
+  auto stream = r.OpenCamera(0);
+  std::vector<std::vector<uint8_t>> out;
+  FrameRow row;
+  std::vector<uint8_t> img;
+  while (stream.Next(&row, &img)) {
+    out.resize(row.frame + 1);
+    if (row.ok) out[row.frame] = img;
+  }
+  return out;
+}
+
+TEST(RecordingDamaged, BytesOverwrittenInAVideoNameTheFrameAndTheOthersStillDecode) {
+  std::vector<std::vector<uint8_t>> written;
+  const int n = 12;
+  const fs::path dir = NoiseRecording("overwritten", n, &written);
+  const fs::path video = dir / "cam0.mkv";
+  {
+    std::fstream f(video, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(video) / 2));
+    f.write("\xde\xad\xbe\xef\xde\xad\xbe\xef", 8);
+  }
+  std::vector<std::string> said;
+  std::string err;
+  try {
+    StreamImages(dir, false, &said);
+  } catch (const InputError& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find(video.string() + ": frame "), std::string::npos) << err;
+  EXPECT_NE(err.find("of the video is damaged"), std::string::npos) << err;
+  EXPECT_NE(err.find("of camera 'left'"), std::string::npos) << err;
+  EXPECT_NE(err.find("--allow-incomplete"), std::string::npos) << err;
+  // Read as it is: exactly one image is left out, said with its frame; the others are exact.
+  const auto got = StreamImages(dir, true, &said);
+  ASSERT_EQ(got.size(), static_cast<size_t>(n));
+  int missing = -1;
+  for (int f = 0; f < n; ++f) {
+    if (got[f].empty()) {
+      EXPECT_EQ(missing, -1) << "a second image left out: frame " << f;
+      missing = f;
+    } else {
+      EXPECT_EQ(got[f], written[f]) << "frame " << f;
+    }
+  }
+  ASSERT_GT(missing, 0);
+  EXPECT_LT(missing, n - 1);
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_NE(said[0].find("the image of frame " + std::to_string(missing) +
+                         " of camera 'left' is left out"),
+            std::string::npos)
+      << said[0];
+  EXPECT_NE(err.find("the image of frame " + std::to_string(missing) + " "), std::string::npos)
+      << err;
+  fs::remove_all(dir);
+}
+
+TEST(RecordingDamaged, AVideoCutShortNamesItsFirstFrameWithoutImageAndReadsWithTheOption) {
+  std::vector<std::vector<uint8_t>> written;
+  const int n = 12;
+  const fs::path dir = NoiseRecording("cutvideo", n, &written);
+  const fs::path video = dir / "cam0.mkv";
+  fs::resize_file(video, fs::file_size(video) / 2);
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find(video.string() + ": video of camera 'left' has "), std::string::npos) << err;
+  EXPECT_NE(
+      err.find("frames but frames.csv lists 12 frames with video: its images end before frame"),
+      std::string::npos)
+      << err;
+  EXPECT_NE(err.find("--allow-incomplete"), std::string::npos) << err;
+  std::vector<std::string> said;
+  const auto got = StreamImages(dir, true, &said);
+  // The frames before the cut decode exactly; the rest have no image but keep their observations.
+  int images = 0;
+  for (size_t f = 0; f < got.size(); ++f)
+    if (!got[f].empty()) {
+      EXPECT_EQ(static_cast<int>(f), images) << "an image after a gap";
+      EXPECT_EQ(got[f], written[f]) << "frame " << f;
+      ++images;
+    }
+  EXPECT_GE(images, 2);
+  EXPECT_LT(images, n);
+  ASSERT_FALSE(said.empty());
+  EXPECT_NE(said[0].find("ends after"), std::string::npos) << said[0];
+  EXPECT_NE(said[0].find("frame " + std::to_string(images)), std::string::npos) << said[0];
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  opt.on_skip = [](const std::string&) {};
+  const RecordingReader r = RecordingReader::Open(dir.string(), opt);
+  EXPECT_FALSE(r.video_complete());
+  const auto blobs = r.ReadBlobs();
+  ASSERT_EQ(blobs.size(), static_cast<size_t>(n));
+  for (int f = 0; f < n; ++f) EXPECT_EQ(blobs[f][0].size(), 1u) << f;
+  fs::remove_all(dir);
+}
+
+TEST(RecordingDamaged, AVideoWithFewerFramesThanFramesCsvNamesTheFirstFrameWithout) {
+  std::vector<std::vector<uint8_t>> written;
+  const fs::path dir = NoiseRecording("fewer", 6, &written);
+  std::vector<std::vector<uint8_t>> other;
+  const fs::path short_dir = NoiseRecording("fewer_src", 4, &other);
+  fs::copy_file(short_dir / "cam1.mkv", dir / "cam1.mkv", fs::copy_options::overwrite_existing);
+  fs::remove_all(short_dir);
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find("cam1.mkv: video of camera 'right' has 4 frames but frames.csv lists 6 frames "
+                     "with video: its images end before frame 4; read the rest with "
+                     "--allow-incomplete"),
+            std::string::npos)
+      << err;
+  std::vector<std::string> said;
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  opt.on_skip = [&](const std::string& s) { said.push_back(s); };
+  const RecordingReader r = RecordingReader::Open(dir.string(), opt);
+  int video = 0;
+  for (const FrameRow& row : r.rows())
+    if (row.camera == 1) {
+      EXPECT_TRUE(row.ok);
+      EXPECT_EQ(row.video, row.frame < 4) << row.frame;
+      video += row.video;
+    }
+  EXPECT_EQ(video, 4);
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_NE(said[0].find("cam1.mkv: video of camera 'right' ends after 4 of 6 frames: frame 4 and "
+                         "the later ones keep their observations without an image"),
+            std::string::npos)
+      << said[0];
+  fs::remove_all(dir);
+}
+
+TEST(RecordingDamaged, AnInterruptedBlobsLineNamesTheFileLineAndFrame) {
+  std::vector<std::vector<uint8_t>> written;
+  const fs::path dir = NoiseRecording("blobline", 4, &written);
+  // Line 4 (frame 1, camera left) loses its tail; the file ends in a line cut short.
+  std::string text;
+  {
+    std::ifstream in(dir / "blobs.csv");
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  size_t line4 = 0;
+  for (int i = 0; i < 3; ++i) line4 = text.find('\n', line4) + 1;
+  const size_t end4 = text.find('\n', line4);
+  text.erase(line4 + 8, end4 - line4 - 8);
+  text.resize(text.size() - 4);
+  std::ofstream(dir / "blobs.csv", std::ios::trunc) << text;
+  const RecordingReader strict = RecordingReader::Open(dir.string());
+  std::string err;
+  try {
+    strict.ReadBlobs();
+  } catch (const InputError& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find((dir / "blobs.csv").string() + ":4: expected 7 fields, got 3 (frame 1); "
+                     "read the rest with --allow-incomplete"),
+            std::string::npos)
+      << err;
+  std::vector<std::string> said;
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  opt.on_skip = [&](const std::string& s) { said.push_back(s); };
+  const auto blobs = RecordingReader::Open(dir.string(), opt).ReadBlobs();
+  ASSERT_EQ(blobs.size(), 4u);
+  for (int f = 0; f < 4; ++f)
+    for (int c = 0; c < 2; ++c) {
+      const bool lost = (f == 1 && c == 0) || (f == 3 && c == 1);
+      ASSERT_EQ(blobs[f][c].size(), lost ? 0u : 1u) << f << " " << c;
+      if (!lost) {
+        EXPECT_FLOAT_EQ(blobs[f][c][0].x, 1.5f + f);
+      }
+    }
+  ASSERT_EQ(said.size(), 2u);
+  EXPECT_NE(said[0].find("blobs.csv:4: expected 7 fields, got 3 (frame 1): observation left out"),
+            std::string::npos)
+      << said[0];
+  EXPECT_NE(said[1].find("blobs.csv:9: the last line is cut short (no line end): left out"),
+            std::string::npos)
+      << said[1];
+  fs::remove_all(dir);
+}
+
+TEST(RecordingDamaged, ACutLastFramesRowOfAFinishedRecordingIsNamed) {
+  const fs::path dir = SmallRecording("cutlast");
+  std::ofstream(dir / "frames.csv", std::ios::app) << "3,lef";
+  const std::string err = OpenError(dir);
+  EXPECT_NE(err.find("frames.csv:8: the last line is cut short (no line end); read the rows before "
+                     "it with --allow-incomplete"),
+            std::string::npos)
+      << err;
+  RecordingReader::Options opt;
+  opt.allow_incomplete = true;
+  std::vector<std::string> said;
+  opt.on_skip = [&](const std::string& s) { said.push_back(s); };
+  EXPECT_EQ(RecordingReader::Open(dir.string(), opt).rows().size(), 6u);
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_NE(said[0].find("frames.csv:8: the last line is cut short"), std::string::npos) << said[0];
   fs::remove_all(dir);
 }
 

@@ -7,8 +7,12 @@ extern "C" {
 #include <libavutil/opt.h>
 }
 
+#include <cstdarg>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <vector>
 
 #include "util/error.h"
@@ -20,6 +24,56 @@ std::string AvError(int err) {
   char buf[AV_ERROR_MAX_STRING_SIZE] = {0};
   av_strerror(err, buf, sizeof(buf));
   return buf;
+}
+
+// FFV1 checks each slice's CRC but only logs a mismatch, and hides the slice with the one of the
+// frame before. The decoders of VideoReaders are watched here: an error one logs marks the frame it
+// is decoding as damaged (it is then refused, not returned patched).
+std::mutex g_watch_mu;
+std::map<const void*, std::string>& Watched() {
+  static std::map<const void*, std::string> watched;  // decoder → its first error since cleared
+  return watched;
+}
+
+void WatchingLogCallback(void* avcl, int level, const char* fmt, va_list vl) {
+  if (avcl != nullptr && level <= AV_LOG_ERROR) {
+    std::lock_guard<std::mutex> lock(g_watch_mu);
+    const auto it = Watched().find(avcl);
+    if (it != Watched().end()) {
+      if (it->second.empty()) {
+        char buf[256];
+        va_list copy;
+        va_copy(copy, vl);
+        std::vsnprintf(buf, sizeof(buf), fmt, copy);
+        va_end(copy);
+        std::string msg = buf;
+        while (!msg.empty() && (msg.back() == '\n' || msg.back() == '!')) msg.pop_back();
+        it->second = msg.empty() ? "decoder error" : msg;
+      }
+      return;  // said by the reader's error, with the file and frame
+    }
+  }
+  av_log_default_callback(avcl, level, fmt, vl);
+}
+
+void Watch(const void* dec) {
+  static std::once_flag once;
+  std::call_once(once, [] { av_log_set_callback(WatchingLogCallback); });
+  std::lock_guard<std::mutex> lock(g_watch_mu);
+  Watched()[dec].clear();
+}
+
+void Unwatch(const void* dec) {
+  std::lock_guard<std::mutex> lock(g_watch_mu);
+  Watched().erase(dec);
+}
+
+// The error the decoder logged since the last call, and clears it; empty when none.
+std::string TakeLoggedError(const void* dec) {
+  std::lock_guard<std::mutex> lock(g_watch_mu);
+  std::string e;
+  std::swap(e, Watched()[dec]);
+  return e;
 }
 
 }  // namespace
@@ -176,6 +230,7 @@ struct VideoReader::Impl {
   AVPacket* pkt = nullptr;
   int stream = -1;
   bool eof_sent = false;
+  int64_t packets = 0;  // the video's packets sent to the decoder (one a frame)
 
   void Fail(const std::string& what, int err) {
     throw InputError(path + ": " + what + (err != 0 ? ": " + AvError(err) : ""));
@@ -184,7 +239,10 @@ struct VideoReader::Impl {
   ~Impl() {
     if (frame) av_frame_free(&frame);
     if (pkt) av_packet_free(&pkt);
-    if (dec) avcodec_free_context(&dec);
+    if (dec) {
+      Unwatch(dec);
+      avcodec_free_context(&dec);
+    }
     if (fmt) avformat_close_input(&fmt);
   }
 };
@@ -206,8 +264,12 @@ VideoReader::VideoReader(const std::string& path, int threads) : impl_(std::make
   // FFV1 decodes its slices in parallel.
   m.dec->thread_count = threads > 0 ? threads : 1;
   m.dec->thread_type = FF_THREAD_SLICE;
+  // A slice whose checksum fails is an error, not an image patched from the one before.
+  m.dec->err_recognition |= AV_EF_CRCCHECK | AV_EF_EXPLODE;
+  Watch(m.dec);
   ret = avcodec_open2(m.dec, codec, nullptr);
   if (ret < 0) m.Fail("cannot open the video decoder", ret);
+  TakeLoggedError(m.dec);
   if (m.dec->pix_fmt != AV_PIX_FMT_GRAY8)
     m.Fail(std::string("not 8-bit grey video (pixel format ") +
                (av_get_pix_fmt_name(m.dec->pix_fmt) ? av_get_pix_fmt_name(m.dec->pix_fmt) : "?") +
@@ -228,6 +290,11 @@ bool VideoReader::Read(uint8_t* out) {
   while (true) {
     int ret = avcodec_receive_frame(m.dec, m.frame);
     if (ret == 0) {
+      // One packet a frame, decoded as it is sent: what the decoder logged is about this frame.
+      if (const std::string logged = TakeLoggedError(m.dec); !logged.empty()) {
+        av_frame_unref(m.frame);
+        m.Fail("frame " + std::to_string(m.packets - 1) + " of the video is damaged: " + logged, 0);
+      }
       if (m.frame->width != m.dec->width || m.frame->height != m.dec->height ||
           m.frame->format != AV_PIX_FMT_GRAY8)
         m.Fail("frame size or format changed inside the video", 0);
@@ -239,7 +306,8 @@ bool VideoReader::Read(uint8_t* out) {
       return true;
     }
     if (ret == AVERROR_EOF) return false;
-    if (ret != AVERROR(EAGAIN)) m.Fail("decoding failed", ret);
+    if (ret != AVERROR(EAGAIN))
+      m.Fail("frame " + std::to_string(m.packets - 1) + " of the video is damaged", ret);
     if (m.eof_sent) return false;
     ret = av_read_frame(m.fmt, m.pkt);
     if (ret < 0) {
@@ -250,10 +318,14 @@ bool VideoReader::Read(uint8_t* out) {
     if (m.pkt->stream_index == m.stream) {
       ret = avcodec_send_packet(m.dec, m.pkt);
       av_packet_unref(m.pkt);
-      // A damaged packet (for example the last one of a file cut by a crash) ends the video.
+      ++m.packets;
+      // A damaged frame (bytes overwritten, the last one of a file cut by a crash): the frames
+      // after it are whole images of their own and still decode.
       if (ret < 0 && ret != AVERROR(EAGAIN)) {
-        m.eof_sent = true;
-        avcodec_send_packet(m.dec, nullptr);
+        const std::string logged = TakeLoggedError(m.dec);
+        m.Fail("frame " + std::to_string(m.packets - 1) + " of the video is damaged" +
+                   (logged.empty() ? "" : ": " + logged),
+               ret);
       }
     } else {
       av_packet_unref(m.pkt);

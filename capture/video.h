@@ -50,6 +50,9 @@ class VideoReader {
   int width() const;
   int height() const;
   // Decodes the next frame into `out` (width×height bytes, stride = width). False at end of file.
+  // A damaged frame (an FFV1 slice failing its checksum, a packet cut short) throws InputError
+  // naming the file and the frame's number in the video (from 0); the next Read goes on with the
+  // frame after it. Raw video has no checksums: bytes overwritten inside an image go unnoticed.
   bool Read(uint8_t* out);
   const std::string& path() const;
 

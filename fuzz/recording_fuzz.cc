@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 
 #include "capture/recording.h"
 #include "fuzz/fuzz_util.h"
@@ -20,6 +21,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     yubi::RecordingReader::Options options;
     options.allow_incomplete = true;
     options.check_videos = false;
+    options.on_skip = [](const std::string&) {};  // bad rows are left out, quietly here
     const yubi::RecordingReader r = yubi::RecordingReader::Open(dir.string(), options);
     (void)r.has_video();
     (void)r.video_complete();

@@ -4,6 +4,8 @@ yubi_add_test(NAME tests/serve_test SRCS serve_test.cpp
   LINK_LIBS yubi_client yubi_tracking yubi_capture PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 set_tests_properties(tests/serve_test PROPERTIES TIMEOUT 300)
 yubi_add_test(NAME tests/record_cli_test SRCS record_cli_test.cpp LINK_LIBS yubi_capture)
+yubi_add_test(NAME tests/corrupt_recording_test SRCS corrupt_recording_test.cpp
+  LINK_LIBS yubi_capture yubi_calibration)
 yubi_add_test(NAME tests/regions_cli_test SRCS regions_cli_test.cpp LINK_LIBS yubi_server)
 yubi_add_test(NAME tests/detect_cli_test SRCS detect_cli_test.cpp LINK_LIBS yubi_util)
 yubi_add_test(NAME tests/convert_cli_test SRCS convert_cli_test.cpp LINK_LIBS yubi_util)
@@ -22,5 +24,5 @@ if(YUBI_BUILD_TESTS)
 endif()
 # The end-to-end tests run processes and sockets; the sanitizer job runs the unit tests.
 set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_test tests/regions_cli_test tests/synth_cli_test
-  tests/detect_cli_test tests/convert_cli_test
+  tests/detect_cli_test tests/convert_cli_test tests/corrupt_recording_test
   PROPERTIES LABELS e2e)

@@ -42,7 +42,10 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
     if (line.empty() || line == "\r") continue;
     // Every writer ends its lines: a last line without its newline was cut short (the writer was
     // killed mid-line) and is not data.
-    if (in_.eof()) return false;
+    if (in_.eof()) {
+      cut_line_ = line_;
+      return false;
+    }
     *fields = SplitCsvLine(line);
     if (fields->size() < header_.size())
       Fail("expected " + std::to_string(header_.size()) + " fields, got " +

@@ -15,8 +15,11 @@ class CsvReader {
   // Opens `path` and checks that its header starts with `required_columns` in that order.
   CsvReader(const std::string& path, const std::vector<std::string>& required_columns);
 
-  // Reads the next row into fields; false at end of file. Blank lines are skipped.
+  // Reads the next row into fields; false at end of file. Blank lines are skipped. A last line
+  // without its line end (its writer was killed mid-line) is not a row: cut_line() says so.
   bool Next(std::vector<std::string>* fields);
+  // The line number of a last line without its line end, once Next has reached it; 0 if none.
+  int cut_line() const { return cut_line_; }
   const std::vector<std::string>& header() const { return header_; }
   int line() const { return line_; }
   const std::string& path() const { return path_; }
@@ -32,6 +35,7 @@ class CsvReader {
   std::ifstream in_;
   std::vector<std::string> header_;
   int line_ = 0;
+  int cut_line_ = 0;
 };
 
 std::vector<std::string> SplitCsvLine(const std::string& line);

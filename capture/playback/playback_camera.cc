@@ -2,6 +2,8 @@
 
 #include <time.h>
 
+#include <cstdio>
+
 #include "util/error.h"
 
 namespace yubi {
@@ -100,8 +102,10 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
     } else {
       try {
         got = stream_->Next(&row, &image_);
-      } catch (const std::exception&) {
-        // A damaged or cut video ends the replay of this camera.
+      } catch (const std::exception& e) {
+        // A damaged or cut video ends the replay of this camera (read as it is, the recording
+        // skips its damaged images instead), said with the file and frame.
+        std::fprintf(stderr, "%s: replay ends: %s\n", name_.c_str(), e.what());
         return GrabStatus::kEnd;
       }
     }
