@@ -13,59 +13,13 @@
 #include "capture/recording.h"
 #include "tracking/blob_detector.h"
 #include "tracking/reconstruction.h"
+#include "tracking/recording_observations.h"
 
 namespace yubi {
 
-// What the calibration steps need from recordings, kept out of calibration/ (the lowest layer):
-// per-frame 2-D observations (blobs.csv, blob detection on the videos, or the ground truth's
-// projections), the wand picked out of them, and reconstructed points for the L-frame.
-
-enum class ObservationSource {
-  kAuto,   // blobs.csv if present, else the videos, else the ground truth
-  kBlobs,  // the recorded 2-D observations
-  kVideo,  // blob detection on the recorded images
-  kTruth,  // synthetic recordings: the true markers projected through the recording's own rig
-};
-const char* ObservationSourceName(ObservationSource s);
-
-// How the cameras of one frame set are brought to one time. A frame set's time is its earliest
-// camera's (frames.csv timestamps), as the live sync has it.
-enum class TimeAlignment {
-  kNone,         // the cameras of a frame set are taken as simultaneous (triggered rigs)
-  kTolerance,    // a camera more than `time_tolerance_ns` after the set's time is left out
-  kInterpolate,  // each camera's blobs are moved to the set's time, linearly from its previous
-                 // frame (blobs matched by nearest neighbour; blobs without a partner left out);
-                 // a camera without a usable previous frame is paired within the tolerance
-};
-
-struct RecordingObservationOptions {
-  ObservationSource source = ObservationSource::kAuto;
-  TimeAlignment time_alignment = TimeAlignment::kNone;
-  int64_t time_tolerance_ns = 1000000;  // kTolerance, and kInterpolate's fallback
-  double match_px = 30;                 // kInterpolate: farthest a blob moves between frames
-  int64_t max_gap_ns = 50000000;        // kInterpolate: no interpolation across a longer gap
-  BlobDetectorOptions detector;  // for kVideo
-  int frame_step = 1;            // use every n-th frame set
-  int64_t max_frames = -1;       // stop after this many used frame sets (−1: all)
-  double truth_noise_px = 0;     // kTruth: Gaussian noise added to the projections (px)
-  uint64_t seed = 1;             // for that noise
-  int threads = 2;               // decoding and detection
-};
-
-// The time alignment a session's sync implies: frame_id → none, timestamp → within its tolerance,
-// interpolate → interpolate (with its blob matching distance).
-void SetTimeAlignmentFromSync(const FrameSyncOptions& sync, RecordingObservationOptions* options);
-
-// Calls fn(frame, observations) for every used frame set, in order. observations[c] belongs to
-// rig camera c (matched to the recording's cameras by name), nullptr when that camera dropped the
-// frame (or was left out by the time alignment). kTruth projects the true markers at each camera's
-// own frame time (linearly between the truth's frames). Throws InputError naming the recording when
-// a rig camera is not in it or the chosen source is missing. Returns the source used.
-using RecordingFrameFn =
-    std::function<void(int64_t frame, const std::vector<const std::vector<Observation>*>& obs)>;
-ObservationSource ForEachRecordingFrame(const RecordingReader& rec, const Rig& rig,
-                                        const RecordingObservationOptions& options,
-                                        const RecordingFrameFn& fn);
+// What the calibration steps make of a recording's observations (tracking/recording_observations.h,
+// kept out of calibration/, the lowest layer): the wand picked out of them, and reconstructed points
+// for the L-frame.
 
 // The wand in one frame set: the cameras (rig indices) whose blobs held it. `stats` (one per rig
 // camera) accumulate what the finder saw.
@@ -95,9 +49,5 @@ WandCollection CollectWandSamples(const RecordingReader& rec, const Rig& rig,
 std::vector<std::vector<Eigen::Vector3d>> ReconstructRecordingPoints(
     const RecordingReader& rec, const Rig& rig, ReconstructionOptions reconstruction,
     const RecordingObservationOptions& options, ObservationSource* used = nullptr);
-
-// The rig's cameras in the recording's camera order, checked against the recording's sizes.
-// Throws InputError naming `rig_source` when a camera is missing or has another size.
-Rig RigOfRecordingCameras(const Rig& rig, const SessionInfo& info, const std::string& rig_source);
 
 }  // namespace yubi

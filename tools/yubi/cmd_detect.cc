@@ -198,11 +198,15 @@ void RunMask(const MaskArgs& a) {
   const RecordingReader rec = RecordingReader::Open(a.recording, ro);
   const SessionInfo& info = rec.info();
   std::vector<std::vector<std::vector<Observation>>> seen(info.cameras.size());
-  ForEachFrameSet(rec, BlobDetectorOptions{}, a.from_blobs, 2, "mask",
-                  [&](int64_t, int64_t, const std::vector<const std::vector<Observation>*>& obs) {
-                    for (size_t c = 0; c < obs.size(); ++c)
-                      if (obs[c] != nullptr) seen[c].push_back(*obs[c]);
-                  });
+  RecordingObservationOptions oo;
+  oo.source = ReplaySource(rec, a.from_blobs);
+  oo.progress = "mask";
+  ForEachRecordingFrameSet(
+      rec, CamerasOfRecording(info), oo,
+      [&](int64_t, int64_t, const std::vector<const std::vector<Observation>*>& obs) {
+        for (size_t c = 0; c < obs.size(); ++c)
+          if (obs[c] != nullptr) seen[c].push_back(*obs[c]);
+      });
   std::error_code ec;
   fs::create_directories(a.out, ec);
   if (ec) throw InputError(a.out + ": cannot create the folder: " + ec.message());

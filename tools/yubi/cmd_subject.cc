@@ -101,14 +101,18 @@ void RunSubject(const SubjectArgs& a) {
     const Rig rig = RigForRecording(rec, a.rig);
     Reconstructor reconstructor(rig, config.reconstruction);
     std::vector<Point3D> points;
-    ForEachFrameSet(rec, config.detection, a.from_blobs, 2, "calibrate subject",
-                    [&](int64_t f, int64_t ts,
-                        const std::vector<const std::vector<Observation>*>& obs) {
-                      reconstructor.Reconstruct(obs, &points);
-                      frames.push_back(points);
-                      frame_numbers.push_back(f);
-                      timestamps.push_back(ts);
-                    });
+    RecordingObservationOptions oo;
+    oo.source = ReplaySource(rec, a.from_blobs);
+    oo.detector = config.detection;
+    oo.progress = "calibrate subject";
+    ForEachRecordingFrameSet(
+        rec, rig, oo,
+        [&](int64_t f, int64_t ts, const std::vector<const std::vector<Observation>*>& obs) {
+          reconstructor.Reconstruct(obs, &points);
+          frames.push_back(points);
+          frame_numbers.push_back(f);
+          timestamps.push_back(ts);
+        });
   } else {
     csv_frames = ReadMarkersCsv(a.markers);
     for (const MarkerFrame& f : csv_frames) {

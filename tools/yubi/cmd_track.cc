@@ -9,14 +9,11 @@
 #include "model/model.h"
 #include "server/config.h"
 #include "tools/yubi/commands.h"
-#include "tracking/blob_detector.h"
-#include "tracking/calibration_input.h"
 #include "tracking/c3d_writer.h"
 #include "tracking/evaluation.h"
 #include "tracking/frame_tracker.h"
 #include "tracking/marker_files.h"
-#include "util/progress.h"
-#include "util/thread_pool.h"
+#include "tracking/recording_observations.h"
 
 namespace yubi::tools {
 namespace {
@@ -31,111 +28,6 @@ struct TrackArgs {
   int threads = 2;
   bool allow_incomplete = false;
 };
-
-}  // namespace
-
-Rig RigForRecording(const RecordingReader& rec, const std::string& rig_path) {
-  const SessionInfo& info = rec.info();
-  Rig full;
-  if (!rig_path.empty()) {
-    full = Rig::Load(rig_path);
-  } else if (info.rig) {
-    full = *info.rig;
-  } else {
-    throw InputError(rec.dir() + "/session.yaml: the recording has no rig; give one with --rig");
-  }
-  return RigOfRecordingCameras(full, info, rig_path.empty() ? rec.dir() + "/session.yaml" : rig_path);
-}
-
-void ForEachFrameSet(const RecordingReader& rec, const BlobDetectorOptions& det_opt, bool from_blobs,
-                     int threads, const std::string& what, const FrameSetVisitor& visit,
-                     bool from_regions) {
-  const SessionInfo& info = rec.info();
-  // A video that keeps only some frames (decimated, or cut by a crash) has no image of the others:
-  // the marker regions and the 2-D observations have them all.
-  const bool use_regions =
-      !from_blobs && (from_regions || (!rec.video_complete() && rec.has_regions()));
-  const bool use_blobs =
-      !use_regions &&
-      (from_blobs || !rec.has_video() || (!rec.video_complete() && rec.has_blobs()));
-  if (use_blobs && !rec.has_blobs())
-    throw InputError(rec.dir() + ": the recording has neither video nor blobs.csv to track");
-  const size_t n = info.cameras.size();
-  std::vector<std::vector<std::vector<Observation>>> blobs;
-  if (use_blobs) blobs = rec.ReadBlobs();
-  std::vector<RecordingReader::CameraStream> streams;
-  std::vector<RegionReader> regions;
-  std::vector<RegionFrame> region(n), painted(n);
-  std::vector<std::vector<uint8_t>> images(n);
-  if (use_regions) {
-    for (size_t c = 0; c < n; ++c) {
-      regions.push_back(rec.OpenRegions(static_cast<int>(c)));
-      images[c].assign(static_cast<size_t>(info.cameras[c].width) * info.cameras[c].height, 0);
-    }
-  } else if (!use_blobs) {
-    for (size_t c = 0; c < n; ++c) streams.push_back(rec.OpenCamera(static_cast<int>(c)));
-  }
-  std::vector<FrameRow> pending(n);
-  std::vector<bool> have(n, false), done(n, false);
-  std::vector<BlobDetector> detectors(n, BlobDetector(det_opt));
-  std::vector<std::vector<Observation>> obs(n);
-  std::vector<const std::vector<Observation>*> ptrs(n);
-  std::vector<int64_t> ts(rec.frame_count(), 0);
-  for (const FrameRow& r : rec.rows()) ts[r.frame] = r.timestamp_ns;
-  ThreadPool pool(std::max(1, threads));
-  Progress progress(what + " " + rec.dir(), rec.frame_count());
-  for (int64_t f = 0; f < rec.frame_count(); ++f) {
-    pool.ParallelFor(static_cast<int>(n), [&](int c) {
-      ptrs[c] = nullptr;
-      if (use_blobs) {
-        if (static_cast<size_t>(f) < blobs.size()) {
-          obs[c] = blobs[f][c];
-          ptrs[c] = &obs[c];
-        }
-        return;
-      }
-      if (use_regions) {
-        // The next record of this camera at or after frame f (a frame without one: a dropped
-        // frame, or regions that did not reach the disk before a crash).
-        while (!done[c] && (!have[c] || region[c].frame < f)) {
-          have[c] = regions[c].Next(&region[c]);
-          if (!have[c]) done[c] = true;
-        }
-        if (have[c] && region[c].frame == f) {
-          const auto& cam = info.cameras[c];
-          painted[c].Clear(images[c].data(), cam.width, cam.height, cam.width, 0);
-          std::swap(painted[c], region[c]);
-          if (!painted[c].Paint(images[c].data(), cam.width, cam.height, cam.width))
-            throw InputError(regions[c].path() + ": frame " + std::to_string(f) +
-                             ": regions do not fit the image");
-          detectors[c].DetectWithBackground(images[c].data(), cam.width, cam.height, cam.width,
-                                            painted[c].background, painted[c].noise, &obs[c]);
-          ptrs[c] = &obs[c];
-          have[c] = false;
-        }
-        return;
-      }
-      // Advance this camera's stream to frame f.
-      while (!done[c] && (!have[c] || pending[c].frame < f)) {
-        have[c] = streams[c].Next(&pending[c], &images[c]);
-        if (!have[c]) done[c] = true;
-      }
-      if (have[c] && pending[c].frame == f) {
-        if (pending[c].ok) {
-          const auto& cam = info.cameras[c];
-          detectors[c].Detect(images[c].data(), cam.width, cam.height, cam.width, &obs[c]);
-          ptrs[c] = &obs[c];
-        }
-        have[c] = false;
-      }
-    });
-    visit(f, ts[f], ptrs);
-    progress.Update(f + 1);
-  }
-  progress.Finish();
-}
-
-namespace {
 
 void RunTrack(const TrackArgs& a) {
   RecordingReader::Options ro;
@@ -163,17 +55,22 @@ void RunTrack(const TrackArgs& a) {
   std::vector<MarkerFrame> frames_out;
   MarkerFrame mf;
   HandJoints hand;
-  ForEachFrameSet(rec, det_opt, a.from_blobs, a.threads, "track",
-                  [&](int64_t f, int64_t ts, const std::vector<const std::vector<Observation>*>& ptrs) {
-                    tracker.Process(f, ts, ptrs, &mf);
-                    if (model) EstimateHandJoints(model.get(), &mf, &hand);
-                    if (csv) {
-                      csv->Write(mf);
-                    } else {
-                      frames_out.push_back(mf);
-                    }
-                  },
-                  a.from_regions);
+  RecordingObservationOptions oo;
+  oo.source = ReplaySource(rec, a.from_blobs, a.from_regions);
+  oo.detector = det_opt;
+  oo.threads = a.threads;
+  oo.progress = "track";
+  ForEachRecordingFrameSet(
+      rec, rig, oo,
+      [&](int64_t f, int64_t ts, const std::vector<const std::vector<Observation>*>& ptrs) {
+        tracker.Process(f, ts, ptrs, &mf);
+        if (model) EstimateHandJoints(model.get(), &mf, &hand);
+        if (csv) {
+          csv->Write(mf);
+        } else {
+          frames_out.push_back(mf);
+        }
+      });
   if (csv) {
     csv->Close();
   } else {
