@@ -20,7 +20,7 @@ PACKAGES=(
   libzstd-dev
   libgtest-dev libgmock-dev
   libbenchmark-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   python3-zmq
   iproute2 util-linux
 )
