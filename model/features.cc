@@ -40,10 +40,13 @@ const std::array<const char*, kNumInputs> kUnitVectorInputNames = {
     "x1", "y1", "z1", "dx1", "dy1", "dz1", "x9", "y9", "z9", "dx9", "dy9", "dz9"};
 const std::array<const char*, kNumInputs> kPositionInputNames = {
     "x1", "y1", "z1", "-", "-", "-", "x9", "y9", "z9", "-", "-", "-"};
+const std::array<const char*, kNumInputs> kBaseInputNames = {
+    "x1", "y1", "z1", "bx1", "by1", "bz1", "x9", "y9", "z9", "bx9", "by9", "bz9"};
 }  // namespace
 
 const std::array<const char*, kNumInputs>& InputNames(AngleConvention c) {
   if (c == AngleConvention::kNone) return kPositionInputNames;
+  if (c == AngleConvention::kBaseUnitVector) return kBaseInputNames;
   return c == AngleConvention::kUnitVector ? kUnitVectorInputNames : kInputNames;
 }
 
@@ -65,6 +68,8 @@ const char* AngleConventionName(AngleConvention c) {
       return "unit_vector";
     case AngleConvention::kNone:
       return "none";
+    case AngleConvention::kBaseUnitVector:
+      return "base_unit_vector";
   }
   return "?";
 }
@@ -78,13 +83,17 @@ bool ParseAngleConvention(std::string_view name, AngleConvention* out) {
     *out = AngleConvention::kUnitVector;
   } else if (name == "none") {
     *out = AngleConvention::kNone;
+  } else if (name == "base_unit_vector") {
+    *out = AngleConvention::kBaseUnitVector;
   } else {
     return false;
   }
   return true;
 }
 
-const char* AngleConventionNames() { return "atan2, atan2_swapped, unit_vector, none"; }
+const char* AngleConventionNames() {
+  return "atan2, atan2_swapped, unit_vector, none, base_unit_vector";
+}
 
 bool IsAngular(AngleConvention c) {
   return c == AngleConvention::kAtan2 || c == AngleConvention::kAtan2Swapped;
@@ -98,13 +107,15 @@ Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c) {
     case AngleConvention::kAtan2:
     case AngleConvention::kUnitVector:
     case AngleConvention::kNone:
+    case AngleConvention::kBaseUnitVector:
       break;
   }
   return Eigen::Vector3d(Angle(dy, dx), Angle(dz, dx), Angle(dz, dy));
 }
 
 Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c) {
-  if (c == AngleConvention::kUnitVector) return d / d.norm();
+  if (c == AngleConvention::kUnitVector || c == AngleConvention::kBaseUnitVector)
+    return d / d.norm();
   if (c == AngleConvention::kNone) return Eigen::Vector3d::Zero();
   return PlaneAngles(d, c);
 }
@@ -160,7 +171,10 @@ std::bitset<kNumJoints> InputMarkers(ModelFrame f, AngleConvention c) {
   std::bitset<kNumJoints> b = FrameMarkers(f);
   b.set(kJ1);
   b.set(kJ9);
-  if (c != AngleConvention::kNone) {
+  if (c == AngleConvention::kBaseUnitVector) {
+    b.set(kJ4);
+    b.set(kJ5);
+  } else if (c != AngleConvention::kNone) {
     b.set(kJ2);
     b.set(kJ8);
   }
@@ -218,8 +232,11 @@ bool ComputeModelFromWorld(ModelFrame f, const LabelledMarkers& m,
 bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Features* out,
                      const char** why) {
   const bool directions = options.angles != AngleConvention::kNone;
-  for (int j : {kJ1, kJ2, kJ8, kJ9}) {
-    if (!directions && (j == kJ2 || j == kJ8)) continue;
+  // The direction's start: the distal marker (J2, J8), or the finger's base (J4, J5).
+  const bool from_base = options.angles == AngleConvention::kBaseUnitVector;
+  const int base1 = from_base ? kJ4 : kJ2, base9 = from_base ? kJ5 : kJ8;
+  for (int j : {kJ1, base1, base9, kJ9}) {
+    if (!directions && (j == base1 || j == base9)) continue;
     if (!m.Has(j)) {
       if (why) *why = MissingMessage(j);
       return false;
@@ -237,14 +254,16 @@ bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Fe
   }
   // Directions are differences of world points rotated into the model frame; the translation
   // cancels, so they do not pick up rounding from it.
-  const Eigen::Vector3d d1 = t.linear() * (m.pos[kJ1] - m.pos[kJ2]);
-  const Eigen::Vector3d d9 = t.linear() * (m.pos[kJ9] - m.pos[kJ8]);
+  const Eigen::Vector3d d1 = t.linear() * (m.pos[kJ1] - m.pos[base1]);
+  const Eigen::Vector3d d9 = t.linear() * (m.pos[kJ9] - m.pos[base9]);
   if (!(d1.norm() > kMinLengthMm)) {
-    if (why) *why = "J1 (index tip) and J2 (index DIP) coincide";
+    if (why) *why = from_base ? "J1 (index tip) and J4 (index MP) coincide"
+                              : "J1 (index tip) and J2 (index DIP) coincide";
     return false;
   }
   if (!(d9.norm() > kMinLengthMm)) {
-    if (why) *why = "J9 (thumb tip) and J8 (thumb IP) coincide";
+    if (why) *why = from_base ? "J9 (thumb tip) and J5 (thumb CM) coincide"
+                              : "J9 (thumb tip) and J8 (thumb IP) coincide";
     return false;
   }
   out->inputs.segment<3>(0) = p1;

@@ -39,13 +39,21 @@ enum class AngleConvention {
   // without the distal markers J2 and J8 (J1, J9 and the hand frame's J4, J5, J6), and as the
   // fallback of a full model while J2 or J8 is hidden. The direction places of the table hold 0.
   kNone,
+  // The unit direction from the finger's base marker on the back of the hand to its tip (index
+  // J4→J1, thumb J5→J9) in place of the three angles: the fingertip's direction as seen from the
+  // hand, for a marker set without the distal markers J2 and J8 (the reduced set J1, J9, J4, J5,
+  // J6) and as the fallback of a full model while J2 or J8 is hidden. With the tip's position it
+  // places a finger far better than the position alone: the finger's flexion turns that
+  // direction, and a linear model cannot make a turn of a position. Inputs bx1, by1, bz1 and bx9,
+  // by9, bz9.
+  kBaseUnitVector,
 };
 
-// "atan2" | "atan2_swapped" | "unit_vector" | "none".
+// "atan2" | "atan2_swapped" | "unit_vector" | "none" | "base_unit_vector".
 const char* AngleConventionName(AngleConvention c);
 // False for an unknown name.
 bool ParseAngleConvention(std::string_view name, AngleConvention* out);
-// The accepted names, for messages: "atan2, atan2_swapped, unit_vector, none".
+// The accepted names, for messages: "atan2, atan2_swapped, unit_vector, none, base_unit_vector".
 const char* AngleConventionNames();
 // True for the plane-angle conventions (atan2, atan2_swapped), whose direction inputs are angles in
 // degrees that wrap at ±180°; false for unit_vector and none.
@@ -57,7 +65,7 @@ bool IsAngular(AngleConvention c);
 Eigen::Vector3d PlaneAngles(const Eigen::Vector3d& d, AngleConvention c);
 
 // The three direction inputs of direction d (non-zero) under convention c: PlaneAngles for the
-// angular conventions, d / |d| for kUnitVector, zeros for kNone.
+// angular conventions, d / |d| for kUnitVector and kBaseUnitVector, zeros for kNone.
 Eigen::Vector3d DirectionInputs(const Eigen::Vector3d& d, AngleConvention c);
 
 // Wraps an angle (degrees) into (center − 180, center + 180]. A value already inside is returned
@@ -88,7 +96,8 @@ const char* ModelFrameNames();  // "world, wrist, hand"
 // The markers that define a frame (none, J6, or J4 J5 J6); bit i is J(i+1).
 std::bitset<kNumJoints> FrameMarkers(ModelFrame f);
 // The markers the model's inputs need: J1, J2, J8, J9 plus the frame's markers (J1, J9 and the
-// frame's markers for kNone, which has no distal direction).
+// frame's markers for kNone, which has no distal direction; J1, J4, J5, J9 and the frame's for
+// kBaseUnitVector).
 std::bitset<kNumJoints> InputMarkers(ModelFrame f);
 std::bitset<kNumJoints> InputMarkers(ModelFrame f, AngleConvention c);
 
@@ -100,7 +109,8 @@ bool ComputeModelFromWorld(ModelFrame f, const LabelledMarkers& m,
 
 // The 12 model inputs in the paper's order x1, y1, z1, θxy1, θxz1, θyz1, x9, y9, z9, θxy9, θxz9,
 // θyz9 (mm and degrees, model frame); with kUnitVector the angles' places hold the unit direction
-// components: x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9.
+// components: x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9 (bx1 … bz9 for
+// kBaseUnitVector).
 inline constexpr int kNumInputs = 12;
 using InputVector = Eigen::Matrix<double, kNumInputs, 1>;
 // The inputs a convention uses: all 12, or the six positions for kNone.
@@ -108,8 +118,9 @@ std::bitset<kNumInputs> UsedInputs(AngleConvention c);
 // The paper's names: "x1", "y1", "z1", "txy1", "txz1", "tyz1", "x9", ..., "tyz9".
 extern const std::array<const char*, kNumInputs> kInputNames;
 // The input names of a convention: kInputNames for atan2 and atan2_swapped; "x1", "y1", "z1",
-// "dx1", "dy1", "dz1", "x9", ..., "dz9" for unit_vector; "x1", "y1", "z1", "-", "-", "-", "x9", ...
-// for none (a "-" place is unused, its coefficients 0).
+// "dx1", "dy1", "dz1", "x9", ..., "dz9" for unit_vector; "x1", "y1", "z1", "bx1", ... for
+// base_unit_vector; "x1", "y1", "z1", "-", "-", "-", "x9", ... for none (a "-" place is unused, its
+// coefficients 0).
 const std::array<const char*, kNumInputs>& InputNames(AngleConvention c);
 // The direction inputs (angles or unit-vector components), in input order: 4th..6th and 10th..12th.
 inline constexpr int kNumAngles = 6;

@@ -119,6 +119,34 @@ TEST(UnitVector, FeaturesInPaperOrder) {
   EXPECT_NEAR((f.inputs - want).cwiseAbs().maxCoeff(), 0.0, 1e-15) << f.inputs.transpose();
 }
 
+// The reduced set's directions: from the finger's base on the hand to its tip, J4→J1 and J5→J9,
+// needing neither J2 nor J8.
+TEST(BaseUnitVector, DirectionsFromTheFingerBases) {
+  AngleConvention c = AngleConvention::kAtan2;
+  ASSERT_TRUE(ParseAngleConvention("base_unit_vector", &c));
+  EXPECT_EQ(c, AngleConvention::kBaseUnitVector);
+  EXPECT_STREQ(AngleConventionName(c), "base_unit_vector");
+  EXPECT_FALSE(IsAngular(c));
+  EXPECT_STREQ(InputNames(c)[3], "bx1");
+  EXPECT_STREQ(InputNames(c)[11], "bz9");
+  EXPECT_EQ(InputMarkers(ModelFrame::kHand, c).to_string(), "100111001");  // J1 J4 J5 J6 J9
+  LabelledMarkers m;
+  m.Set(kJ4, {0, 0, 0});
+  m.Set(kJ1, {30, 40, 0});  // J4→J1 = (30, 40, 0), length 50
+  m.Set(kJ5, {10, 0, 0});
+  m.Set(kJ9, {10, 0, -20});  // J5→J9 = (0, 0, −20)
+  Features f;
+  const char* why = "";
+  ASSERT_TRUE(ComputeFeatures({ModelFrame::kWorld, c}, m, &f, &why)) << why;
+  InputVector want;
+  want << 30, 40, 0, 0.6, 0.8, 0, 10, 0, -20, 0, 0, -1;
+  EXPECT_NEAR((f.inputs - want).cwiseAbs().maxCoeff(), 0.0, 1e-15) << f.inputs.transpose();
+  // Without J5 the thumb's direction is not there.
+  m.valid.reset(kJ5);
+  EXPECT_FALSE(ComputeFeatures({ModelFrame::kWorld, c}, m, &f, &why));
+  EXPECT_STREQ(why, "J5 (thumb CM) missing");
+}
+
 TEST(UnitVector, ContinuousWhereThePlaneAnglesJump) {
   // The index direction sweeps 179° from the x axis through the z axis, wobbling slightly in y:
   // past the z axis (the xy plane's normal) θxy flips between about +180° and −180°, a jump of

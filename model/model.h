@@ -59,7 +59,7 @@ struct JointEstimate {
   // The inputs as the model used them: model frame, angles wrapped around angle_center_deg (or the
   // unit direction components for unit_vector).
   InputVector inputs = InputVector::Zero();
-  // True when the model's fallback (positions only) gave the estimate because a direction marker
+  // True when the model's fallback (without J2 and J8) gave the estimate because a direction marker
   // (J2 or J8) was missing.
   bool fallback = false;
 
@@ -103,11 +103,13 @@ class YamlTree {
 //   fallback: {frame: hand, angle_convention: none, coefficients: {...}}   # optional, see below
 // `fallback` is a second model of the same layout (its `format` may be left out, it has no
 // fallback of its own) used for a frame whose markers the main model lacks but the fallback's
-// are there: a positions-only (angle_convention none) model fills the joints while J2 or J8 is
-// hidden. With angle_convention none the direction places of every row (k4..k6, k10..k12) are 0.
-// With angle_convention unit_vector the table keeps its layout, but k4..k6 and k10..k12 multiply
-// the unit distal direction's components and `inputs` reads
-//   [x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9].
+// are there: a model without J2 and J8 (angle_convention base_unit_vector or none) fills the joints
+// while J2 or J8 is hidden, and gives them every frame with the reduced marker set. With
+// angle_convention none the direction places of every row (k4..k6, k10..k12) are 0. With
+// angle_convention unit_vector the table keeps its layout, but k4..k6 and k10..k12 multiply the
+// unit distal direction's components and `inputs` reads
+//   [x1, y1, z1, dx1, dy1, dz1, x9, y9, z9, dx9, dy9, dz9];
+// with base_unit_vector they multiply the unit directions J4→J1 and J5→J9 (bx1 … bz9).
 class RegressionModel {
  public:
   ModelFrame frame = ModelFrame::kWorld;

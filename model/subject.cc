@@ -89,13 +89,17 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   fit_options.segment_starts = options.segment_starts;
   res.fit = Fit(labelled, fit_options);
   for (const std::string& w : res.fit.warnings) res.warnings.push_back(w);
-  if (options.fallback && options.angles != AngleConvention::kNone) {
+  if (options.fallback && options.angles != AngleConvention::kNone &&
+      options.angles != options.fallback_angles) {
     FitOptions fb = fit_options;
-    fb.angles = AngleConvention::kNone;
+    fb.angles = options.fallback_angles;
     res.fallback_fit = Fit(labelled, fb);
     RegressionModel f = res.fallback_fit.model;
     f.fit_info = YamlTree();  // the main model's fit section tells how both were made
-    f.description = "positions only, for frames without J2 or J8: " + f.description;
+    f.description = std::string(options.fallback_angles == AngleConvention::kNone
+                                    ? "positions only"
+                                    : "the fingertips' positions and directions from the hand") +
+                    ", for frames without J2 or J8 (and the reduced marker set): " + f.description;
     res.fit.model.fallback = std::make_shared<RegressionModel>(std::move(f));
   }
 

@@ -13,7 +13,8 @@ namespace yubi {
 
 // One person's model from a range-of-motion capture of the full nine-marker set: the regression
 // model fitted to that person's own joints (hand frame, unit-vector directions by default), with a
-// positions-only fallback that fills the joints while a distal marker (J2, J8) is hidden, and a
+// fallback that fills the joints while a distal marker (J2, J8) is hidden, or for the reduced marker
+// set (fingertip positions and their directions from the finger bases on the hand), and a
 // verdict on how well it holds on frames it was not fitted to.
 struct SubjectModelOptions {
   ModelFrame frame = ModelFrame::kHand;
@@ -32,7 +33,11 @@ struct SubjectModelOptions {
   // The verdict's bounds on the held-out figures of the exercised coordinates.
   double good_rmse_mm = 3.0;
   double good_r = 0.9;
-  bool fallback = true;  // fit the positions-only fallback too
+  bool fallback = true;  // fit the fallback too
+  // The fallback's inputs: the fingertips' positions and their directions from the finger bases
+  // on the hand (J4→J1, J5→J9), which a frame without J2 or J8 still has, as has the reduced
+  // marker set; kNone: positions only.
+  AngleConvention fallback_angles = AngleConvention::kBaseUnitVector;
 };
 
 struct SubjectCoordinate {
@@ -46,7 +51,7 @@ struct SubjectCoordinate {
 
 struct SubjectModelResult {
   FitResult fit;            // the main model (with fit.model.fallback set when fitted)
-  FitResult fallback_fit;   // the positions-only fallback; frames_total 0 when not fitted
+  FitResult fallback_fit;   // the fallback; frames_total 0 when not fitted
   double seconds = 0;       // span of the usable frames
   double tip_motion_mm = 0; // RMS motion of J1 and J9 in the model frame
   std::array<SubjectCoordinate, kNumOutputs> coords;  // table 2 order: joint, then x, y, z

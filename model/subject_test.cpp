@@ -61,7 +61,8 @@ TEST(SubjectModel, ASimulatedSubjectsJointsFollowOnHeldOutFrames) {
     }
     EXPECT_LT(c.held_out.rmse_mm, 3.5) << "J" << c.joint << c.coord;
   }
-  // On a capture it never saw, with J2 hidden the positions-only fallback fills the joints.
+  // On a capture it never saw, with J2 hidden the fallback (fingertip positions and directions
+  // from the hand) fills the joints.
   ASSERT_TRUE(r.fit.model.fallback);
   const std::vector<MarkerFrame> test = RangeOfMotion(1200, 2);
   double sq = 0, sq_fb = 0;
@@ -90,7 +91,7 @@ TEST(SubjectModel, ASimulatedSubjectsJointsFollowOnHeldOutFrames) {
   const RegressionModel back = RegressionModel::FromYaml(
       YamlNode::LoadString(r.fit.model.ToYamlString(), "model.yaml"));
   ASSERT_TRUE(back.fallback);
-  EXPECT_EQ(back.fallback->angle_convention, AngleConvention::kNone);
+  EXPECT_EQ(back.fallback->angle_convention, AngleConvention::kBaseUnitVector);
   EXPECT_EQ(back.coefficients, r.fit.model.coefficients);
   EXPECT_EQ(back.fallback->coefficients, r.fit.model.fallback->coefficients);
 }

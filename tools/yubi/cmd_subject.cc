@@ -202,7 +202,9 @@ void RunSubject(const SubjectArgs& a) {
               ModelFrameName(model.frame), AngleConventionName(model.angle_convention),
               static_cast<long long>(r.fit.frames_usable), r.seconds, r.fit.fit_frames.size(),
               r.fit.holdout_frames.size(),
-              model.fallback ? "; positions-only fallback for frames without J2 or J8" : "");
+              model.fallback ? "; a fallback for frames without J2 or J8 (and the reduced set): "
+                               "fingertip positions and directions from the hand"
+                             : "");
   PrintTable2(r);
   for (const std::string& w : r.warnings)
     std::fprintf(stderr, "yubi calibrate subject: warning: %s\n", w.c_str());
@@ -242,7 +244,8 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
                   "Fraction of each segment's last frames kept out of the fit and scored")
       ->capture_default_str();
   cmd->add_flag("--no-fallback", args->no_fallback,
-                "Do not fit the positions-only fallback (used while J2 or J8 is hidden)");
+                "Do not fit the fallback (fingertip positions and directions from the hand, used "
+                "while J2 or J8 is hidden and for the reduced marker set)");
   cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Read a recording whose writer did not finish (a crash): what it holds");
