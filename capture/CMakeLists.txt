@@ -12,14 +12,25 @@ yubi_add_test(NAME capture/frame_sync_test SRCS frame_sync_test.cpp LINK_LIBS yu
 yubi_add_test(NAME capture/convert_test SRCS convert_test.cpp
   LINK_LIBS yubi_capture opencv_imgcodecs opencv_core)
 yubi_add_test(NAME capture/v4l2_camera_test SRCS v4l2/v4l2_camera_test.cpp
-  LINK_LIBS yubi_capture opencv_imgcodecs opencv_core)
+  LINK_LIBS yubi_capture yubi_camera_conformance opencv_imgcodecs opencv_core)
+
+# Test doubles (a scripted camera) and the camera conformance suite that every backend's test
+# instantiates (an object library, so that its parameterised tests are linked in).
+if(YUBI_BUILD_TESTS)
+  yubi_add_library(NAME yubi_capture_testing SRCS testing/scripted_camera.cc
+    PUBLIC_LINK_LIBS yubi_capture)
+  add_library(yubi_camera_conformance OBJECT testing/camera_conformance.cc)
+  target_link_libraries(yubi_camera_conformance PUBLIC yubi_capture GTest::gtest)
+endif()
+yubi_add_test(NAME capture/camera_conformance_test SRCS camera_conformance_test.cpp
+  LINK_LIBS yubi_capture_testing yubi_camera_conformance)
 
 # GigE Vision tests talk GVCP/GVSP over loopback: they run only inside a private network namespace
 # of their own, so that nothing can reach a real network interface.
 if(YUBI_BUILD_TESTS)
   add_executable(test_capture_aravis_camera_test aravis/aravis_camera_test.cpp)
   target_link_libraries(test_capture_aravis_camera_test PRIVATE
-    yubi_capture PkgConfig::ARAVIS GTest::gtest GTest::gtest_main)
+    yubi_capture yubi_camera_conformance PkgConfig::ARAVIS GTest::gtest GTest::gtest_main)
   set_target_properties(test_capture_aravis_camera_test PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME capture/aravis_camera_test COMMAND unshare -n sh -c

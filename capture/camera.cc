@@ -9,10 +9,14 @@ namespace yubi {
 
 const char* PixelFormatName(PixelFormat f) {
   switch (f) {
-    case PixelFormat::kMono8: return "Mono8";
-    case PixelFormat::kMono16: return "Mono16";
-    case PixelFormat::kYuyv: return "YUYV";
-    case PixelFormat::kMjpeg: return "MJPEG";
+    case PixelFormat::kMono8:
+      return "Mono8";
+    case PixelFormat::kMono16:
+      return "Mono16";
+    case PixelFormat::kYuyv:
+      return "YUYV";
+    case PixelFormat::kMjpeg:
+      return "MJPEG";
   }
   return "?";
 }
@@ -20,11 +24,16 @@ const char* PixelFormatName(PixelFormat f) {
 bool ParsePixelFormat(const std::string& name, PixelFormat* out) {
   std::string n = name;
   std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (n == "mono8") *out = PixelFormat::kMono8;
-  else if (n == "mono16") *out = PixelFormat::kMono16;
-  else if (n == "yuyv") *out = PixelFormat::kYuyv;
-  else if (n == "mjpeg") *out = PixelFormat::kMjpeg;
-  else return false;
+  if (n == "mono8")
+    *out = PixelFormat::kMono8;
+  else if (n == "mono16")
+    *out = PixelFormat::kMono16;
+  else if (n == "yuyv")
+    *out = PixelFormat::kYuyv;
+  else if (n == "mjpeg")
+    *out = PixelFormat::kMjpeg;
+  else
+    return false;
   return true;
 }
 
@@ -36,20 +45,113 @@ int64_t MonotonicNs() {
 
 const char* CameraStateName(CameraState s) {
   switch (s) {
-    case CameraState::kClosed: return "closed";
-    case CameraState::kOpen: return "open";
-    case CameraState::kConfigured: return "configured";
-    case CameraState::kStreaming: return "streaming";
-    case CameraState::kStopped: return "stopped";
-    case CameraState::kLost: return "lost";
+    case CameraState::kClosed:
+      return "closed";
+    case CameraState::kOpen:
+      return "open";
+    case CameraState::kConfigured:
+      return "configured";
+    case CameraState::kStreaming:
+      return "streaming";
+    case CameraState::kStopped:
+      return "stopped";
+    case CameraState::kLost:
+      return "lost";
   }
   return "?";
 }
 
 Status Camera::Require(const char* call, std::initializer_list<CameraState> states) const {
+  const CameraState now = state();
   for (CameraState s : states)
-    if (s == state_) return Status::Ok();
-  return Status::Error(name_ + ": " + call + " not allowed while " + CameraStateName(state_));
+    if (s == now) return Status::Ok();
+  return Status::Error(name_ + ": " + call + " not allowed while " + CameraStateName(now));
 }
+
+Status Camera::Finish(Status s, CameraState success, CameraState failure) {
+  if (lost_mark_.exchange(false, std::memory_order_acq_rel)) {
+    SetState(CameraState::kLost);
+  } else {
+    SetState(s ? success : failure);
+  }
+  return s;
+}
+
+Status Camera::Open() {
+  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+  lost_mark_ = false;
+  Status s = DoOpen();
+  // A device that vanished while being opened is simply not open.
+  lost_mark_ = false;
+  SetState(s ? CameraState::kOpen : CameraState::kClosed);
+  return s;
+}
+
+Status Camera::Configure(const CameraSettings& settings) {
+  if (Status s = Require("Configure",
+                         {CameraState::kOpen, CameraState::kConfigured, CameraState::kStopped});
+      !s) {
+    return s;
+  }
+  Status s = DoConfigure(settings);
+  // A Configure the device's loss cut short is the one Reopen completes.
+  if (s || lost_marked()) {
+    last_settings_ = settings;
+    configured_once_ = true;
+  }
+  return Finish(std::move(s), CameraState::kConfigured, CameraState::kOpen);
+}
+
+Status Camera::Start() {
+  const CameraState before = state();
+  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+  return Finish(DoStart(), CameraState::kStreaming, before);
+}
+
+GrabStatus Camera::Grab(int timeout_ms, Frame* frame) {
+  const CameraState now = state();
+  if (now == CameraState::kLost) return GrabStatus::kLost;
+  if (now != CameraState::kStreaming) return GrabStatus::kStopped;
+  const GrabStatus g = DoGrab(timeout_ms, frame);
+  if (lost_mark_.exchange(false, std::memory_order_acq_rel) || g == GrabStatus::kLost) {
+    SetState(CameraState::kLost);
+    return GrabStatus::kLost;
+  }
+  return g;
+}
+
+Status Camera::Stop() {
+  if (Status s = Require("Stop", {CameraState::kStreaming, CameraState::kLost}); !s) return s;
+  if (state() == CameraState::kLost) return Status::Ok();
+  return Finish(DoStop(), CameraState::kStopped, CameraState::kStopped);
+}
+
+void Camera::Close() {
+  if (state() == CameraState::kClosed) return;
+  DoClose();
+  lost_mark_ = false;
+  SetState(CameraState::kClosed);
+}
+
+Status Camera::Reopen() {
+  if (Status s = Require("Reopen", {CameraState::kLost}); !s) return s;
+  if (!configured_once_)
+    return Status::Error(name_ + ": Reopen before any Configure (no settings to restore)");
+  lost_mark_ = false;
+  Status s = DoReopen(last_settings_);
+  return Finish(std::move(s), CameraState::kConfigured, CameraState::kLost);
+}
+
+Status Camera::Trigger() {
+  if (Status s = Require("Trigger", {CameraState::kStreaming}); !s) return s;
+  // No state change: Grab may be running on the acquisition thread and marking the camera lost.
+  return DoTrigger();
+}
+
+Status Camera::DoReopen(const CameraSettings&) {
+  return Status::Error(name_ + ": cannot be reopened");
+}
+
+Status Camera::DoTrigger() { return Status::Error(name_ + ": has no software trigger"); }
 
 }  // namespace yubi

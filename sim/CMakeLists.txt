@@ -7,5 +7,6 @@ yubi_add_test(NAME sim/hand_test SRCS hand_test.cpp LINK_LIBS yubi_sim)
 yubi_add_test(NAME sim/world_test SRCS world_test.cpp LINK_LIBS yubi_sim)
 yubi_add_test(NAME sim/synth_test SRCS synth_test.cpp LINK_LIBS yubi_sim)
 yubi_add_bench(SRCS render_bench.cpp LINK_LIBS yubi_sim)
-yubi_add_test(NAME sim/synthetic_camera_test SRCS synthetic_camera_test.cpp LINK_LIBS yubi_sim)
+yubi_add_test(NAME sim/synthetic_camera_test SRCS synthetic_camera_test.cpp
+  LINK_LIBS yubi_sim yubi_camera_conformance)
 yubi_add_bench(SRCS acquisition_bench.cpp LINK_LIBS yubi_sim)

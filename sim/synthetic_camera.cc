@@ -14,20 +14,17 @@ SyntheticCamera::SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, in
       cam_(rig_camera),
       options_(options) {}
 
+SyntheticCamera::~SyntheticCamera() { Close(); }
+
 double SyntheticCamera::Elapsed() const {
   const double t = first_start_ns_ < 0 ? 0.0 : (MonotonicNs() - first_start_ns_) * 1e-9;
   const double every = options_.faults.repeat_every_s;
   return every > 0 ? std::fmod(t, every) : t;
 }
 
-Status SyntheticCamera::Open() {
-  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
-  state_ = CameraState::kOpen;
-  return Status::Ok();
-}
+Status SyntheticCamera::DoOpen() { return Status::Ok(); }
 
-Status SyntheticCamera::Configure(const CameraSettings& settings) {
-  if (Status s = Require("Configure", {CameraState::kOpen, CameraState::kStopped}); !s) return s;
+Status SyntheticCamera::DoConfigure(const CameraSettings& settings) {
   const PinholeCamera& c = world_->rig().cameras[cam_];
   if ((settings.width != 0 && settings.width != c.width) ||
       (settings.height != 0 && settings.height != c.height))
@@ -51,12 +48,10 @@ Status SyntheticCamera::Configure(const CameraSettings& settings) {
       world_->Render(cam_, t, pool_[i].data(), c.width);
     }
   }
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 
-Status SyntheticCamera::Start() {
-  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+Status SyntheticCamera::DoStart() {
   const int64_t now = MonotonicNs();
   const int64_t epoch = options_.epoch ? options_.epoch->load() : options_.epoch_ns;
   if (first_start_ns_ < 0) first_start_ns_ = epoch >= 0 ? epoch : now;
@@ -64,19 +59,15 @@ Status SyntheticCamera::Start() {
   next_frame_ = std::max<int64_t>(
       0, static_cast<int64_t>(std::ceil((now - first_start_ns_) * 1e-9 * world_->fps())));
   start_ns_ = first_start_ns_;
-  state_ = CameraState::kStreaming;
   return Status::Ok();
 }
 
-GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
-  if (state_ == CameraState::kLost) return GrabStatus::kLost;
-  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
+GrabStatus SyntheticCamera::DoGrab(int timeout_ms, Frame* frame) {
   const SyntheticFaults& f = options_.faults;
+  if (f.unplugged && f.unplugged->load()) return GrabStatus::kLost;
   const double t = Elapsed();
-  if (f.unplug_at_s >= 0 && t >= f.unplug_at_s && t < f.unplug_at_s + f.unplug_for_s) {
-    state_ = CameraState::kLost;
+  if (f.unplug_at_s >= 0 && t >= f.unplug_at_s && t < f.unplug_at_s + f.unplug_for_s)
     return GrabStatus::kLost;
-  }
   if (f.stall_at_s >= 0 && t >= f.stall_at_s && t < f.stall_at_s + f.stall_for_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
     return GrabStatus::kTimeout;
@@ -141,24 +132,16 @@ GrabStatus SyntheticCamera::Grab(int timeout_ms, Frame* frame) {
   return GrabStatus::kFrame;
 }
 
-Status SyntheticCamera::Stop() {
-  if (Status s = Require("Stop", {CameraState::kStreaming, CameraState::kLost}); !s) return s;
-  state_ = CameraState::kStopped;
-  return Status::Ok();
-}
+Status SyntheticCamera::DoStop() { return Status::Ok(); }
 
-void SyntheticCamera::Close() {
-  pool_.clear();
-  state_ = CameraState::kClosed;
-}
+void SyntheticCamera::DoClose() { pool_.clear(); }
 
-Status SyntheticCamera::Reopen() {
-  if (Status s = Require("Reopen", {CameraState::kLost}); !s) return s;
+Status SyntheticCamera::DoReopen(const CameraSettings&) {
   const SyntheticFaults& f = options_.faults;
   const double t = Elapsed();
-  if (f.unplug_at_s >= 0 && t < f.unplug_at_s + f.unplug_for_s)
+  if ((f.unplugged && f.unplugged->load()) ||
+      (f.unplug_at_s >= 0 && t < f.unplug_at_s + f.unplug_for_s))
     return Status::Error(name_ + ": not there (unplugged)");
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 

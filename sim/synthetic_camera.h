@@ -17,6 +17,9 @@ struct SyntheticFaults {
   double stall_for_s = 0;     // ...for this long
   // >0: the faults above come back with this period (their times are then within one period).
   double repeat_every_s = 0;
+  // While this is true the camera is unplugged: Grab returns kLost and Reopen fails (a switch for
+  // tests, independent of the fault clock).
+  std::shared_ptr<const std::atomic<bool>> unplugged;
 };
 
 struct SyntheticCameraOptions {
@@ -39,13 +42,17 @@ class SyntheticCamera : public Camera {
   SyntheticCamera(std::shared_ptr<const SyntheticWorld> world, int rig_camera,
                   SyntheticCameraOptions options);
 
-  Status Open() override;
-  Status Configure(const CameraSettings& settings) override;
-  Status Start() override;
-  GrabStatus Grab(int timeout_ms, Frame* frame) override;
-  Status Stop() override;
-  void Close() override;
-  Status Reopen() override;
+  ~SyntheticCamera() override;
+
+ protected:
+  Status DoOpen() override;
+  Status DoConfigure(const CameraSettings& settings) override;
+  Status DoStart() override;
+  GrabStatus DoGrab(int timeout_ms, Frame* frame) override;
+  Status DoStop() override;
+  void DoClose() override;
+  // Back to configured (the pool is kept) once the fault is over.
+  Status DoReopen(const CameraSettings& settings) override;
 
  private:
   double Elapsed() const;  // seconds since the first Start (the fault clock)

@@ -8,6 +8,7 @@
 #include "capture/acquisition.h"
 #include "capture/frame_sync.h"
 #include "capture/playback/playback_camera.h"
+#include "capture/testing/camera_conformance.h"
 #include "sim/synth.h"
 
 namespace fs = std::filesystem;
@@ -309,6 +310,29 @@ TEST(Playback, ReplaysARecordingFrameExact) {
   EXPECT_GT(frames, 20);
   fs::remove_all(dir);
 }
+
+// The camera state table of camera.h, with loss as the camera's unplug switch.
+class SyntheticBackend : public ConformanceBackend {
+ public:
+  std::unique_ptr<Camera> Make() override {
+    SyntheticCameraOptions o = Unpaced();
+    o.faults.unplugged = unplugged_;
+    return std::make_unique<SyntheticCamera>(World(), 1, o);
+  }
+  bool Unplug(Camera*) override {
+    unplugged_->store(true);
+    return true;
+  }
+  void Replug(Camera*) override { unplugged_->store(false); }
+
+ private:
+  std::shared_ptr<std::atomic<bool>> unplugged_ = std::make_shared<std::atomic<bool>>(false);
+};
+
+INSTANTIATE_TEST_SUITE_P(Sim, CameraConformance,
+                         ::testing::Values(ConformanceCase{
+                             "synthetic", [] { return std::make_unique<SyntheticBackend>(); }}),
+                         ConformanceCaseName);
 
 }  // namespace
 }  // namespace yubi

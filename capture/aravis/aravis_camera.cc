@@ -147,9 +147,6 @@ struct AravisCamera::Impl {
   bool is_fake = false;
   int link_mtu = 0;  // GigE: MTU of the host interface towards the camera (0: unknown)
 
-  bool has_settings = false;
-  CameraSettings last;  // the last settings Configure accepted, reapplied by Reopen
-
   // The configured image, as the device sends it.
   ArvPixelFormat arv_format = 0;
   PixelFormat format = PixelFormat::kMono8;
@@ -541,72 +538,43 @@ AravisCamera::AravisCamera(std::string name, std::string id)
 
 AravisCamera::~AravisCamera() { Close(); }
 
-Status AravisCamera::Open() {
-  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+Status AravisCamera::DoOpen() {
   impl_->lost = false;
   Status s = impl_->OpenDevice(id_);
-  if (!s) {
-    impl_->Release(false, false);
-    return s;
-  }
-  state_ = CameraState::kOpen;
-  return Status::Ok();
+  if (!s) impl_->Release(false, false);
+  return s;
 }
 
-Status AravisCamera::Configure(const CameraSettings& settings) {
-  if (Status s = Require("Configure",
-                         {CameraState::kOpen, CameraState::kConfigured, CameraState::kStopped});
-      !s) {
-    return s;
-  }
+Status AravisCamera::DoConfigure(const CameraSettings& settings) {
   if (impl_->lost) {
-    state_ = CameraState::kLost;
+    MarkLost();
     return impl_->Error("lost (control of the device is gone)");
   }
   CameraSettings actual;
   Status s = impl_->Apply(settings, &actual);
-  if (!s) {
-    state_ = CameraState::kOpen;  // the device is open, but without a pool
-    return s;
-  }
-  impl_->last = settings;
-  impl_->has_settings = true;
+  if (!s) return s;  // the device is open, but without a pool
   actual_ = actual;
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 
-Status AravisCamera::Start() {
-  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+Status AravisCamera::DoStart() {
   if (impl_->lost) {
-    state_ = CameraState::kLost;
+    MarkLost();
     return impl_->Error("lost (control of the device is gone)");
   }
   GError* e = nullptr;
   arv_camera_start_acquisition(impl_->camera, &e);
   if (e != nullptr) return impl_->Error("AcquisitionStart", &e);
-  state_ = CameraState::kStreaming;
   return Status::Ok();
 }
 
-GrabStatus AravisCamera::Grab(int timeout_ms, Frame* frame) {
-  if (state_ == CameraState::kLost) return GrabStatus::kLost;
-  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
+GrabStatus AravisCamera::DoGrab(int timeout_ms, Frame* frame) {
   Impl& m = *impl_;
-  if (m.lost) {
-    state_ = CameraState::kLost;
-    return GrabStatus::kLost;
-  }
+  if (m.lost) return GrabStatus::kLost;
   // The stream pointer changes only on this thread (Configure/Reopen/Close), so no lock here.
   ArvBuffer* buffer = arv_stream_timeout_pop_buffer(
       m.stream, static_cast<guint64>(std::max(0, timeout_ms)) * 1000u);
-  if (buffer == nullptr) {
-    if (m.lost) {
-      state_ = CameraState::kLost;
-      return GrabStatus::kLost;
-    }
-    return GrabStatus::kTimeout;
-  }
+  if (buffer == nullptr) return m.lost ? GrabStatus::kLost : GrabStatus::kTimeout;
   const int64_t arrival = MonotonicNs();
   const GrabStatus g = m.Take(buffer, frame);
   // Back into the pool at once: the pixels handed out live in our own Mono8 buffer.
@@ -618,47 +586,38 @@ GrabStatus AravisCamera::Grab(int timeout_ms, Frame* frame) {
   return g;
 }
 
-Status AravisCamera::Stop() {
-  if (Status s = Require("Stop", {CameraState::kStreaming, CameraState::kLost}); !s) return s;
-  if (state_ == CameraState::kLost) return Status::Ok();  // nothing to stop; Reopen brings it back
+Status AravisCamera::DoStop() {
   if (impl_->lost) {
-    state_ = CameraState::kLost;
+    MarkLost();  // nothing to stop; Reopen brings it back
     return Status::Ok();
   }
-  state_ = CameraState::kStopped;
   GError* e = nullptr;
   arv_camera_stop_acquisition(impl_->camera, &e);
   if (e != nullptr) return impl_->Error("AcquisitionStop", &e);
   return Status::Ok();
 }
 
-void AravisCamera::Close() {
-  if (state_ == CameraState::kClosed && impl_->device == nullptr) return;
-  const bool lost = state_ == CameraState::kLost || impl_->lost;
-  impl_->Release(state_ == CameraState::kStreaming, lost);
-  state_ = CameraState::kClosed;
+void AravisCamera::DoClose() {
+  const bool lost = state() == CameraState::kLost || impl_->lost;
+  impl_->Release(state() == CameraState::kStreaming, lost);
 }
 
-Status AravisCamera::Reopen() {
-  if (Status s = Require("Reopen", {CameraState::kLost}); !s) return s;
-  if (!impl_->has_settings) return impl_->Error("Reopen before any Configure");
+Status AravisCamera::DoReopen(const CameraSettings& settings) {
   // The old device is gone for good: drop it without talking to it.
   impl_->Release(false, true);
   impl_->lost = false;
   Status s = impl_->OpenDevice(id_);
   CameraSettings actual;
-  if (s) s = impl_->Apply(impl_->last, &actual);
+  if (s) s = impl_->Apply(settings, &actual);
   if (!s) {
     impl_->Release(false, true);  // it may have gone again half-way
     return s;                     // still lost
   }
   actual_ = actual;
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 
-Status AravisCamera::Trigger() {
-  if (Status s = Require("Trigger", {CameraState::kStreaming}); !s) return s;
+Status AravisCamera::DoTrigger() {
   if (actual_.trigger != TriggerMode::kSoftware) {
     return impl_->Error("Trigger needs the software trigger mode");
   }
@@ -689,7 +648,7 @@ AravisStreamStats AravisCamera::stream_stats() const {
 Status AravisCamera::SetFakeFill(FakeFill fill) {
   std::string serial;
   if (!FakeSerial(id_, &serial)) return impl_->Error("SetFakeFill needs a Fake device");
-  if (state_ == CameraState::kStreaming) return impl_->Error("SetFakeFill while streaming");
+  if (state() == CameraState::kStreaming) return impl_->Error("SetFakeFill while streaming");
   Impl& m = *impl_;
   // Aravis' default pattern first: its pattern lock then guarantees no call of the old function
   // is running while we replace it.

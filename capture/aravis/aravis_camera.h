@@ -88,15 +88,6 @@ class AravisCamera : public Camera {
   AravisCamera(const AravisCamera&) = delete;
   AravisCamera& operator=(const AravisCamera&) = delete;
 
-  Status Open() override;
-  Status Configure(const CameraSettings& settings) override;
-  Status Start() override;
-  GrabStatus Grab(int timeout_ms, Frame* frame) override;
-  Status Stop() override;
-  void Close() override;
-  Status Reopen() override;
-  Status Trigger() override;
-
   const std::string& id() const { return id_; }
   AravisStreamStats stream_stats() const;
 
@@ -106,6 +97,17 @@ class AravisCamera : public Camera {
   using FakeFill =
       std::function<void(uint64_t frame_id, int width, int height, uint8_t* pixels)>;
   Status SetFakeFill(FakeFill fill);
+
+ protected:
+  Status DoOpen() override;
+  Status DoConfigure(const CameraSettings& settings) override;
+  Status DoStart() override;
+  GrabStatus DoGrab(int timeout_ms, Frame* frame) override;
+  Status DoStop() override;
+  void DoClose() override;
+  // Drops the dead device without talking to it, opens the same id again and reapplies settings.
+  Status DoReopen(const CameraSettings& settings) override;
+  Status DoTrigger() override;
 
  private:
   struct Impl;

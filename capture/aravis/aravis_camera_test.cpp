@@ -25,6 +25,8 @@
 #include <thread>
 #include <vector>
 
+#include "capture/testing/camera_conformance.h"
+
 namespace yubi {
 namespace {
 
@@ -513,6 +515,28 @@ TEST(AravisCamera, UnknownUsbIdFailsWithoutDiscovery) {
   EXPECT_EQ(cam.state(), CameraState::kClosed);
   EXPECT_FALSE(cam.SetFakeFill(nullptr)) << "SetFakeFill on a non-fake id";
 }
+
+// ---- The camera state table ------------------------------------------------------------------
+//
+// The conformance suite of camera.h through AravisCamera on Aravis' in-library Fake device (no
+// network). Loss is not scripted here: Aravis only declares a GigE camera lost after its heartbeat
+// gives up (about 6 s), which DeadCameraIsLostInBoundedTimeAndReopensWhenBack covers. A camera that
+// cannot open is an unknown USB3 Vision id (a local lookup, no discovery).
+class AravisFakeBackend : public ConformanceBackend {
+ public:
+  std::unique_ptr<Camera> Make() override {
+    return std::make_unique<AravisCamera>("arvfake", "Fake:C1");
+  }
+  CameraSettings Settings() const override { return SmallMono8(200); }
+  std::unique_ptr<Camera> MakeUnopenable() override {
+    return std::make_unique<AravisCamera>("usb0", "NoSuchVendor-000000");
+  }
+};
+
+INSTANTIATE_TEST_SUITE_P(Aravis, CameraConformance,
+                         ::testing::Values(ConformanceCase{
+                             "aravis_fake", [] { return std::make_unique<AravisFakeBackend>(); }}),
+                         ConformanceCaseName);
 
 }  // namespace
 }  // namespace yubi

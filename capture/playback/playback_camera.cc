@@ -15,8 +15,9 @@ PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording,
       cam_(camera),
       options_(options) {}
 
-Status PlaybackCamera::Open() {
-  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+PlaybackCamera::~PlaybackCamera() { Close(); }
+
+Status PlaybackCamera::DoOpen() {
   const auto& c = rec_->info().cameras[cam_];
   if (options_.from_regions) {
     try {
@@ -30,7 +31,6 @@ Status PlaybackCamera::Open() {
     next_row_ = 0;
     have_next_region_ = false;
     region_.boxes.clear();
-    state_ = CameraState::kOpen;
     return Status::Ok();
   }
   if (options_.from_blobs) {
@@ -45,7 +45,6 @@ Status PlaybackCamera::Open() {
     for (const FrameRow& r : rec_->rows())
       if (r.camera == cam_) rows_.push_back(r);
     next_row_ = 0;
-    state_ = CameraState::kOpen;
     return Status::Ok();
   }
   if (c.video.empty())
@@ -55,12 +54,10 @@ Status PlaybackCamera::Open() {
   } catch (const std::exception& e) {
     return Status::Error(name_ + ": " + e.what());
   }
-  state_ = CameraState::kOpen;
   return Status::Ok();
 }
 
-Status PlaybackCamera::Configure(const CameraSettings& settings) {
-  if (Status s = Require("Configure", {CameraState::kOpen, CameraState::kStopped}); !s) return s;
+Status PlaybackCamera::DoConfigure(const CameraSettings& settings) {
   const auto& c = rec_->info().cameras[cam_];
   actual_ = settings;
   actual_.width = c.width;
@@ -68,20 +65,16 @@ Status PlaybackCamera::Configure(const CameraSettings& settings) {
   actual_.format = PixelFormat::kMono8;
   actual_.fps = rec_->info().fps;
   if (!options_.from_blobs) image_.assign(static_cast<size_t>(c.width) * c.height, 0);
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 
-Status PlaybackCamera::Start() {
-  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+Status PlaybackCamera::DoStart() {
   start_ns_ = MonotonicNs();
   first_ts_ = -1;
-  state_ = CameraState::kStreaming;
   return Status::Ok();
 }
 
-GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
-  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
+GrabStatus PlaybackCamera::DoGrab(int timeout_ms, Frame* frame) {
   FrameRow row;
   while (true) {
     bool got;
@@ -123,7 +116,11 @@ GrabStatus PlaybackCamera::Grab(int timeout_ms, Frame* frame) {
       } else if (options_.from_blobs) {
         next_row_ = 0;
       } else {
-        stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+        try {
+          stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+        } catch (const std::exception&) {
+          return GrabStatus::kEnd;  // the video went away between loops
+        }
       }
       start_ns_ = MonotonicNs();
       first_ts_ = -1;
@@ -184,15 +181,10 @@ bool PlaybackCamera::RegionsFor(const FrameRow& row) {
   }
 }
 
-Status PlaybackCamera::Stop() {
-  if (Status s = Require("Stop", {CameraState::kStreaming}); !s) return s;
-  state_ = CameraState::kStopped;
-  return Status::Ok();
-}
+Status PlaybackCamera::DoStop() { return Status::Ok(); }
 
-void PlaybackCamera::Close() {
+void PlaybackCamera::DoClose() {
   stream_.reset();
-  state_ = CameraState::kClosed;
 }
 
 }  // namespace yubi

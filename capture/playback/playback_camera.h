@@ -27,12 +27,15 @@ class PlaybackCamera : public Camera {
   PlaybackCamera(std::shared_ptr<const RecordingReader> recording, int camera,
                  PlaybackOptions options);
 
-  Status Open() override;
-  Status Configure(const CameraSettings& settings) override;
-  Status Start() override;
-  GrabStatus Grab(int timeout_ms, Frame* frame) override;
-  Status Stop() override;
-  void Close() override;
+  ~PlaybackCamera() override;
+
+ protected:
+  Status DoOpen() override;
+  Status DoConfigure(const CameraSettings& settings) override;
+  Status DoStart() override;
+  GrabStatus DoGrab(int timeout_ms, Frame* frame) override;
+  Status DoStop() override;
+  void DoClose() override;
 
  private:
   std::shared_ptr<const RecordingReader> rec_;

@@ -125,7 +125,7 @@ std::string V4l2Camera::Describe(const std::string& what, int err) const {
 Status V4l2Camera::Fail(const std::string& what, int err) {
   std::string m = Describe(what, err);
   if (IsGone(err)) {
-    state_ = CameraState::kLost;
+    MarkLost();
     m += " (device lost)";
     last_error_ = m;
   }
@@ -133,7 +133,6 @@ Status V4l2Camera::Fail(const std::string& what, int err) {
 }
 
 GrabStatus V4l2Camera::LoseStream(const std::string& what, int err) {
-  state_ = CameraState::kLost;
   held_buffer_ = -1;  // nothing goes back to a device that is gone
   last_error_ = Describe(what, err) + " (device lost)";
   return GrabStatus::kLost;
@@ -148,8 +147,7 @@ int V4l2Camera::Xioctl(unsigned long request, void* arg) {
 
 // ---- Open ----------------------------------------------------------------------------------
 
-Status V4l2Camera::Open() {
-  if (Status s = Require("Open", {CameraState::kClosed}); !s) return s;
+Status V4l2Camera::DoOpen() {
   // Non-blocking: Grab waits in poll() with its own timeout rather than inside VIDIOC_DQBUF.
   const int fd = io_->Open(device_path_.c_str(), O_RDWR | O_NONBLOCK);
   if (fd < 0) {
@@ -184,18 +182,12 @@ Status V4l2Camera::Open() {
   }
   notes_.clear();
   last_error_.clear();
-  state_ = CameraState::kOpen;
   return Status::Ok();
 }
 
 // ---- Configure -----------------------------------------------------------------------------
 
-Status V4l2Camera::Configure(const CameraSettings& settings) {
-  if (Status s = Require("Configure",
-                         {CameraState::kOpen, CameraState::kConfigured, CameraState::kStopped});
-      !s) {
-    return s;
-  }
+Status V4l2Camera::DoConfigure(const CameraSettings& settings) {
   if (settings.width < 0 || settings.height < 0) {
     return Status::Error(Describe("width and height must be >= 0 (0: the device's default)", 0));
   }
@@ -214,11 +206,8 @@ Status V4l2Camera::Configure(const CameraSettings& settings) {
         "V4L2 cameras run free only; software and hardware triggers are not supported", 0));
   }
 
-  requested_ = settings;
-  have_settings_ = true;
   // A new format is refused (EBUSY) while the driver holds buffers: give the old pool back first.
   ReleaseBuffers(true);
-  state_ = CameraState::kOpen;
   notes_.clear();
   actual_ = CameraSettings{};
   actual_.mono16_shift = settings.mono16_shift;
@@ -230,7 +219,7 @@ Status V4l2Camera::Configure(const CameraSettings& settings) {
   if (s) s = SetControls(settings);
   if (s) s = AllocateBuffers(settings.buffer_count);
   if (!s) {
-    ReleaseBuffers(state_ != CameraState::kLost);
+    ReleaseBuffers(!lost_marked());  // a lost device takes its buffers with it
     actual_ = CameraSettings{};
     return s;
   }
@@ -240,7 +229,6 @@ Status V4l2Camera::Configure(const CameraSettings& settings) {
   if (settings.packet_size != 0) {
     notes_.push_back("packet_size applies to GigE Vision only; ignored");
   }
-  state_ = CameraState::kConfigured;
   return Status::Ok();
 }
 
@@ -486,8 +474,7 @@ int V4l2Camera::QueueBuffer(uint32_t index) {
   return Xioctl(VIDIOC_QBUF, &b);
 }
 
-Status V4l2Camera::Start() {
-  if (Status s = Require("Start", {CameraState::kConfigured, CameraState::kStopped}); !s) return s;
+Status V4l2Camera::DoStart() {
   held_buffer_ = -1;
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   for (uint32_t i = 0; i < buffers_.size(); ++i) {
@@ -501,14 +488,10 @@ Status V4l2Camera::Start() {
     return Fail("VIDIOC_STREAMON", err);
   }
   last_error_.clear();
-  state_ = CameraState::kStreaming;
   return Status::Ok();
 }
 
-GrabStatus V4l2Camera::Grab(int timeout_ms, Frame* frame) {
-  if (state_ == CameraState::kLost) return GrabStatus::kLost;
-  if (state_ != CameraState::kStreaming) return GrabStatus::kStopped;
-
+GrabStatus V4l2Camera::DoGrab(int timeout_ms, Frame* frame) {
   // The previous frame's buffer goes back only now: until this call the caller was reading it.
   if (held_buffer_ >= 0) {
     const int index = std::exchange(held_buffer_, -1);
@@ -586,12 +569,10 @@ GrabStatus V4l2Camera::Grab(int timeout_ms, Frame* frame) {
   return GrabStatus::kFrame;
 }
 
-Status V4l2Camera::Stop() {
-  if (Status s = Require("Stop", {CameraState::kStreaming}); !s) return s;
+Status V4l2Camera::DoStop() {
   held_buffer_ = -1;  // STREAMOFF takes every buffer back from the driver and from us
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (const int err = Xioctl(VIDIOC_STREAMOFF, &type)) return Fail("VIDIOC_STREAMOFF", err);
-  state_ = CameraState::kStopped;
   return Status::Ok();
 }
 
@@ -604,29 +585,21 @@ void V4l2Camera::CloseDevice() {
   fd_ = -1;
 }
 
-void V4l2Camera::Close() {
-  if (fd_ >= 0 && state_ == CameraState::kStreaming) {
+void V4l2Camera::DoClose() {
+  if (fd_ >= 0 && state() == CameraState::kStreaming) {
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     Xioctl(VIDIOC_STREAMOFF, &type);
   }
   CloseDevice();
-  state_ = CameraState::kClosed;
 }
 
-Status V4l2Camera::Reopen() {
-  if (Status s = Require("Reopen", {CameraState::kLost}); !s) return s;
-  if (!have_settings_) return Status::Error(Describe("was never configured; nothing to reopen", 0));
+Status V4l2Camera::DoReopen(const CameraSettings& settings) {
   // The old descriptor stays dead even when the device comes back: start from a fresh one.
   CloseDevice();
-  state_ = CameraState::kClosed;
-  Status s = Open();
-  if (s) s = Configure(requested_);
-  if (!s) {
-    CloseDevice();
-    state_ = CameraState::kLost;
-    return s;
-  }
-  return Status::Ok();
+  Status s = DoOpen();
+  if (s) s = DoConfigure(settings);
+  if (!s) CloseDevice();
+  return s;
 }
 
 }  // namespace yubi

@@ -55,16 +55,6 @@ class V4l2Camera : public Camera {
   V4l2Camera(const V4l2Camera&) = delete;
   V4l2Camera& operator=(const V4l2Camera&) = delete;
 
-  Status Open() override;
-  Status Configure(const CameraSettings& settings) override;
-  Status Start() override;
-  // Waits up to timeout_ms (negative: without limit) for a frame. The frame's pixels live in this
-  // camera's conversion buffer and stay valid until the next Grab(), Stop() or Close().
-  GrabStatus Grab(int timeout_ms, Frame* frame) override;
-  Status Stop() override;
-  void Close() override;
-  Status Reopen() override;
-
   const std::string& device_path() const { return device_path_; }
   // What the last Configure could not do as asked (skipped controls, a changed format or rate).
   const std::vector<std::string>& notes() const { return notes_; }
@@ -74,6 +64,18 @@ class V4l2Camera : public Camera {
   // Why the camera was lost (or the last Grab failure), naming the camera and path; empty if none.
   const std::string& last_error() const { return last_error_; }
 
+ protected:
+  Status DoOpen() override;
+  Status DoConfigure(const CameraSettings& settings) override;
+  Status DoStart() override;
+  // Waits up to timeout_ms (negative: without limit) for a frame. The frame's pixels live in this
+  // camera's conversion buffer and stay valid until the next Grab(), Stop() or Close().
+  GrabStatus DoGrab(int timeout_ms, Frame* frame) override;
+  Status DoStop() override;
+  void DoClose() override;
+  // Closes the dead descriptor and opens and configures the same path again.
+  Status DoReopen(const CameraSettings& settings) override;
+
  private:
   struct MappedBuffer {
     void* start = nullptr;
@@ -82,9 +84,9 @@ class V4l2Camera : public Camera {
 
   // "name (path): what: strerror".
   std::string Describe(const std::string& what, int err) const;
-  // Builds the error for a failed call and moves to kLost when `err` says the device is gone.
+  // Builds the error for a failed call and marks the camera lost when `err` says the device is gone.
   Status Fail(const std::string& what, int err);
-  // Same, for Grab: records last_error_, moves to kLost, returns GrabStatus::kLost.
+  // Same, for Grab: records last_error_ and returns GrabStatus::kLost (the camera is then lost).
   GrabStatus LoseStream(const std::string& what, int err);
   // ioctl, retried on EINTR. Returns 0 or the errno of the failure.
   int Xioctl(unsigned long request, void* arg);
@@ -117,8 +119,6 @@ class V4l2Camera : public Camera {
   size_t min_frame_bytes_ = 0;         // a frame shorter than this is incomplete
   int held_buffer_ = -1;               // dequeued and backing the last frame; requeued next Grab
 
-  bool have_settings_ = false;  // Configure was called: Reopen has settings to restore
-  CameraSettings requested_;
   std::vector<std::string> notes_;
   std::string last_error_;
   uint64_t incomplete_frames_ = 0;

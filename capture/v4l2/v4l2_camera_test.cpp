@@ -22,6 +22,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "capture/testing/camera_conformance.h"
+
 namespace yubi {
 namespace {
 
@@ -1011,6 +1013,51 @@ TEST(V4l2RealDeviceTest, StreamsFrames) {
   if (named) FAIL() << "YUBI_V4L2_DEVICE=" << env << " cannot stream: " << reasons;
   GTEST_SKIP() << "no V4L2 device: none of the /dev/video* nodes can stream here: " << reasons;
 }
+
+// ---- The camera state table ------------------------------------------------------------------
+//
+// The conformance suite of camera.h through V4l2Camera's own code on the scripted device (open and
+// capability checks, format negotiation, the mapped pool, stream on and off, DQBUF/QBUF), with
+// loss as the device vanishing (every descriptor dead: ENODEV) and coming back. A camera that
+// cannot open goes through the real system calls (libv4l2) on /dev/null, which is no V4L2 device.
+class V4l2Backend : public ConformanceBackend {
+ public:
+  std::unique_ptr<Camera> Make() override {
+    dev_ = std::make_shared<FakeDevice>();
+    for (uint32_t k = 0; k < 200; ++k) {
+      FakeDevice::ScriptedFrame f;
+      f.sequence = k;
+      f.timestamp_ns = 1000000000LL + k * 10000000LL;
+      f.data.assign(64 * 48, static_cast<uint8_t>(k));
+      dev_->frames.push_back(std::move(f));
+    }
+    return std::make_unique<V4l2Camera>("v4l2cam", dev_->path, dev_);
+  }
+  CameraSettings Settings() const override {
+    CameraSettings s;
+    s.format = PixelFormat::kMono8;
+    s.width = 64;
+    s.height = 48;
+    s.buffer_count = 4;
+    return s;
+  }
+  std::unique_ptr<Camera> MakeUnopenable() override {
+    return std::make_unique<V4l2Camera>("v4l2null", "/dev/null");
+  }
+  bool Unplug(Camera*) override {
+    dev_->Unplug();
+    return true;
+  }
+  void Replug(Camera*) override { dev_->Replug(); }
+
+ private:
+  std::shared_ptr<FakeDevice> dev_;
+};
+
+INSTANTIATE_TEST_SUITE_P(V4l2, CameraConformance,
+                         ::testing::Values(ConformanceCase{
+                             "v4l2", [] { return std::make_unique<V4l2Backend>(); }}),
+                         ConformanceCaseName);
 
 }  // namespace
 }  // namespace yubi
