@@ -1,8 +1,14 @@
 yubi_add_library(NAME yubi_server
-  SRCS config.cc cameras.cc pipeline.cc recorder.cc service.cc
+  SRCS config.cc cameras.cc pipeline.cc recorder.cc frame_source.cc stream_json.cc sinks.cc control.cc
+       service.cc
   PUBLIC_LINK_LIBS yubi_model yubi_tracking yubi_sim yubi_capture yubi_calibration yubi_util
   PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)
+# The stream's messages against docs/protocol.md and the C++ and Python clients.
+yubi_add_test(NAME server/stream_json_test SRCS stream_json_test.cpp
+  LINK_LIBS yubi_server yubi_client nlohmann_json::nlohmann_json)
+yubi_add_test(NAME server/control_test SRCS control_test.cpp
+  LINK_LIBS yubi_server PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 yubi_add_test(NAME server/pipeline_test SRCS pipeline_test.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)

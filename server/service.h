@@ -38,7 +38,9 @@ struct ServiceOptions {
   int64_t max_lag_ns = -1;
 };
 
-// The live service: cameras → detection → sync → reconstruction → labelling → model → ZeroMQ.
+// The live service: a frame-set source (the cameras through detection and sync, or a recording
+// replayed: server/frame_source.h) → reconstruction and labelling → model → the sinks (the ZeroMQ
+// stream, the live recording: server/sinks.h).
 // Topics `frame` and `status` on the PUB endpoint, control requests on the REP endpoint
 // (docs/protocol.md). Run() blocks until `shutdown`, SIGINT/SIGTERM, the frame limit, or the end
 // of a replayed recording; it finalises any recording in progress.

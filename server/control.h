@@ -1,0 +1,70 @@
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include "server/config.h"
+#include "server/stream_json.h"
+
+namespace yubi {
+
+// The control protocol (docs/protocol.md): what a request asks of the service.
+class ControlHandler {
+ public:
+  virtual ~ControlHandler() = default;
+  // The latest status object (yubi.status/1).
+  virtual std::string Status() = 0;
+  // Starts a recording into `dir`; returns its folder. Throws (the message is the error reply).
+  virtual std::string RecordStart(const std::string& dir, bool video) = 0;
+  // Stops the recording and finalises it; nullopt when none runs. Throws when it cannot finish.
+  virtual std::optional<RecordingStatus> RecordStop() = 0;
+  virtual void Shutdown() = 0;
+};
+
+// The reply to one single-frame request of any bytes, with the request's effects. Never throws:
+// whatever a request holds is answered (malformed requests and failures as {"ok": false, ...}).
+std::string AnswerControlRequest(const std::string& request, ControlHandler* handler);
+
+// Binds a server socket of the service (PUB or REP), a CURVE server when the config has keys.
+// Throws InputError naming the endpoint when it cannot be bound.
+void BindServerSocket(zmq::socket_t* socket, const ServerConfig& server,
+                      const std::string& endpoint);
+
+// ZAP (RFC 27) for CURVE: admits exactly the config's client keys (libzmq alone would admit any).
+// Made before the sockets it guards are bound; answers on its own thread until destroyed.
+class ZapHandler {
+ public:
+  ZapHandler(zmq::context_t* ctx, const std::vector<std::string>& client_keys_z85);
+  ~ZapHandler();
+
+ private:
+  void Run();
+  zmq::socket_t socket_;
+  std::vector<std::string> allowed_;  // raw 32-byte keys
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// The control endpoint: a REP socket answering every request on its own thread with `answer`
+// (a request in several frames is answered as malformed). Throws InputError when it cannot bind.
+class ControlServer {
+ public:
+  ControlServer(zmq::context_t* ctx, const ServerConfig& server,
+                std::function<std::string(const std::string&)> answer);
+  ~ControlServer();  // stops
+  void Stop();
+
+ private:
+  void Run();
+  zmq::socket_t socket_;
+  std::function<std::string(const std::string&)> answer_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace yubi
