@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "util/error.h"
+
 namespace yubi {
 namespace {
 
@@ -54,7 +56,8 @@ TEST(Render, MarkerCentroidIsItsProjectionAndItsSizeIsRight) {
       EXPECT_LT((t.views[0][0].uv - uv).norm(), 1e-6);
       world.Render(0, t, img.data(), cam.width);
       double mass = 0;
-      const Eigen::Vector2d c = Centroid(img, cam.width, uv, static_cast<int>(diameter) + 4, 8, &mass);
+      const Eigen::Vector2d c =
+          Centroid(img, cam.width, uv, static_cast<int>(diameter) + 4, 8, &mass);
       worst = std::max(worst, (c - uv).norm());
       // The disc's light: a radial edge blurred by sigma integrates to pi (r^2 + sigma^2); the
       // dome adds a fifth of a hemisphere over the disc.
@@ -105,6 +108,44 @@ TEST(Render, HandMotionsHideSomeMarkersFromSomeCameras) {
   }
   EXPECT_GT(hidden, 0);
   EXPECT_GT(seen, hidden);
+}
+
+// A subject wearing only some markers (the reduced set): the others are never seen, but their
+// truth is there; a label that is no hand marker, or one given twice, is refused by name.
+TEST(Render, MarkersNotWornAreNeverSeenButStayInTheTruth) {
+  const SimOptions o = SimOptions::FromYaml(
+      YamlNode::LoadString("motion: free\nmarkers_worn: [J1, J4, J5, J6, J9]\n", "sim.yaml"));
+  ASSERT_EQ(o.markers_worn.size(), 5u);
+  SyntheticWorld world(DemoRig(), o, 120);
+  int worn_seen = 0;
+  for (int f = 0; f < 240; f += 10) {
+    const FrameTruth t = world.Truth(f);
+    int hand = 0;
+    for (size_t m = 0; m < t.scene.markers.size(); ++m) {
+      const std::string& l = t.scene.markers[m].label;
+      if (l[0] != 'J') continue;
+      ++hand;
+      const bool worn = l == "J1" || l == "J4" || l == "J5" || l == "J6" || l == "J9";
+      if (worn) {
+        worn_seen += t.VisibleCameras(m, world.rig()).size() >= 2;
+      } else {
+        EXPECT_TRUE(t.VisibleCameras(m, world.rig()).empty()) << l;
+      }
+    }
+    EXPECT_EQ(hand, 9);
+  }
+  EXPECT_GT(worn_seen, 24 * 4);
+  auto error = [](const std::string& yaml) {
+    try {
+      SimOptions::FromYaml(YamlNode::LoadString(yaml, "sim.yaml"));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error("markers_worn: [J1, K2]\n").find("'K2' is not a hand marker"), std::string::npos);
+  EXPECT_NE(error("markers_worn: [J1, J1]\n").find("listed twice"), std::string::npos);
+  EXPECT_NE(error("markers_worn: []\n").find("list the markers worn"), std::string::npos);
 }
 
 TEST(Render, SameSeedSameImagesOtherSeedOthers) {

@@ -26,3 +26,7 @@ endif()
 set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_test tests/regions_cli_test tests/synth_cli_test
   tests/detect_cli_test tests/convert_cli_test tests/corrupt_recording_test
   PROPERTIES LABELS e2e)
+# The reduced marker set live through yubi serve.
+yubi_add_test(NAME tests/reduced_serve_test SRCS reduced_serve_test.cpp
+  LINK_LIBS yubi_client yubi_capture)
+set_tests_properties(tests/reduced_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
