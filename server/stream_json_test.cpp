@@ -281,8 +281,8 @@ TEST_F(StreamJson, ThePythonClientPrintsIt) {
   while (size_t n = fread(buf, 1, sizeof(buf), p)) out.append(buf, n);
   const int rc = pclose(p);
   std::filesystem::remove_all(dir);
-  ASSERT_EQ(rc, 0) << out;
   if (out.find("No module named 'zmq'") != std::string::npos) GTEST_SKIP() << "no python3-zmq";
+  ASSERT_EQ(rc, 0) << out;
   // What the Python client makes of it, from the values the frame was built from.
   std::string want = "frame 1234 latency 140 us";
   char part[128];
