@@ -22,8 +22,17 @@ if(YUBI_BUILD_TESTS)
   add_library(yubi_camera_conformance OBJECT testing/camera_conformance.cc)
   target_link_libraries(yubi_camera_conformance PUBLIC yubi_capture GTest::gtest)
 endif()
+# Labelled tsan: the acquisition threads, frame sync and the camera state, also run under
+# ThreadSanitizer (target tsan-tests builds just these).
 yubi_add_test(NAME capture/camera_conformance_test SRCS camera_conformance_test.cpp
-  LINK_LIBS yubi_capture_testing yubi_camera_conformance)
+  LINK_LIBS yubi_capture_testing yubi_camera_conformance LABELS tsan)
+yubi_add_test(NAME capture/acquisition_test SRCS acquisition_test.cpp
+  LINK_LIBS yubi_capture_testing LABELS tsan)
+if(YUBI_BUILD_TESTS)
+  set_property(TEST capture/frame_sync_test APPEND PROPERTY LABELS tsan)
+  add_custom_target(tsan-tests DEPENDS test_capture_camera_conformance_test
+    test_capture_acquisition_test test_capture_frame_sync_test)
+endif()
 
 # GigE Vision tests talk GVCP/GVSP over loopback: they run only inside a private network namespace
 # of their own, so that nothing can reach a real network interface.
