@@ -27,6 +27,7 @@ yubi_add_bench(SRCS labeler_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 # skips when absent).
 yubi_add_test(NAME tracking/offline_labelling_test SRCS offline_labelling_test.cpp
   LINK_LIBS yubi_tracking)
+yubi_add_bench(SRCS offline_labelling_bench.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/time_alignment_test SRCS time_alignment_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/recording_observations_test SRCS recording_observations_test.cpp

@@ -28,7 +28,7 @@ struct MarkerSetLearnOptions {
   std::string name;  // the set's name
   double marker_diameter_mm = 5;
   int min_samples = 50;            // frames a pair needs to be learnt
-  double link_sd_mm = 1.5;         // links: pairs off the tree this constant
+  double link_sd_mm = 2.0;         // links: pairs off the tree this constant
   double sd_floor_mm = 0.3;        // the least spread a segment is given
   double margin_mm = 2.0;          // widening of each length range
   double angle_margin_deg = 10.0;  // widening of each angle range

@@ -134,6 +134,27 @@ TEST(LearnMarkerSet, LabelsWhatItLearnt) {
   EXPECT_EQ(r.longest_wrong_run(), 0);
   EXPECT_EQ(r.others_labelled, 0);
   for (const auto& m : r.markers) EXPECT_EQ(m.present, 600);
+
+  // The same points unlabelled: the same labels come out (the input's are never looked at), and
+  // the report says per marker what was labelled.
+  auto bare = test;
+  for (MarkerFrame& f : bare)
+    for (MarkerPoint& p : f.points) p.label = "unlabeled";
+  OfflineLabellingReport rb;
+  const auto out_bare = LabelCapture(bare, s, {}, &rb);
+  EXPECT_FALSE(rb.compared);
+  ASSERT_EQ(out_bare.size(), out.size());
+  for (size_t f = 0; f < out.size(); ++f) {
+    ASSERT_EQ(out_bare[f].points.size(), out[f].points.size());
+    for (size_t i = 0; i < out[f].points.size(); ++i)
+      EXPECT_EQ(out_bare[f].points[i].label, out[f].points[i].label) << f << " " << i;
+  }
+  EXPECT_EQ(rb.points_unlabelled, r.points_unlabelled);
+  for (size_t m = 0; m < rb.markers.size(); ++m) {
+    EXPECT_EQ(rb.markers[m].labelled, r.markers[m].right + r.markers[m].given_elsewhere);
+    EXPECT_EQ(rb.markers[m].present, 0);
+  }
+  EXPECT_NE(rb.ToText().find("labelled frames"), std::string::npos);
 }
 
 TEST(LearnMarkerSet, BadInput) {
