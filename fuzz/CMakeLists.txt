@@ -8,6 +8,7 @@ set(_yubi_fuzz_instrumented
   calibration/rig.cc calibration/camera.cc
   capture/recording.cc
   tracking/markers_csv.cc tracking/marker_set.cc
+  tracking/marker_files.cc tracking/c3d_reader.cc tracking/trc.cc tracking/qtm_tsv.cc
   model/model.cc
   sim/hand.cc sim/world.cc
   server/config.cc server/service.cc)
@@ -48,6 +49,10 @@ yubi_add_fuzzer(model yaml_files_fuzz.cc LINK_LIBS yubi_model DEFINITIONS YUBI_F
 yubi_add_fuzzer(config config_fuzz.cc LINK_LIBS yubi_server)
 yubi_add_fuzzer(recording recording_fuzz.cc LINK_LIBS yubi_capture)
 yubi_add_fuzzer(markers_csv markers_csv_fuzz.cc LINK_LIBS yubi_tracking)
+yubi_add_fuzzer(c3d marker_files_fuzz.cc LINK_LIBS yubi_tracking DEFINITIONS YUBI_FUZZ_MARKER_KIND=1)
+yubi_add_fuzzer(trc marker_files_fuzz.cc LINK_LIBS yubi_tracking DEFINITIONS YUBI_FUZZ_MARKER_KIND=2)
+yubi_add_fuzzer(qtm_tsv marker_files_fuzz.cc LINK_LIBS yubi_tracking
+                DEFINITIONS YUBI_FUZZ_MARKER_KIND=3)
 yubi_add_fuzzer(control control_fuzz.cc LINK_LIBS yubi_server nlohmann_json::nlohmann_json)
 
 get_property(_yubi_fuzzers GLOBAL PROPERTY YUBI_FUZZ_TARGET_LIST)

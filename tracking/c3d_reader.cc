@@ -307,7 +307,7 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
     }
   };
   const double used = number("POINT", "USED", header_points, true);
-  if (used < 0 || used > 65535) FailParam(path, "POINT", "USED", "bad point count");
+  if (!(used >= 0 && used <= 65535)) FailParam(path, "POINT", "USED", "bad point count");
   f.points = static_cast<int>(used);
   f.scale = number("POINT", "SCALE", header_scale, false);
   if (!std::isfinite(f.scale) || f.scale == 0)
@@ -318,7 +318,7 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
   if (!std::isfinite(f.frame_rate) || f.frame_rate <= 0)
     FailParam(path, "POINT", "RATE", "the frame rate is not positive");
   const double data_start = number("POINT", "DATA_START", header_data_start, true);
-  if (data_start < 2 || data_start > 65535)
+  if (!(data_start >= 2 && data_start <= 65535))
     FailParam(path, "POINT", "DATA_START",
               "block " + std::to_string(data_start) + " cannot hold the data");
   f.data_offset = (static_cast<size_t>(data_start) - 1) * kBlock;
@@ -330,7 +330,14 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
   if (f.to_mm == 0) FailParam(path, "POINT", "UNITS", "unit '" + f.units + "' is not known");
   if (f.units.empty()) f.units = "mm";
   f.analog_per_frame = header_analog;
-  f.analog_channels = static_cast<int>(number("ANALOG", "USED", 0, true));
+  // Counts are whole numbers a file can hold (a float or text parameter may say anything).
+  auto count_of = [&](const char* group, const char* name, double max) {
+    const double v = number(group, name, 0, true);
+    if (!(v >= 0 && v <= max))
+      FailParam(path, group, name, "count " + std::to_string(v) + " is not one a file can hold");
+    return static_cast<int64_t>(v);
+  };
+  f.analog_channels = static_cast<int>(count_of("ANALOG", "USED", 65535));
   f.analog_rate = number("ANALOG", "RATE", 0, false);
 
   f.labels = Concatenated(f, "LABELS");
@@ -342,7 +349,7 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
   // (65535), the 32-bit TRIAL range (low word, high word) or POINT:LONG_FRAMES holds it.
   f.first_frame = header_first;
   int64_t count = header_last >= header_first ? header_last - header_first + 1 : 0;
-  if (f.Find("POINT", "FRAMES")) count = static_cast<int64_t>(number("POINT", "FRAMES", 0, true));
+  if (f.Find("POINT", "FRAMES")) count = count_of("POINT", "FRAMES", 4294967295.0);
   const C3dParameter* trial_start = f.Find("TRIAL", "ACTUAL_START_FIELD");
   const C3dParameter* trial_end = f.Find("TRIAL", "ACTUAL_END_FIELD");
   auto long_value = [](const C3dParameter* p) {
@@ -359,7 +366,7 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
       f.first_frame = long_value(trial_start);
       count = long_value(trial_end) - long_value(trial_start) + 1;
     } else if (f.Find("POINT", "LONG_FRAMES")) {
-      count = static_cast<int64_t>(number("POINT", "LONG_FRAMES", 0, true));
+      count = count_of("POINT", "LONG_FRAMES", 4294967295.0);
     }
   }
   if (count < 0) FailParam(path, "POINT", "FRAMES", "the frame count is negative");
@@ -375,7 +382,8 @@ C3dFile ReadC3d(const std::string& path, const C3dReadOptions& options) {
     if (f.data_offset > raw.size() || need > raw.size() - f.data_offset) {
       const size_t whole =
           f.data_offset > raw.size() ? 0 : (raw.size() - f.data_offset) / frame_bytes;
-      if (options.allow_truncated) {
+      // Cut short before its first whole frame, it holds nothing to read.
+      if (options.allow_truncated && whole > 0) {
         f.declared_frames = f.frame_count;
         f.frame_count = static_cast<int64_t>(whole);
       } else {

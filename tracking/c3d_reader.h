@@ -109,7 +109,7 @@ struct C3dFile {
 
 struct C3dReadOptions {
   // A data section cut short (a copy or recording that stopped) reads its whole frames instead
-  // of failing.
+  // of failing (one at least: cut before its first, it is still refused).
   bool allow_truncated = false;
 };
 

@@ -410,6 +410,11 @@ TEST(C3dReader, BadFilesAreNamedWithThePlace) {
   const C3dFile cut = ReadC3d(path, o);
   EXPECT_EQ(cut.frame_count, 1);
   EXPECT_EQ(cut.declared_frames, 2);
+  // Cut before its first whole frame, it holds nothing: refused even so (its header's counts,
+  // up to 65535 points, are not what a reader should build on).
+  WriteBytes(path, std::vector<uint8_t>(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(
+                                                                         f.data_offset + 10)));
+  EXPECT_THROW(ReadC3d(path, o), InputError);
 
   // A C3D without 3-D points reads as C3D but holds no markers.
   Spec none;

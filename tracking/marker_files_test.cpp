@@ -201,6 +201,11 @@ TEST(QtmTsv, OtherColumnsAndBadHeadersAreRefused) {
       {"NO_OF_FRAMES\t3\nFREQUENCY\t100\nDATA_INCLUDED\t6D\nMARKER_NAMES\tA\n",
        {":3:", "DATA_INCLUDED is 6D"}},
       {"NO_OF_FRAMES\t3\nFREQUENCY\t100\n1\t2\t3\n", {"no MARKER_NAMES"}},
+      {"NO_OF_FRAMES\t1e300\nFREQUENCY\t100\nMARKER_NAMES\tA\n",
+       {":1:", "NO_OF_FRAMES '1e300' is not a frame count"}},
+      {std::string(kTsvHeader) + "Frame\tTime\tA X\tA Y\tA Z\tB X\tB Y\tB Z\n" +
+           "-5e200\t0\t1\t2\t3\t4\t5\t6\n",
+       {":13:", "the Frame and Time fields must be numbers"}},
       {"Hello world\n", {":1:", "not a QTM header key"}},
       {std::string(kTsvHeader) + "Frame\tTime\tA X\tA Y\tA Z\tB X\tB Y\tB Z\n" +
            "1\t0\t1\t2\t3\t4\t5\t6\n",
@@ -294,6 +299,10 @@ TEST(Trc, BadFilesAreNamedWithTheLine) {
       {head + "1\t0\t1\t2\t3\n2\t0.01\t1\tfoo\t3\n", {":7:", "marker A: 'foo' is not a number"}},
       {head + "1\t0\t1\t2\t3\t4\n", {":6:", "6 fields"}},
       {head + "2\t0\t1\t2\t3\n1\t0.01\t1\t2\t3\n", {":7:", "does not follow"}},
+      // Numbers no frame count or frame number can be (found by fuzz_trc).
+      {head + "1e100\t0\t1\t2\t3\n", {":6:", "Frame# '1e100' is not a frame number"}},
+      {"PathFileType\t4\nDataRate\tNumFrames\tNumMarkers\tUnits\n100\t1e300\t1\tmm\n",
+       {":3:", "NumFrames and NumMarkers must be whole numbers"}},
   };
   for (const Case& c : cases) {
     const std::string path = WriteText("bad", ".trc", c.text);

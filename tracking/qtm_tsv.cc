@@ -73,6 +73,9 @@ MarkerRecording ReadQtmTsv(const std::string& path) {
     return v;
   };
   const double frames = number("NO_OF_FRAMES");
+  if (!tab_text::FrameNumber(frames))
+    throw InputError(path + ":" + std::to_string(header_line["NO_OF_FRAMES"]) + ": NO_OF_FRAMES '" +
+                     need("NO_OF_FRAMES")[0] + "' is not a frame count");
   rec.frame_rate = number("FREQUENCY");
   if (rec.frame_rate <= 0)
     throw InputError(path + ":" + std::to_string(header_line["FREQUENCY"]) +
@@ -122,9 +125,9 @@ MarkerRecording ReadQtmTsv(const std::string& path) {
     size_t c = 0;
     if (frame_time) {
       double frame_no = 0, t = 0;
-      if (f.size() < 2 || !ParseNumber(f[0], &frame_no) || !std::isfinite(frame_no) ||
-          frame_no != std::floor(frame_no) || !ParseNumber(f[1], &t) || !std::isfinite(t))
-        r.Fail("the Frame and Time fields must be numbers");
+      if (f.size() < 2 || !ParseNumber(f[0], &frame_no) || !tab_text::FrameNumber(frame_no) ||
+          !ParseNumber(f[1], &t) || !std::isfinite(t))
+        r.Fail("the Frame and Time fields must be numbers (Frame a whole one from 0)");
       mf.frame = static_cast<int64_t>(frame_no) - 1;
       mf.timestamp_ns = std::llround(t * 1e9);
       c = 2;

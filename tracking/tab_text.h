@@ -74,6 +74,12 @@ inline bool ParseNumber(std::string_view field, double* v) {
   return r.ec == std::errc() && r.ptr == e;
 }
 
+// Frame numbers and counts of the header and rows: whole numbers that fit an int64 with room to
+// spare (from 0 to 2^52), so that converting and counting them cannot overflow.
+inline bool FrameNumber(double v) {
+  return v >= 0 && v <= 4503599627370496.0 && v == std::floor(v);
+}
+
 // Shortest text that reads back as exactly the same double.
 inline void AppendNumber(std::string* out, double v) {
   char buf[32];

@@ -45,8 +45,7 @@ MarkerRecording ReadTrc(const std::string& path) {
   if (rec.frame_rate <= 0) r.Fail("DataRate must be positive");
   const double num_frames = number("NumFrames");
   const double num_markers = number("NumMarkers");
-  if (num_frames < 0 || num_markers < 1 || num_frames != std::floor(num_frames) ||
-      num_markers != std::floor(num_markers))
+  if (!tab_text::FrameNumber(num_frames) || !tab_text::FrameNumber(num_markers) || num_markers < 1)
     r.Fail("NumFrames and NumMarkers must be whole numbers (and at least one marker)");
   const auto units = header.find("Units");
   if (units == header.end()) r.Fail("the header has no Units");
@@ -83,9 +82,8 @@ MarkerRecording ReadTrc(const std::string& path) {
       r.Fail(std::to_string(used) + " fields; " + std::to_string(rec.labels.size()) +
              " markers make " + std::to_string(columns));
     double frame_no = 0, t = 0;
-    if (!ParseNumber(f[0], &frame_no) || !std::isfinite(frame_no) ||
-        frame_no != std::floor(frame_no))
-      r.Fail("Frame# '" + f[0] + "' is not a whole number");
+    if (!ParseNumber(f[0], &frame_no) || !tab_text::FrameNumber(frame_no))
+      r.Fail("Frame# '" + f[0] + "' is not a frame number (a whole number from 0)");
     if (f.size() < 2 || !ParseNumber(f[1], &t) || !std::isfinite(t))
       r.Fail("Time '" + (f.size() < 2 ? std::string() : f[1]) + "' is not a number");
     MarkerFrame mf;
