@@ -143,6 +143,9 @@ struct AravisCamera::Impl {
   mutable std::mutex stream_mu;
   gulong lost_handler = 0;
   std::atomic<bool> lost{false};
+  // actual().trigger for Trigger(), which may run while a Reopen on the acquisition thread
+  // rewrites actual_.
+  std::atomic<TriggerMode> trigger{TriggerMode::kFreeRun};
   bool is_gv = false;
   bool is_fake = false;
   int link_mtu = 0;  // GigE: MTU of the host interface towards the camera (0: unknown)
@@ -554,6 +557,7 @@ Status AravisCamera::DoConfigure(const CameraSettings& settings) {
   Status s = impl_->Apply(settings, &actual);
   if (!s) return s;  // the device is open, but without a pool
   actual_ = actual;
+  impl_->trigger = actual.trigger;
   return Status::Ok();
 }
 
@@ -614,11 +618,12 @@ Status AravisCamera::DoReopen(const CameraSettings& settings) {
     return s;                     // still lost
   }
   actual_ = actual;
+  impl_->trigger = actual.trigger;
   return Status::Ok();
 }
 
 Status AravisCamera::DoTrigger() {
-  if (actual_.trigger != TriggerMode::kSoftware) {
+  if (impl_->trigger != TriggerMode::kSoftware) {
     return impl_->Error("Trigger needs the software trigger mode");
   }
   GError* e = nullptr;
