@@ -21,19 +21,7 @@ using testing::Configs;
 using testing::RunCommand;
 using testing::Yubi;
 
-class ConvertCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("yubi_convert_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string P(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+class ConvertCli : public testing::TempDirTest {};
 
 // The line of `yubi eval`'s text report that starts with `key`.
 std::string Line(const std::string& report, const std::string& key) {

@@ -21,16 +21,8 @@ using testing::Configs;
 using testing::RunCommand;
 using testing::Yubi;
 
-class DetectCli : public ::testing::Test {
+class DetectCli : public testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("yubi_detect_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   // Rows per image of a detect CSV; checks its header.
   std::map<std::string, int> RowsPerImage(const std::string& csv) {
     std::ifstream in(csv);
@@ -41,7 +33,6 @@ class DetectCli : public ::testing::Test {
     while (std::getline(in, line)) ++rows[line.substr(0, line.find(','))];
     return rows;
   }
-  fs::path dir_;
 };
 
 TEST_F(DetectCli, RealIrFramesGiveTheirLedCounts) {

@@ -26,17 +26,7 @@ using testing::RunCommand;
 using testing::TestConfig;
 using testing::Yubi;
 
-class RecordCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("yubi_record_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
-};
+class RecordCli : public testing::TempDirTest {};
 
 TEST_F(RecordCli, RecordsSyntheticCamerasWithVideoAndObservations) {
   const std::string cfg = TestConfig(dir_, "", "config.yaml", 30);
