@@ -24,6 +24,24 @@ FrameSyncOptions SyncOptionsFor(const Config& c) {
   return o;
 }
 
+namespace {
+
+// A live session sheds load; a replay or unpaced synthetic cameras are never dropped from.
+bool Sheds(const Config& c, const CameraSources& s, const CapturePipelineOptions& o) {
+  return o.max_lag_ns > 0 && !c.AllBackends("playback") &&
+         !(c.AllBackends("synthetic") && !s.synthetic_paced);
+}
+
+// A shedding session's lanes hold more than max_lag_ns of frames, so that whole sets are dropped
+// (by their age, or the gate) before a lane overflows and drops a single camera's result.
+size_t QueueCapacity(const Config& c, const CameraSources& s, const CapturePipelineOptions& o) {
+  if (!Sheds(c, s, o)) return o.queue_capacity;
+  const size_t lag = static_cast<size_t>(std::ceil(o.max_lag_ns * 1e-9 * c.fps));
+  return std::max(o.queue_capacity, lag + 16);
+}
+
+}  // namespace
+
 struct CapturePipeline::DetectionCounters {
   std::atomic<int> threshold{0};
   std::atomic<float> background{0}, noise{0};
@@ -75,12 +93,9 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
       sources_(sources),
       rig_(config.CameraRig()),
       options_(options),
-      queue_(static_cast<int>(config.cameras.size()), options.queue_capacity),
+      queue_(static_cast<int>(config.cameras.size()), QueueCapacity(config, sources, options)),
       sync_(static_cast<int>(config.cameras.size()), SyncOptionsFor(config)) {
-  // A live session sheds load; a replay or unpaced synthetic cameras are never dropped from.
-  const bool live = !config.AllBackends("playback") &&
-                    !(config.AllBackends("synthetic") && !sources.synthetic_paced);
-  if (live && options_.max_lag_ns > 0) {
+  if (Sheds(config, sources, options_)) {
     max_lag_ns_ = options_.max_lag_ns;
     const FrameSyncOptions so = SyncOptionsFor(config);
     if (so.mode == FrameSyncOptions::Mode::kFrameId) {

@@ -25,7 +25,9 @@ struct CapturePipelineOptions {
   // When set and above 0: the margin (px) of the marker regions every frame's detection extracts
   // into its CameraResult, as a recorder sets it at run time (0: none).
   std::shared_ptr<std::atomic<int>> region_margin;
-  size_t queue_capacity = 64;  // results per camera waiting for the consumer (~0.25 s at 240 Hz)
+  // Results per camera waiting for the consumer (~0.25 s at 240 Hz); a session that drops whole
+  // sets (max_lag_ns) makes it hold max_lag_ns of frames and 16 more when that is longer.
+  size_t queue_capacity = 64;
   int image_pool = 32;         // image buffers per camera when keep_images
   // Overload: a live session drops whole frame sets rather than fall behind. Poll then hands out
   // one set at a time; a set that has waited longer than this since its last camera frame is
