@@ -325,7 +325,9 @@ void RecordingWriter::SetVideoEvery(int every, const std::string& why) {
 }
 
 void RecordingWriter::FlushIfDue() {
-  if (MonotonicNs() - last_flush_ns_ >= 1000000000LL) FlushAll();
+  // Twice a second: a writer below the capture may be held back a while on a busy machine, and a
+  // crash still loses less than the last second.
+  if (MonotonicNs() - last_flush_ns_ >= 500000000LL) FlushAll();
 }
 
 void RecordingWriter::WriteTruth(const std::vector<TruthRow>& rows) {

@@ -17,6 +17,8 @@ constexpr int kMaxVideoGapSeconds = 10;  // the sparsest video keeps a frame eve
 // Share of the measured encode throughput the video may plan on: the live load varies.
 constexpr double kBudgetMargin = 0.7;
 constexpr int kWriterNice = 10;  // rows and observations: below the capture, still kept up
+// A camera result this long after the recorder asked for regions was detected with them in view.
+constexpr int64_t kRegionsSettleNs = 20000000;
 }  // namespace
 
 std::string RecordingSummary::ToText() const {
@@ -96,6 +98,7 @@ LiveRecorder::LiveRecorder(const std::string& dir, const Rig& rig, double fps,
     SetGate(0);
   }
   if (options_.region_margin) options_.region_margin->store(options_.regions_margin_px);
+  regions_since_ns_ = MonotonicNs();
   rows_thread_ = std::thread([this] { RunRows(); });
 }
 
@@ -114,6 +117,13 @@ void LiveRecorder::Add(FrameSet&& set, const MarkerFrame* markers) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (stop_) return;
+    if (first_frame_ < 0 && options_.region_margin) {
+      // A set detected before the cameras were asked for regions is not the recording's first:
+      // every recorded frame has its regions (a replay of observations, without pixels, has none
+      // and starts a moment later).
+      for (const auto& r : set.cameras)
+        if (r && !r->regions && r->processed_ns < regions_since_ns_ + kRegionsSettleNs) return;
+    }
     if (first_frame_ < 0) first_frame_ = set.frame;
     if (set.frame - first_frame_ <= last_added_) return;
     last_added_ = set.frame - first_frame_;

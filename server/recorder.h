@@ -116,6 +116,7 @@ class LiveRecorder {
   bool stop_ = false;
   bool finished_ = false;
   int64_t first_frame_ = -1;
+  int64_t regions_since_ns_ = 0;  // when the cameras were asked for marker regions
   int64_t last_added_ = -1;
   std::thread rows_thread_;
 
