@@ -17,7 +17,7 @@ PACKAGES=(
   libaravis-dev aravis-tools libusb-1.0-0-dev libglib2.0-dev
   libv4l-dev
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg
-  libzstd-dev
+  libzstd-dev zstd
   libgtest-dev libgmock-dev
   libbenchmark-dev
   clang libclang-rt-14-dev clang-format
