@@ -12,3 +12,4 @@ yubi_add_test(NAME server/control_test SRCS control_test.cpp
   LINK_LIBS yubi_server PkgConfig::ZMQ nlohmann_json::nlohmann_json)
 yubi_add_test(NAME server/pipeline_test SRCS pipeline_test.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)
+yubi_add_bench(SRCS overload_bench.cpp LINK_LIBS yubi_server)
