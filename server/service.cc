@@ -331,6 +331,9 @@ ServiceStats Service::stats() const {
 int Service::Run() {
   Impl& m = *impl_;
   m.Setup();
+  // A recording from the start has its marker regions from the cameras' first frame on.
+  if (!m.options.record_dir.empty())
+    m.region_margin->store(std::max(4, m.config.detection.margin));
   const auto failures = m.source->Start();
   for (const auto& f : failures) std::fprintf(stderr, "yubi serve: camera failed: %s\n", f.c_str());
   if (static_cast<int>(failures.size()) == m.source->cameras()) {
