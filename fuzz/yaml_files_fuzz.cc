@@ -6,12 +6,18 @@
 #include <cstdint>
 #include <string>
 
-#include "calibration/rig.h"
 #include "fuzz/fuzz_util.h"
-#include "model/model.h"
-#include "sim/hand.h"
-#include "tracking/marker_set.h"
 #include "util/yaml.h"
+// Each target links its format's library alone, and sees only its headers.
+#if YUBI_FUZZ_YAML_KIND == 1
+#include "calibration/rig.h"
+#elif YUBI_FUZZ_YAML_KIND == 2
+#include "tracking/marker_set.h"
+#elif YUBI_FUZZ_YAML_KIND == 3
+#include "sim/hand.h"
+#elif YUBI_FUZZ_YAML_KIND == 4
+#include "model/model.h"
+#endif
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(yubi::fuzz::AsText(data, size));
