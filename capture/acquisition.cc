@@ -63,7 +63,9 @@ Status AcquisitionThread::Start() {
 void AcquisitionThread::Stop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
-  if (camera_->state() == CameraState::kStreaming) camera_->Stop();
+  if (camera_->state() == CameraState::kStreaming) {
+    if (const Status s = camera_->Stop(); !s) SetError(s.message);  // closed below all the same
+  }
   if (camera_->state() != CameraState::kClosed) camera_->Close();
   state_ = static_cast<int>(camera_->state());
   running_ = false;

@@ -35,8 +35,9 @@ namespace yubi {
 enum class CameraState { kClosed, kOpen, kConfigured, kStreaming, kStopped, kLost };
 const char* CameraStateName(CameraState s);
 
-// The result of a call: ok, or a message naming the camera and what went wrong.
-struct Status {
+// The result of a call: ok, or a message naming the camera and what went wrong. A result must
+// be looked at: ignoring one is a compile warning (an error in CI).
+struct [[nodiscard]] Status {
   bool ok = true;
   std::string message;
   static Status Ok() { return {}; }

@@ -21,7 +21,7 @@ fs::path TempDir(const std::string& name) {
 SessionInfo TwoCameras(int w, int h) {
   SessionInfo info;
   info.fps = 120;
-  info.cameras = {{"left", w, h, ""}, {"right", w, h, ""}};
+  info.cameras = {{"left", w, h, "", ""}, {"right", w, h, "", ""}};
   info.marker_set = "two_finger";
   info.source["kind"] = "test";
   return info;
@@ -277,7 +277,9 @@ TEST(Recording, AFrameWithoutImageIsAnOkRowWithoutVideo) {
   size_t k = 0;
   while (s.Next(&row, &img)) {
     EXPECT_EQ(row.ok, row.frame % 3 == 0);
-    if (row.ok) EXPECT_EQ(img, kept.at(k++));
+    if (row.ok) {
+      EXPECT_EQ(img, kept.at(k++));
+    }
   }
   EXPECT_EQ(k, kept.size());
   fs::remove_all(dir);

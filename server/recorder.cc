@@ -55,7 +55,7 @@ LiveRecorder::LiveRecorder(const std::string& dir, const Rig& rig, double fps,
     : dir_(dir), options_(options), fps_(fps), cameras_(rig.cameras.size()) {
   SessionInfo info;
   info.fps = fps;
-  for (const auto& c : rig.cameras) info.cameras.push_back({c.name, c.width, c.height, ""});
+  for (const auto& c : rig.cameras) info.cameras.push_back({c.name, c.width, c.height, "", ""});
   info.rig = rig;
   info.marker_set = marker_set;
   info.source["kind"] = options.kind;

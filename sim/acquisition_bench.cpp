@@ -47,7 +47,9 @@ void BM_AcquisitionSixCameras240Hz(benchmark::State& state) {
       threads.push_back(std::make_unique<AcquisitionThread>(std::move(cam), proc, &queue,
                                                             AcquisitionOptions()));
     }
-    for (auto& t : threads) t->Start();
+    for (auto& t : threads) {
+      if (const Status st = t->Start(); !st) state.SkipWithError(st.message.c_str());
+    }
     std::atomic<bool> stop{false};
     uint64_t consumed = 0;
     std::thread consumer([&] {

@@ -97,7 +97,9 @@ TEST(SyntheticCamera, AReaderThatFallsBehindLosesFramesNotTime) {
 TEST(SyntheticCamera, RepeatedFaultsComeBackEveryPeriod) {
   auto world = World();
   SyntheticCameraOptions o;
-  o.faults = {.unplug_at_s = 0.05, .unplug_for_s = 0.1, .repeat_every_s = 0.3};
+  o.faults.unplug_at_s = 0.05;
+  o.faults.unplug_for_s = 0.1;
+  o.faults.repeat_every_s = 0.3;
   SyntheticCamera cam(world, 1, o);
   ASSERT_TRUE(cam.Open().ok);
   ASSERT_TRUE(cam.Configure(CameraSettings()).ok);
@@ -203,7 +205,10 @@ TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
   for (int c = 0; c < 6; ++c) {
     SyntheticCameraOptions o;
     o.epoch_ns = epoch;
-    if (c == 4) o.faults = {.unplug_at_s = 0.3, .unplug_for_s = 0.3};
+    if (c == 4) {
+      o.faults.unplug_at_s = 0.3;
+      o.faults.unplug_for_s = 0.3;
+    }
     auto cam = std::make_unique<SyntheticCamera>(world, c, o);
     cam->set_index(c);
     AcquisitionOptions ao;

@@ -55,7 +55,7 @@ void WriteBlobRecording(const SyntheticWorld& world, const std::string& dir, int
   SessionInfo info;
   info.fps = world.fps();
   for (const PinholeCamera& c : rig.cameras)
-    info.cameras.push_back({c.name, c.width, c.height, ""});
+    info.cameras.push_back({c.name, c.width, c.height, "", ""});
   info.rig = rig;
   RecordingWriterOptions wo;
   wo.video = false;

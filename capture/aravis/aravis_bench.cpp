@@ -49,7 +49,7 @@ void BM_GigEFakeCameraLoopback(benchmark::State& state) {
       incomplete += g == GrabStatus::kIncomplete;
     }
     const double wall = (MonotonicNs() - t0) * 1e-9;
-    cam.Stop();
+    if (const Status st = cam.Stop(); !st) state.SkipWithError(st.message.c_str());
     cam.Close();
     g_object_unref(fake);
     state.counters["fps"] = frames / wall;

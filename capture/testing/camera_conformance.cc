@@ -186,12 +186,16 @@ TEST_P(CameraConformance, CloseFromEveryStateThenOpenAgain) {
                              CameraState::kStopped}) {
     SCOPED_TRACE(CameraStateName(target));
     ASSERT_TRUE(cam->Open());
-    if (target != CameraState::kOpen) ASSERT_TRUE(cam->Configure(s));
+    if (target != CameraState::kOpen) {
+      ASSERT_TRUE(cam->Configure(s));
+    }
     if (target == CameraState::kStreaming || target == CameraState::kStopped) {
       ASSERT_TRUE(cam->Start());
       ExpectFrame(*cam, &f);
     }
-    if (target == CameraState::kStopped) ASSERT_TRUE(cam->Stop());
+    if (target == CameraState::kStopped) {
+      ASSERT_TRUE(cam->Stop());
+    }
     ASSERT_EQ(cam->state(), target);
     cam->Close();
     EXPECT_EQ(cam->state(), CameraState::kClosed);
