@@ -16,10 +16,13 @@ FrameSyncOptions SyncOptionsFor(const Config& c) {
   // Wait for a late camera a few frame periods at most.
   o.deadline_ns = std::max<int64_t>(static_cast<int64_t>(3e9 / c.fps), 5000000);
   if (c.AllBackends("playback")) {
-    // A replay is not live: a camera whose video decodes more slowly is waited for, so that every
-    // recorded frame set comes out whole.
-    o.deadline_ns = 2000000000LL;
-    o.absent_after_ns = 5000000000LL;
+    // A replay is not live: a camera whose video decodes more slowly is waited for (however far
+    // the machine's load puts it behind the others), so that every recorded frame set comes out
+    // whole and a replay gives the same sets on any machine. Only a camera silent for half a
+    // minute (its playback failed) is given up.
+    o.deadline_ns = 30000000000LL;
+    o.absent_after_ns = 30000000000LL;
+    o.max_pending = size_t{1} << 16;  // sets of 2-D blobs: a few kB each
   }
   return o;
 }
@@ -35,6 +38,8 @@ bool Sheds(const Config& c, const CameraSources& s, const CapturePipelineOptions
 // A shedding session's lanes hold more than max_lag_ns of frames, so that whole sets are dropped
 // (by their age, or the gate) before a lane overflows and drops a single camera's result.
 size_t QueueCapacity(const Config& c, const CameraSources& s, const CapturePipelineOptions& o) {
+  // A replay's lanes hold seconds of results, so that a frame loop the machine holds up loses none.
+  if (c.AllBackends("playback")) return std::max(o.queue_capacity, size_t{4096});
   if (!Sheds(c, s, o)) return o.queue_capacity;
   const size_t lag = static_cast<size_t>(std::ceil(o.max_lag_ns * 1e-9 * c.fps));
   return std::max(o.queue_capacity, lag + 16);
