@@ -16,7 +16,7 @@ void PinholeCamera::SetRotationVector(const Eigen::Vector3d& rvec) {
 }
 
 bool PinholeCamera::Project(const Eigen::Vector3d& p_world, Eigen::Vector2d* uv,
-                     Eigen::Matrix<double, 2, 3>* d_uv_d_point) const {
+                            Eigen::Matrix<double, 2, 3>* d_uv_d_point) const {
   const Eigen::Vector3d p = CamFromWorld(p_world);
   if (!(p.z() > 0)) return false;
   const double iz = 1.0 / p.z();

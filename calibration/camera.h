@@ -69,7 +69,7 @@ class PinholeCamera {
   int width = 0;
   int height = 0;
   double fx = 0, fy = 0, cx = 0, cy = 0;
-  std::array<double, 5> dist{};  // k1, k2, p1, p2, k3
+  std::array<double, 5> dist{};                            // k1, k2, p1, p2, k3
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_world
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();   // cam_from_world, mm
 

@@ -69,7 +69,8 @@ TEST(Camera, PointDerivativeMatchesFiniteDifferences) {
   std::mt19937 rng(3);
   for (int trial = 0; trial < 20; ++trial) {
     const PinholeCamera c = RandomCamera(rng);
-    const Eigen::Vector3d p = c.rotation.transpose() * (Eigen::Vector3d(150, -80, 1000) - c.translation);
+    const Eigen::Vector3d p =
+        c.rotation.transpose() * (Eigen::Vector3d(150, -80, 1000) - c.translation);
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> j;
     ASSERT_TRUE(c.Project(p, &uv, &j));
@@ -108,9 +109,9 @@ TEST(Camera, UndistortInvertsDistortOverWholeImageOfDemoRig) {
       }
     }
     // The corners too.
-    for (const Eigen::Vector2d& uv : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(c.width - 0.5, -0.5),
-                                     Eigen::Vector2d(-0.5, c.height - 0.5),
-                                     Eigen::Vector2d(c.width - 0.5, c.height - 0.5)}) {
+    for (const Eigen::Vector2d& uv :
+         {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(c.width - 0.5, -0.5),
+          Eigen::Vector2d(-0.5, c.height - 0.5), Eigen::Vector2d(c.width - 0.5, c.height - 0.5)}) {
       worst = std::max(worst, (c.PixelFromNormalized(c.NormalizedFromPixel(uv)) - uv).norm());
     }
     EXPECT_LT(worst, 1e-6) << c.name;
@@ -122,7 +123,8 @@ TEST(Camera, CentreAndRayThroughPixel) {
   const PinholeCamera c = RandomCamera(rng);
   const Eigen::Vector3d centre = c.Center();
   EXPECT_LT(c.CamFromWorld(centre).norm(), 1e-9);
-  const Eigen::Vector3d p = c.rotation.transpose() * (Eigen::Vector3d(-200, 120, 950) - c.translation);
+  const Eigen::Vector3d p =
+      c.rotation.transpose() * (Eigen::Vector3d(-200, 120, 950) - c.translation);
   Eigen::Vector2d uv;
   ASSERT_TRUE(c.Project(p, &uv));
   const Ray ray = c.RayThrough(uv);

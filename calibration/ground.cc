@@ -182,8 +182,7 @@ GroundResult SetGroundFromLFrame(const Rig& rig,
   }
   // The median over frames resists a frame where a stray took a marker's place.
   for (size_t m = 0; m < k; ++m)
-    r.markers_old.emplace_back(Median(coords[m][0]), Median(coords[m][1]),
-                               Median(coords[m][2]));
+    r.markers_old.emplace_back(Median(coords[m][0]), Median(coords[m][1]), Median(coords[m][2]));
   double known_from_measured = 1;
   r.new_from_old = FitRigidTransform(r.markers_old, o.lframe.markers, &known_from_measured);
   r.scale = 1 / known_from_measured;

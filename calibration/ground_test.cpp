@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <random>
 
-#include "sim/testing/calibration_testing.h"
 #include "sim/synth.h"
+#include "sim/testing/calibration_testing.h"
 #include "tracking/calibration_input.h"
 
 namespace yubi {

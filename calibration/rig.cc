@@ -52,8 +52,8 @@ std::map<std::string, double> ReadQuality(
 }
 
 PinholeCamera ReadCamera(const YamlNode& c) {
-  c.CheckKeys({"name", "width", "height", "camera_matrix", "dist_coeffs", "cam_from_world",
-               "quality"});
+  c.CheckKeys(
+      {"name", "width", "height", "camera_matrix", "dist_coeffs", "cam_from_world", "quality"});
   PinholeCamera cam;
   cam.name = c["name"].AsString();
   if (cam.name.empty()) c["name"].Fail("camera name must not be empty");
@@ -102,7 +102,8 @@ Rig Rig::FromYaml(const YamlNode& node) {
   std::set<std::string> names;
   for (size_t i = 0; i < cams.size(); ++i) {
     PinholeCamera cam = ReadCamera(cams[i]);
-    if (!names.insert(cam.name).second) cams[i]["name"].Fail("camera '" + cam.name + "' named twice");
+    if (!names.insert(cam.name).second)
+      cams[i]["name"].Fail("camera '" + cam.name + "' named twice");
     if (cams[i].Has("quality")) rig.camera_quality[cam.name] = ReadQuality(cams[i]["quality"]);
     rig.cameras.push_back(std::move(cam));
   }

@@ -28,7 +28,7 @@ namespace yubi {
 class Rig {
  public:
   std::vector<PinholeCamera> cameras;
-  std::map<std::string, double> quality;                             // whole-rig figures
+  std::map<std::string, double> quality;                                // whole-rig figures
   std::map<std::string, std::map<std::string, double>> camera_quality;  // per camera name
   // Whole-rig notes, lists of text in the same `quality` section (e.g. wand_reasons).
   std::map<std::string, std::vector<std::string>> quality_text;
@@ -36,8 +36,8 @@ class Rig {
   // Index of the camera with this name, or -1.
   int Find(const std::string& name) const;
   // The same cameras at another resolution: image sizes and focal lengths times `factor`, principal
-  // points moved so pixel centres stay at integers. Distortion (in normalised coordinates) and poses
-  // are unchanged. For small test images of a real rig's geometry.
+  // points moved so pixel centres stay at integers. Distortion (in normalised coordinates) and
+  // poses are unchanged. For small test images of a real rig's geometry.
   Rig Scaled(double factor) const;
   const PinholeCamera* Get(const std::string& name) const;
 

@@ -94,7 +94,8 @@ TEST(Rig, BadInputNamesLineAndKey) {
   EXPECT_NE(ErrorOf(bad).find("must be positive"), std::string::npos) << ErrorOf(bad);
 
   EXPECT_NE(ErrorOf("cameras: []\n").find("at least one camera"), std::string::npos);
-  EXPECT_NE(ErrorOf("format: other/2\ncameras: []\n").find("unsupported format"), std::string::npos);
+  EXPECT_NE(ErrorOf("format: other/2\ncameras: []\n").find("unsupported format"),
+            std::string::npos);
 }
 
 TEST(Rig, UnwritablePathIsAnError) {

@@ -8,9 +8,9 @@
 #include <memory>
 #include <random>
 
-#include "sim/testing/calibration_testing.h"
 #include "calibration/ground.h"
 #include "sim/motion.h"
+#include "sim/testing/calibration_testing.h"
 #include "tracking/evaluation.h"
 
 namespace yubi {

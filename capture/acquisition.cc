@@ -33,7 +33,8 @@ std::string AcquisitionThread::SizeMismatch(int width, int height) const {
   return name_ + ": delivers " + std::to_string(width) + "x" + std::to_string(height) +
          " but the rig calibrates it at " + std::to_string(options_.expected_width) + "x" +
          std::to_string(options_.expected_height) +
-         " (set the camera's width and height in the config, or calibrate it at the size it delivers)";
+         " (set the camera's width and height in the config, or calibrate it at the size it "
+         "delivers)";
 }
 
 Status AcquisitionThread::Prepare() {

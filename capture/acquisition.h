@@ -18,8 +18,8 @@ using FrameProcessor = std::function<void(const Frame& frame, CameraResult* resu
 
 struct AcquisitionOptions {
   CameraSettings settings;
-  int grab_timeout_ms = 200;    // a wait longer than this is a timeout (and a chance to stop)
-  int reopen_interval_ms = 500; // how often a lost camera is tried again
+  int grab_timeout_ms = 200;     // a wait longer than this is a timeout (and a chance to stop)
+  int reopen_interval_ms = 500;  // how often a lost camera is tried again
   // The image size the rig calibrates this camera at (0: any). A camera that delivers another size
   // is refused at Prepare, and any frame of another size is discarded (counted as wrong_size): the
   // calibration, the detection's mask and the recording all assume this size.

@@ -32,14 +32,12 @@ int Nearest(const Observation& o, const std::vector<Observation>& set, double* d
 
 void InterpolateObservations(const std::vector<Observation>& a, int64_t t_a,
                              const std::vector<Observation>& b, int64_t t_b, int64_t t,
-                             double match_px, std::vector<Observation>* out,
-                             bool keep_unmatched) {
+                             double match_px, std::vector<Observation>* out, bool keep_unmatched) {
   const bool base_is_b = 2 * (t - t_a) > (t_b - t_a);
   const std::vector<Observation>& base = base_is_b ? b : a;
   const std::vector<Observation>& other = base_is_b ? a : b;
   out->clear();
-  const double w =
-      t_b > t_a ? static_cast<double>(t - t_a) / static_cast<double>(t_b - t_a) : 0.0;
+  const double w = t_b > t_a ? static_cast<double>(t - t_a) / static_cast<double>(t_b - t_a) : 0.0;
   // A pair must be unambiguous: the next candidate clearly farther than the partner.
   constexpr double kRatio = 1.5;
   for (size_t i = 0; i < base.size(); ++i) {

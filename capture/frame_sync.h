@@ -11,15 +11,15 @@ namespace yubi {
 
 // A group of per-camera results taken at the same instant.
 struct FrameSet {
-  int64_t frame = 0;              // frame-set number (the unwrapped frame id in id mode)
+  int64_t frame = 0;  // frame-set number (the unwrapped frame id in id mode)
   // Timestamp mode: the earliest device timestamp (or arrival time) of its members, the set's
   // common time (with `interpolate`, every member's blobs are moved to it). Id mode: the first
   // member's.
   int64_t timestamp_ns = 0;
-  int64_t last_arrival_ns = 0;    // arrival of its last member: latency is measured from here
+  int64_t last_arrival_ns = 0;  // arrival of its last member: latency is measured from here
   std::vector<std::optional<CameraResult>> cameras;  // [camera]
   int present = 0;
-  int expected = 0;               // cameras that were being waited for
+  int expected = 0;  // cameras that were being waited for
   // Whole frame sets the source dropped (overload) since it started, up to this one's hand-out.
   uint64_t dropped_sets = 0;
   bool complete() const { return present >= expected; }
@@ -28,18 +28,18 @@ struct FrameSet {
 struct FrameSyncOptions {
   enum class Mode { kFrameId, kTimestamp };
   Mode mode = Mode::kFrameId;
-  int frame_id_bits = 64;             // counters wrap at 2^bits (16 for GigE Vision block ids)
-  int64_t tolerance_ns = 2000000;     // timestamp mode: a set's members lie within this span
-  bool use_device_timestamps = false; // timestamp mode: device clocks (synchronised) or arrival
+  int frame_id_bits = 64;              // counters wrap at 2^bits (16 for GigE Vision block ids)
+  int64_t tolerance_ns = 2000000;      // timestamp mode: a set's members lie within this span
+  bool use_device_timestamps = false;  // timestamp mode: device clocks (synchronised) or arrival
   // Timestamp mode: each camera's blobs are moved to the set's time, linearly between the camera's
   // previous frame and this one (blobs matched by nearest neighbour), for cameras that are not
   // triggered together.
   bool interpolate = false;
-  double interpolate_match_px = 30;         // farthest a blob moves between consecutive frames
+  double interpolate_match_px = 30;           // farthest a blob moves between consecutive frames
   int64_t interpolate_max_gap_ns = 50000000;  // no interpolation across a longer gap (drops)
-  int64_t deadline_ns = 20000000;     // a set waits at most this long after its first member
+  int64_t deadline_ns = 20000000;       // a set waits at most this long after its first member
   int64_t absent_after_ns = 250000000;  // a camera silent this long is not waited for
-  size_t max_pending = 64;            // bound on sets waiting (oldest emitted when exceeded)
+  size_t max_pending = 64;              // bound on sets waiting (oldest emitted when exceeded)
 };
 
 // Camera blobs at time t, from the same camera's blobs at t_a (`a`) and t_b (`b`), t_a < t_b:

@@ -251,22 +251,22 @@ void RecordingWriter::WriteFrameSet(int64_t frame, const std::vector<CameraFrame
   for (size_t i = 0; i < frames.size(); ++i) {
     const bool with_image = !frames[i].dropped && !videos_.empty() && frames[i].image != nullptr;
     const RecordingCamera& sc = info_.cameras[i];
-    if (with_image &&
-        ((frames[i].width != 0 && frames[i].width != sc.width) ||
-         (frames[i].height != 0 && frames[i].height != sc.height) ||
-         (frames[i].stride != 0 && frames[i].stride < (frames[i].width ? frames[i].width : sc.width))))
+    if (with_image && ((frames[i].width != 0 && frames[i].width != sc.width) ||
+                       (frames[i].height != 0 && frames[i].height != sc.height) ||
+                       (frames[i].stride != 0 &&
+                        frames[i].stride < (frames[i].width ? frames[i].width : sc.width))))
       throw InputError(dir_ + ": camera '" + sc.name + "' frame " + std::to_string(frame) + " is " +
                        std::to_string(frames[i].width) + "x" + std::to_string(frames[i].height) +
-                       " (stride " + std::to_string(frames[i].stride) + "), the recording's video " +
-                       std::to_string(sc.width) + "x" + std::to_string(sc.height));
+                       " (stride " + std::to_string(frames[i].stride) +
+                       "), the recording's video " + std::to_string(sc.width) + "x" +
+                       std::to_string(sc.height));
   }
   // Flushed before this set's rows: the previous set's rows and observations are whole.
   FlushIfDue();
   std::string& out = frames_csv_.buf();
   for (size_t i = 0; i < frames.size(); ++i) {
     const CameraFrame& f = frames[i];
-    const bool video =
-        !f.dropped && !videos_.empty() && (f.image != nullptr || f.video_later);
+    const bool video = !f.dropped && !videos_.empty() && (f.image != nullptr || f.video_later);
     AppendInt(&out, frame);
     out += ',';
     out += info_.cameras[i].name;
@@ -498,8 +498,7 @@ RecordingReader RecordingReader::Open(const std::string& dir, const Options& opt
     f.clear();
     try {
       if (!csv.Next(&f)) break;
-      if (video_col >= 0 && f.size() <= static_cast<size_t>(video_col))
-        csv.Fail("video: missing");
+      if (video_col >= 0 && f.size() <= static_cast<size_t>(video_col)) csv.Fail("video: missing");
       row.frame = csv.ToInt(f[0], "frame");
       if (row.frame < 0) csv.Fail("frame: must not be negative");
       CheckFrameJump(csv, row.frame, r.frame_count_);
@@ -721,9 +720,9 @@ RecordingReader::CameraStream RecordingReader::OpenCamera(int camera, int thread
     s.video_ = std::make_unique<VideoReader>(s.video_path_, threads);
     if (s.video_->width() != c.width || s.video_->height() != c.height)
       throw InputError(s.video_path_ + ": video of camera '" + c.name + "' is " +
-                       std::to_string(s.video_->width()) + "x" + std::to_string(s.video_->height()) +
-                       ", session.yaml says " + std::to_string(c.width) + "x" +
-                       std::to_string(c.height));
+                       std::to_string(s.video_->width()) + "x" +
+                       std::to_string(s.video_->height()) + ", session.yaml says " +
+                       std::to_string(c.width) + "x" + std::to_string(c.height));
   }
   return s;
 }

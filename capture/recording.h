@@ -23,7 +23,8 @@ class ThreadPool;
 
 // A recording is a folder (docs/formats.md):
 //   session.yaml      format yubi.recording/1; fps; cameras; rig; marker set; complete flag
-//   frames.csv        frame,camera,timestamp_ns,status,video     (status: ok | dropped; video: 1 when
+//   frames.csv        frame,camera,timestamp_ns,status,video     (status: ok | dropped; video: 1
+//   when
 //                     the frame's image is in the camera's video)
 //   blobs.csv         the 2-D observations of every 'ok' frame
 //   cam<N>.mkv|.avi   optional: one 8-bit grey video frame per row with video 1 of that camera
@@ -33,7 +34,7 @@ struct RecordingCamera {
   std::string name;
   int width = 0;
   int height = 0;
-  std::string video;  // file name inside the recording; empty when the recording has no video
+  std::string video;    // file name inside the recording; empty when the recording has no video
   std::string regions;  // the marker regions' file inside the recording; empty: none
 };
 
@@ -43,8 +44,8 @@ struct SessionInfo {
   std::optional<Rig> rig;
   std::string marker_set;                     // name of the marker set the subject wore
   std::map<std::string, std::string> source;  // how it was made (e.g. synthetic motion, seed)
-  int64_t frames = 0;     // frame sets in the recording (set when finished)
-  bool complete = false;  // false while being written, or after a crash
+  int64_t frames = 0;                         // frame sets in the recording (set when finished)
+  bool complete = false;                      // false while being written, or after a crash
   // Which frames the videos keep: every `video_every`-th frame of each camera (1: all; 0: not
   // said, as in older recordings — frames.csv's video column is what counts either way).
   int video_every = 0;
@@ -71,7 +72,7 @@ struct TruthRow {
 struct RecordingWriterOptions {
   bool video = true;
   VideoCodec codec = VideoCodec::kFfv1;
-  bool overwrite = false;  // allow writing into a non-empty folder
+  bool overwrite = false;   // allow writing into a non-empty folder
   bool regions = false;     // cam<N>.regions: every frame's marker regions (WriteRegions)
   int region_margin = 4;    // px around each blob's box the regions hold
   int encoder_threads = 2;  // cameras encoded in parallel by WriteFrameSet
@@ -174,8 +175,9 @@ class RecordingWriter {
   bool finished_ = false;
 };
 
-// Reads a recording. Open() validates session.yaml, frames.csv and the videos (present, frame counts
-// matching the 'ok' rows) and throws InputError naming the camera and the file of what is wrong.
+// Reads a recording. Open() validates session.yaml, frames.csv and the videos (present, frame
+// counts matching the 'ok' rows) and throws InputError naming the camera and the file of what is
+// wrong.
 class RecordingReader {
  public:
   struct Options {

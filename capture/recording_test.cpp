@@ -13,7 +13,8 @@ namespace yubi {
 namespace {
 
 fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("yubi_rec_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("yubi_rec_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   return p;
 }
@@ -85,9 +86,10 @@ void RoundTrip(VideoCodec codec) {
   }
   // An independent reader agrees on the codec and pixel format.
   if (codec == VideoCodec::kFfv1 && std::system("command -v ffprobe >/dev/null 2>&1") == 0) {
-    const std::string cmd = "ffprobe -v error -select_streams v:0 -show_entries "
-                            "stream=codec_name,pix_fmt,width,height -of csv=p=0 " +
-                            (dir / "cam0.mkv").string();
+    const std::string cmd =
+        "ffprobe -v error -select_streams v:0 -show_entries "
+        "stream=codec_name,pix_fmt,width,height -of csv=p=0 " +
+        (dir / "cam0.mkv").string();
     FILE* p = popen(cmd.c_str(), "r");
     char buf[256] = {0};
     ASSERT_NE(fgets(buf, sizeof(buf), p), nullptr);
@@ -160,9 +162,9 @@ TEST(Recording, RefusesNonEmptyOrUnwritableFolder) {
   const fs::path dir = SmallRecording("nonempty");
   EXPECT_THROW(RecordingWriter(dir.string(), TwoCameras(16, 8), RecordingWriterOptions()),
                InputError);
-  EXPECT_THROW(RecordingWriter("/proc/yubi-cannot-write", TwoCameras(16, 8),
-                               RecordingWriterOptions()),
-               InputError);
+  EXPECT_THROW(
+      RecordingWriter("/proc/yubi-cannot-write", TwoCameras(16, 8), RecordingWriterOptions()),
+      InputError);
   fs::remove_all(dir);
 }
 
@@ -509,7 +511,7 @@ TEST(RecordingDamaged, AnInterruptedBlobsLineNamesTheFileLineAndFrame) {
     err = e.what();
   }
   EXPECT_NE(err.find((dir / "blobs.csv").string() + ":4: expected 7 fields, got 3 (frame 1); "
-                     "read the rest with --allow-incomplete"),
+                                                    "read the rest with --allow-incomplete"),
             std::string::npos)
       << err;
   std::vector<std::string> said;

@@ -19,8 +19,8 @@ class ResultQueue {
 
   // From a camera thread. Returns false when a result had to be dropped to make room.
   bool Push(CameraResult&& r);
-  // From the consumer: moves everything queued into *out (appending, per lane in order). Waits up to
-  // timeout_ns for the first result; returns the number moved.
+  // From the consumer: moves everything queued into *out (appending, per lane in order). Waits up
+  // to timeout_ns for the first result; returns the number moved.
   size_t PopAll(int64_t timeout_ns, std::vector<CameraResult>* out);
   // Wakes a waiting PopAll (for shutdown).
   void Wake();

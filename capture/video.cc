@@ -133,8 +133,8 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   m.height = height;
   const VideoCodec kind = CodecForPath(path);
   av_log_set_level(AV_LOG_ERROR);
-  int ret = avformat_alloc_output_context2(&m.fmt, nullptr, kind == VideoCodec::kFfv1 ? "matroska" : "avi",
-                                           path.c_str());
+  int ret = avformat_alloc_output_context2(
+      &m.fmt, nullptr, kind == VideoCodec::kFfv1 ? "matroska" : "avi", path.c_str());
   if (ret < 0 || !m.fmt) m.Fail("cannot create video container", ret);
   // Same frames, same file: no random UIDs or encoder strings that vary between runs.
   m.fmt->flags |= AVFMT_FLAG_BITEXACT;
@@ -146,7 +146,8 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   m.enc->width = width;
   m.enc->height = height;
   m.enc->pix_fmt = AV_PIX_FMT_GRAY8;
-  // A fine time base keeps non-integer rates exact enough; each frame advances by one tick of 1/fps.
+  // A fine time base keeps non-integer rates exact enough; each frame advances by one tick of
+  // 1/fps.
   const AVRational rate = av_d2q(fps, 1000000);
   m.enc->time_base = av_inv_q(rate);
   m.enc->framerate = rate;
@@ -339,7 +340,8 @@ int64_t CountVideoFrames(const std::string& path) {
   int ret = avformat_open_input(&fmt, path.c_str(), nullptr, nullptr);
   if (ret < 0) throw InputError(path + ": cannot open the video: " + AvError(ret));
   ret = avformat_find_stream_info(fmt, nullptr);
-  const int stream = ret < 0 ? ret : av_find_best_stream(fmt, AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
+  const int stream =
+      ret < 0 ? ret : av_find_best_stream(fmt, AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
   if (stream < 0) {
     avformat_close_input(&fmt);
     throw InputError(path + ": no video stream");

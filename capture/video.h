@@ -40,8 +40,8 @@ class VideoWriter {
 
 class VideoReader {
  public:
-  // Opens a video; throws InputError naming the file when it is missing, unreadable or not 8-bit grey.
-  // `threads` > 1 decodes FFV1 slices in parallel.
+  // Opens a video; throws InputError naming the file when it is missing, unreadable or not 8-bit
+  // grey. `threads` > 1 decodes FFV1 slices in parallel.
   explicit VideoReader(const std::string& path, int threads = 1);
   ~VideoReader();
   VideoReader(const VideoReader&) = delete;

@@ -59,12 +59,12 @@ struct FrameMessage {
   // J2, J3, J4, J5, J7, J8: measured, or the model's estimate where hidden (Point::source); in
   // yubi.frame/1 the model's estimates.
   std::vector<Point> joints;
-  Flexion flexion_deg;                // yubi.frame/2
-  bool model_ok = false;              // the model gave an estimate this frame
-  bool model_fallback = false;        // ... from its positions-only fallback
-  int model_filled = 0;               // markers the model filled this frame
-  double model_rms_error_mm = kNaN;   // model vs the measured joints that test it
-  std::string json;                   // the message as received
+  Flexion flexion_deg;               // yubi.frame/2
+  bool model_ok = false;             // the model gave an estimate this frame
+  bool model_fallback = false;       // ... from its positions-only fallback
+  int model_filled = 0;              // markers the model filled this frame
+  double model_rms_error_mm = kNaN;  // model vs the measured joints that test it
+  std::string json;                  // the message as received
   const Point* marker(const std::string& label) const;
   const Point* joint(const std::string& label) const;
 };

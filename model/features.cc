@@ -38,10 +38,10 @@ const std::array<const char*, kNumInputs> kInputNames = {"x1", "y1", "z1", "txy1
 namespace {
 const std::array<const char*, kNumInputs> kUnitVectorInputNames = {
     "x1", "y1", "z1", "dx1", "dy1", "dz1", "x9", "y9", "z9", "dx9", "dy9", "dz9"};
-const std::array<const char*, kNumInputs> kPositionInputNames = {
-    "x1", "y1", "z1", "-", "-", "-", "x9", "y9", "z9", "-", "-", "-"};
-const std::array<const char*, kNumInputs> kBaseInputNames = {
-    "x1", "y1", "z1", "bx1", "by1", "bz1", "x9", "y9", "z9", "bx9", "by9", "bz9"};
+const std::array<const char*, kNumInputs> kPositionInputNames = {"x1", "y1", "z1", "-", "-", "-",
+                                                                 "x9", "y9", "z9", "-", "-", "-"};
+const std::array<const char*, kNumInputs> kBaseInputNames = {"x1", "y1", "z1", "bx1", "by1", "bz1",
+                                                             "x9", "y9", "z9", "bx9", "by9", "bz9"};
 }  // namespace
 
 const std::array<const char*, kNumInputs>& InputNames(AngleConvention c) {
@@ -257,13 +257,15 @@ bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Fe
   const Eigen::Vector3d d1 = t.linear() * (m.pos[kJ1] - m.pos[base1]);
   const Eigen::Vector3d d9 = t.linear() * (m.pos[kJ9] - m.pos[base9]);
   if (!(d1.norm() > kMinLengthMm)) {
-    if (why) *why = from_base ? "J1 (index tip) and J4 (index MP) coincide"
-                              : "J1 (index tip) and J2 (index DIP) coincide";
+    if (why)
+      *why = from_base ? "J1 (index tip) and J4 (index MP) coincide"
+                       : "J1 (index tip) and J2 (index DIP) coincide";
     return false;
   }
   if (!(d9.norm() > kMinLengthMm)) {
-    if (why) *why = from_base ? "J9 (thumb tip) and J5 (thumb CM) coincide"
-                              : "J9 (thumb tip) and J8 (thumb IP) coincide";
+    if (why)
+      *why = from_base ? "J9 (thumb tip) and J5 (thumb CM) coincide"
+                       : "J9 (thumb tip) and J8 (thumb IP) coincide";
     return false;
   }
   out->inputs.segment<3>(0) = p1;

@@ -137,8 +137,8 @@ struct Features {
 };
 
 // Computes the features of one frame. False (with *why a static message naming the marker) when an
-// input marker is missing (J2 and J8 are not inputs with kNone), a distal segment has zero length, or the frame cannot be built. Does not
-// allocate.
+// input marker is missing (J2 and J8 are not inputs with kNone), a distal segment has zero length,
+// or the frame cannot be built. Does not allocate.
 bool ComputeFeatures(const FeatureOptions& options, const LabelledMarkers& m, Features* out,
                      const char** why);
 

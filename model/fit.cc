@@ -91,9 +91,9 @@ YAML::Node EvaluationNode(const Evaluation& e) {
 std::string JoinColumns(const std::vector<int>& cols, const std::vector<const char*>& names) {
   std::string out;
   for (int col : cols)
-    out += (out.empty() ? "" : ", ") +
-           std::string(static_cast<size_t>(col) >= names.size() ? "the constant"
-                                                                 : names[static_cast<size_t>(col)]);
+    out += (out.empty() ? "" : ", ") + std::string(static_cast<size_t>(col) >= names.size()
+                                                       ? "the constant"
+                                                       : names[static_cast<size_t>(col)]);
   return out;
 }
 
@@ -251,8 +251,8 @@ Eigen::MatrixXd SolveColumns(const Eigen::MatrixXd& inputs, const Eigen::MatrixX
   const int m1 = m + 1;
   const Eigen::Index n = inputs.rows();
   if (n < m1)
-    throw InputError("cannot fit: " + std::to_string(n) + " frames for " +
-                     std::to_string(m1) + " coefficients");
+    throw InputError("cannot fit: " + std::to_string(n) + " frames for " + std::to_string(m1) +
+                     " coefficients");
   Eigen::MatrixXd x(n, m1);
   x.leftCols(m) = inputs;
   x.col(m).setOnes();
@@ -317,12 +317,11 @@ Eigen::MatrixXd SolveColumns(const Eigen::MatrixXd& inputs, const Eigen::MatrixX
                 " a linear combination of the other inputs";
     }
     throw InputError("cannot fit: the design matrix is rank-deficient (rank " +
-                     std::to_string(rank) + " of " + std::to_string(m1) +
-                     ") over these " + std::to_string(n) + " frames: " + detail +
+                     std::to_string(rank) + " of " + std::to_string(m1) + ") over these " +
+                     std::to_string(n) + " frames: " + detail +
                      "; the motion must vary every input independently");
   }
-  const double pivot_ratio =
-      std::abs(qr.matrixR()(m1 - 1, m1 - 1)) / qr.maxPivot();
+  const double pivot_ratio = std::abs(qr.matrixR()(m1 - 1, m1 - 1)) / qr.maxPivot();
   if (pivot_ratio < 1e-6 && warnings) {
     warnings->push_back("the inputs are nearly collinear (pivot ratio " +
                         ShortestDouble(pivot_ratio) + "): " + column_name(m1 - 1) +
@@ -349,7 +348,8 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
     col_names.push_back(names[static_cast<size_t>(k)]);
   }
   Eigen::MatrixXd x(n, static_cast<Eigen::Index>(cols.size()));
-  for (size_t i = 0; i < cols.size(); ++i) x.col(static_cast<Eigen::Index>(i)) = inputs.col(cols[i]);
+  for (size_t i = 0; i < cols.size(); ++i)
+    x.col(static_cast<Eigen::Index>(i)) = inputs.col(cols[i]);
   const Eigen::MatrixXd b = SolveColumns(x, targets, warnings, col_names);
   CoefficientMatrix out = CoefficientMatrix::Zero();
   for (size_t i = 0; i < cols.size(); ++i)

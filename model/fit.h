@@ -125,11 +125,11 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 // naming first the inputs that never change, then those that are linear combinations of others
 // (`names` are the inputs' names in messages); appends a warning for a nearly collinear one.
 // Inputs not in `used` stay out of the design and get coefficient 0 (angle_convention none).
-CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
-                                    std::vector<std::string>* warnings,
-                                    const std::array<const char*, kNumInputs>& names = kInputNames,
-                                    const std::bitset<kNumInputs>& used =
-                                        std::bitset<kNumInputs>().set());
+CoefficientMatrix SolveLeastSquares(
+    const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
+    std::vector<std::string>* warnings,
+    const std::array<const char*, kNumInputs>& names = kInputNames,
+    const std::bitset<kNumInputs>& used = std::bitset<kNumInputs>().set());
 
 // Table 2 as JSON, in table 2's order (joint, then x, y, z); NaN becomes null:
 //   {"frames": n, "skipped": k, "frame": "hand",

@@ -95,7 +95,8 @@ void EstimateHandJoints(const RegressionModel* model, MarkerFrame* frame, HandJo
     }
     if (n > 0) out->rms_error_mm = std::sqrt(sq / n);
   }
-  for (int i = 0; i < kNumFlexions; ++i) out->flexion_deg[static_cast<size_t>(i)] = FlexionDeg(out->markers, i);
+  for (int i = 0; i < kNumFlexions; ++i)
+    out->flexion_deg[static_cast<size_t>(i)] = FlexionDeg(out->markers, i);
 }
 
 }  // namespace yubi

@@ -33,7 +33,7 @@ double FlexionDeg(const LabelledMarkers& m, int i);
 struct HandJoints {
   LabelledMarkers markers;  // measured, or filled (source) — what the stream calls joints
   std::array<PointSource, kNumJoints> source{};
-  JointEstimate estimate;   // the model's (estimate.ok false without a model or its inputs)
+  JointEstimate estimate;  // the model's (estimate.ok false without a model or its inputs)
   // Per output joint (slot order J2, J3, J4, J5, J7, J8): |estimate − measured| (mm), NaN where
   // the joint is not measured or there is no estimate.
   std::array<double, kNumOutputJoints> error_mm;

@@ -11,7 +11,8 @@ constexpr double kRad = M_PI / 180.0;
 
 // A finger bent by known angles in a plane: each segment turns by the next angle.
 Eigen::Vector3d Step(const Eigen::Vector3d& from, double heading_deg, double length) {
-  return from + length * Eigen::Vector3d(std::cos(heading_deg * kRad), -std::sin(heading_deg * kRad), 0);
+  return from +
+         length * Eigen::Vector3d(std::cos(heading_deg * kRad), -std::sin(heading_deg * kRad), 0);
 }
 
 MarkerFrame KnownHand() {

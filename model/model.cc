@@ -194,11 +194,10 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node, bool nested) {
     const YamlNode fb = node["fallback"];
     auto f = std::make_shared<RegressionModel>(FromYaml(fb, true));
     // A fallback serves frames the main model cannot take: it must need fewer markers.
-    if ((f->input_markers() & ~m.input_markers()).any() ||
-        f->input_markers() == m.input_markers())
+    if ((f->input_markers() & ~m.input_markers()).any() || f->input_markers() == m.input_markers())
       fb.Fail("the fallback must need a subset of the main model's markers (it needs " +
-              MarkerList(f->input_markers()) + "; the main model " +
-              MarkerList(m.input_markers()) + ")");
+              MarkerList(f->input_markers()) + "; the main model " + MarkerList(m.input_markers()) +
+              ")");
     m.fallback = std::move(f);
   }
   return m;

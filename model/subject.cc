@@ -77,8 +77,9 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   res.tip_motion_mm = std::sqrt(tip_var / 2);
   if (res.tip_motion_mm < options.min_tip_motion_mm) {
     throw InputError("the capture is too still: the fingertips J1 and J9 move " +
-                     Fixed(res.tip_motion_mm, 2) + " mm RMS in the " + ModelFrameName(options.frame) +
-                     " frame (at least " + Fixed(options.min_tip_motion_mm, 1) +
+                     Fixed(res.tip_motion_mm, 2) + " mm RMS in the " +
+                     ModelFrameName(options.frame) + " frame (at least " +
+                     Fixed(options.min_tip_motion_mm, 1) +
                      " mm needed); move every finger joint through its range");
   }
 
@@ -118,8 +119,8 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
       sc.exercised = sc.defines_frame || sc.sd_mm >= options.exercised_mm;
       sc.held_out = ho.model_stats[r];
       if (sc.defines_frame) continue;
-      const std::string name = "J" + std::to_string(sc.joint) + " " + sc.coord + " (" +
-                               OutputJointName(s) + ")";
+      const std::string name =
+          "J" + std::to_string(sc.joint) + " " + sc.coord + " (" + OutputJointName(s) + ")";
       if (!sc.exercised) {
         res.warnings.push_back(name + " was hardly exercised: it moves " + Fixed(sc.sd_mm, 2) +
                                " mm (SD) in the " + ModelFrameName(options.frame) +
@@ -131,9 +132,9 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
       if (!ok) {
         res.good = false;
         res.warnings.push_back(name + ": held-out R " + Fixed(sc.held_out.r, 3) + ", RMSE " +
-                               Fixed(sc.held_out.rmse_mm, 2) + " mm (bounds: R >= " +
-                               Fixed(options.good_r, 2) + ", RMSE <= " +
-                               Fixed(options.good_rmse_mm, 1) + " mm)");
+                               Fixed(sc.held_out.rmse_mm, 2) +
+                               " mm (bounds: R >= " + Fixed(options.good_r, 2) +
+                               ", RMSE <= " + Fixed(options.good_rmse_mm, 1) + " mm)");
       }
     }
   }

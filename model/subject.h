@@ -13,13 +13,13 @@ namespace yubi {
 
 // One person's model from a range-of-motion capture of the full nine-marker set: the regression
 // model fitted to that person's own joints (hand frame, unit-vector directions by default), with a
-// fallback that fills the joints while a distal marker (J2, J8) is hidden, or for the reduced marker
-// set (fingertip positions and their directions from the finger bases on the hand), and a
+// fallback that fills the joints while a distal marker (J2, J8) is hidden, or for the reduced
+// marker set (fingertip positions and their directions from the finger bases on the hand), and a
 // verdict on how well it holds on frames it was not fitted to.
 struct SubjectModelOptions {
   ModelFrame frame = ModelFrame::kHand;
   AngleConvention angles = AngleConvention::kUnitVector;
-  double holdout = 0.3;  // the last 30 % of each segment are held out and scored
+  double holdout = 0.3;                // the last 30 % of each segment are held out and scored
   std::vector<size_t> segment_starts;  // as FitOptions
   // A capture shorter than this (usable frames, by their timestamps) is refused: a range of motion
   // takes seconds, and a short one leaves joints unexercised.
@@ -41,7 +41,7 @@ struct SubjectModelOptions {
 };
 
 struct SubjectCoordinate {
-  int joint = 0;   // 2, 3, 4, 5, 7, 8
+  int joint = 0;  // 2, 3, 4, 5, 7, 8
   char coord = 'x';
   double sd_mm = 0;  // spread of the measured coordinate in the model frame over the usable frames
   bool defines_frame = false;  // constant by construction (hand frame: J4 y, z and J5 z)
@@ -50,12 +50,12 @@ struct SubjectCoordinate {
 };
 
 struct SubjectModelResult {
-  FitResult fit;            // the main model (with fit.model.fallback set when fitted)
-  FitResult fallback_fit;   // the fallback; frames_total 0 when not fitted
-  double seconds = 0;       // span of the usable frames
-  double tip_motion_mm = 0; // RMS motion of J1 and J9 in the model frame
+  FitResult fit;             // the main model (with fit.model.fallback set when fitted)
+  FitResult fallback_fit;    // the fallback; frames_total 0 when not fitted
+  double seconds = 0;        // span of the usable frames
+  double tip_motion_mm = 0;  // RMS motion of J1 and J9 in the model frame
   std::array<SubjectCoordinate, kNumOutputs> coords;  // table 2 order: joint, then x, y, z
-  bool good = false;        // every exercised coordinate meets the bounds
+  bool good = false;                                  // every exercised coordinate meets the bounds
   std::vector<std::string> warnings;  // for the user: unexercised coordinates, weak figures, fit's
   std::string verdict;                // one line
 };

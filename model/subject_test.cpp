@@ -88,8 +88,8 @@ TEST(SubjectModel, ASimulatedSubjectsJointsFollowOnHeldOutFrames) {
               std::sqrt(sq / n), std::sqrt(sq_fb / n));
 
   // The model and its fallback survive the file.
-  const RegressionModel back = RegressionModel::FromYaml(
-      YamlNode::LoadString(r.fit.model.ToYamlString(), "model.yaml"));
+  const RegressionModel back =
+      RegressionModel::FromYaml(YamlNode::LoadString(r.fit.model.ToYamlString(), "model.yaml"));
   ASSERT_TRUE(back.fallback);
   EXPECT_EQ(back.fallback->angle_convention, AngleConvention::kBaseUnitVector);
   EXPECT_EQ(back.coefficients, r.fit.model.coefficients);
@@ -118,8 +118,8 @@ TEST(SubjectModel, AFallbackNeedingMoreMarkersThanTheModelIsRefused) {
   fb->frame = ModelFrame::kHand;
   fb->angle_convention = AngleConvention::kUnitVector;
   m.fallback = fb;
-  const std::string err = ErrorOf(
-      [&] { RegressionModel::FromYaml(YamlNode::LoadString(m.ToYamlString(), "m.yaml")); });
+  const std::string err =
+      ErrorOf([&] { RegressionModel::FromYaml(YamlNode::LoadString(m.ToYamlString(), "m.yaml")); });
   EXPECT_NE(err.find("fallback must need a subset"), std::string::npos) << err;
 }
 

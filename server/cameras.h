@@ -15,10 +15,11 @@ struct CameraSources {
   std::shared_ptr<const RecordingReader> recording;  // for playback cameras
   bool playback_paced = true;
   bool playback_loop = false;
-  bool playback_from_blobs = false;  // replay the recorded 2-D observations, not the video
+  bool playback_from_blobs = false;    // replay the recorded 2-D observations, not the video
   bool playback_from_regions = false;  // detect on the recorded marker regions, not the video
   // Frame 0 of every synthetic camera (see SyntheticCameraOptions), set once all are configured.
-  std::shared_ptr<std::atomic<int64_t>> synthetic_epoch = std::make_shared<std::atomic<int64_t>>(-1);
+  std::shared_ptr<std::atomic<int64_t>> synthetic_epoch =
+      std::make_shared<std::atomic<int64_t>>(-1);
   bool synthetic_paced = true;
   int synthetic_prerender = 0;
 };

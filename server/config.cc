@@ -21,10 +21,14 @@ void ReadSettings(const YamlNode& n, CameraSettings* s) {
   s->gain_db = n.Get("gain_db", s->gain_db, -1, 100);
   if (n.Has("trigger")) {
     const std::string t = n["trigger"].AsString();
-    if (t == "free-run") s->trigger = TriggerMode::kFreeRun;
-    else if (t == "software") s->trigger = TriggerMode::kSoftware;
-    else if (t == "hardware") s->trigger = TriggerMode::kHardware;
-    else n["trigger"].Fail("unknown trigger '" + t + "' (expected free-run, software or hardware)");
+    if (t == "free-run")
+      s->trigger = TriggerMode::kFreeRun;
+    else if (t == "software")
+      s->trigger = TriggerMode::kSoftware;
+    else if (t == "hardware")
+      s->trigger = TriggerMode::kHardware;
+    else
+      n["trigger"].Fail("unknown trigger '" + t + "' (expected free-run, software or hardware)");
   }
   s->trigger_line = n.Get("trigger_line", s->trigger_line);
   s->packet_size = static_cast<int>(n.GetInt("packet_size", s->packet_size, 0, 65535));
@@ -105,7 +109,8 @@ void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
     n["match_px"].Fail("only the interpolate mode matches blobs between frames");
   s->interpolate_match_px = n.Get("match_px", s->interpolate_match_px, 0.5, 1000);
   s->frame_id_bits = static_cast<int>(n.GetInt("frame_id_bits", s->frame_id_bits, 8, 64));
-  s->tolerance_ns = static_cast<int64_t>(n.Get("tolerance_ms", s->tolerance_ns / 1e6, 0, 1e4) * 1e6);
+  s->tolerance_ns =
+      static_cast<int64_t>(n.Get("tolerance_ms", s->tolerance_ns / 1e6, 0, 1e4) * 1e6);
   if (s->interpolate && s->tolerance_ns * fps >= 1e9)
     n["tolerance_ms"].Fail("a frame set must span less than one frame period (" +
                            std::to_string(1e3 / fps) + " ms) to hold one frame of each camera");
@@ -184,7 +189,8 @@ Config Config::Load(const std::string& path) {
       CameraConfig cc;
       cc.name = n["name"].AsString();
       if (c.rig.Find(cc.name) < 0) n["name"].Fail("the rig has no camera '" + cc.name + "'");
-      if (!seen.insert(cc.name).second) n["name"].Fail("camera '" + cc.name + "' is configured twice");
+      if (!seen.insert(cc.name).second)
+        n["name"].Fail("camera '" + cc.name + "' is configured twice");
       cc.backend = n.Get("backend", std::string("synthetic"));
       if (cc.backend == "v4l2") {
         cc.device = n["device"].AsString();
@@ -198,7 +204,8 @@ Config Config::Load(const std::string& path) {
         n["backend"].Fail("unknown backend '" + cc.backend +
                           "' (expected synthetic, playback, v4l2 or aravis)");
       }
-      if (cc.backend != "v4l2" && n.Has("device")) n["device"].Fail("only v4l2 cameras have a device");
+      if (cc.backend != "v4l2" && n.Has("device"))
+        n["device"].Fail("only v4l2 cameras have a device");
       if (cc.backend != "aravis" && n.Has("id")) n["id"].Fail("only aravis cameras have an id");
       ReadSettings(n, &cc.settings);
       if (n.Has("faults")) {
@@ -234,7 +241,8 @@ Config Config::Load(const std::string& path) {
     const YamlNode s = root["synthetic"];
     // How the synthetic cameras deliver is read here; the world itself by SimOptions.
     if (s.Has("paced")) c.synthetic_paced = s["paced"].AsBool();
-    if (s.Has("prerender")) c.synthetic_prerender = static_cast<int>(s["prerender"].AsInt(0, 100000));
+    if (s.Has("prerender"))
+      c.synthetic_prerender = static_cast<int>(s["prerender"].AsInt(0, 100000));
     c.synthetic = SimOptions::FromYaml(s);
   }
   if (root.Has("detection")) ReadDetection(root["detection"], &c.detection);

@@ -89,8 +89,9 @@ TEST(Config, SyncModes) {
   EXPECT_NE(LoadError(head + "sync: {mode: timestamp, match_px: 20}\n")
                 .find("sync.match_px: only the interpolate mode"),
             std::string::npos);
-  EXPECT_NE(LoadError(head + "sync: {mode: other}\n").find("expected frame_id, timestamp or interpolate"),
-            std::string::npos);
+  EXPECT_NE(
+      LoadError(head + "sync: {mode: other}\n").find("expected frame_id, timestamp or interpolate"),
+      std::string::npos);
   EXPECT_NE(LoadError(head + "synthetic: {time_offsets_ms: {cam1: -1}}\n")
                 .find("synthetic.time_offsets_ms.cam1"),
             std::string::npos);
@@ -150,9 +151,11 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(LoadError("rig: demo_rig.yaml\ncameras: [{name: cam0, format: RGB24}]\n")
                 .find("unknown pixel format 'RGB24'"),
             std::string::npos);
-  EXPECT_NE(LoadError("rig: demo_rig.yaml\nserver: {pub: 'tcp://127.0.0.1:1', ctl: 'tcp://127.0.0.1:1'}\n")
-                .find("must differ"),
-            std::string::npos);
+  EXPECT_NE(
+      LoadError(
+          "rig: demo_rig.yaml\nserver: {pub: 'tcp://127.0.0.1:1', ctl: 'tcp://127.0.0.1:1'}\n")
+          .find("must differ"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -18,7 +18,7 @@
 namespace yubi {
 
 struct CapturePipelineOptions {
-  bool keep_images = false;    // copy frames' images into their CameraResult (video recording)
+  bool keep_images = false;  // copy frames' images into their CameraResult (video recording)
   // With keep_images: copy only frames whose id is a multiple of this (0: none), as a recorder sets
   // it at run time; unset: every frame.
   std::shared_ptr<std::atomic<int>> image_every;
@@ -28,7 +28,7 @@ struct CapturePipelineOptions {
   // Results per camera waiting for the consumer (~0.25 s at 240 Hz); a session that drops whole
   // sets (max_lag_ns) makes it hold max_lag_ns of frames and 16 more when that is longer.
   size_t queue_capacity = 64;
-  int image_pool = 32;         // image buffers per camera when keep_images
+  int image_pool = 32;  // image buffers per camera when keep_images
   // Overload: a live session drops whole frame sets rather than fall behind. Poll then hands out
   // one set at a time; a set that has waited longer than this since its last camera frame is
   // dropped whole unless it is the newest (any sync), and a set is turned away before detection
@@ -38,9 +38,9 @@ struct CapturePipelineOptions {
   int64_t max_lag_ns = 100000000;
 };
 
-// Cameras → detection on each camera's thread → frame-set sync, as docs/architecture.md draws it. The
-// consumer (one thread) calls Poll() for frame sets. A camera that fails to start is reported and
-// the others run.
+// Cameras → detection on each camera's thread → frame-set sync, as docs/architecture.md draws it.
+// The consumer (one thread) calls Poll() for frame sets. A camera that fails to start is reported
+// and the others run.
 class CapturePipeline {
  public:
   CapturePipeline(const Config& config, CameraSources sources, CapturePipelineOptions options);
@@ -58,7 +58,7 @@ class CapturePipeline {
   std::vector<CameraStats> stats() const;
   // What each camera's detection saw and turned away, summed since Start.
   struct DetectionTotals {
-    int threshold = 0;          // the last frame's threshold, background and noise σ
+    int threshold = 0;  // the last frame's threshold, background and noise σ
     float background = 0, noise = 0;
     uint64_t rejected_area = 0, rejected_shape = 0, rejected_contrast = 0, rejected_mask = 0;
     uint64_t dropped_over_max = 0;  // blobs over max_blobs

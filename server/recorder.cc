@@ -11,8 +11,8 @@
 namespace yubi {
 namespace {
 constexpr size_t kMaxQueuedSets = 20000;  // sets of 2-D observations waiting for the disk
-constexpr int kProbeFrames = 4;     // frames each camera's encoder encodes to time itself
-constexpr int kProbeSeconds = 2;    // at most this long
+constexpr int kProbeFrames = 4;           // frames each camera's encoder encodes to time itself
+constexpr int kProbeSeconds = 2;          // at most this long
 constexpr int kMaxVideoGapSeconds = 10;  // the sparsest video keeps a frame every this many seconds
 // Share of the measured encode throughput the video may plan on: the live load varies.
 constexpr double kBudgetMargin = 0.7;
@@ -309,7 +309,8 @@ void LiveRecorder::RunProbe() {
   int total = 0;
   for (int e : encoded) total += e;
   // Frames a second each camera's encoder can take (at least one frame over the probe).
-  const double per_camera_hz = std::max(total, 1) / static_cast<double>(n) / std::max(seconds, 1e-6);
+  const double per_camera_hz =
+      std::max(total, 1) / static_cast<double>(n) / std::max(seconds, 1e-6);
   const int every = std::clamp(static_cast<int>(std::ceil(fps_ / (per_camera_hz * kBudgetMargin))),
                                1, std::max(1, static_cast<int>(fps_ * kMaxVideoGapSeconds)));
   char buf[200];

@@ -18,8 +18,8 @@ namespace yubi {
 struct LiveRecorderOptions {
   bool video = false;  // the frame sets carry images (the pipeline keeps them)
   VideoCodec codec = VideoCodec::kFfv1;
-  bool markers = true;     // markers.csv of the labelled markers handed to Add
-  bool overwrite = false;  // write into a non-empty folder
+  bool markers = true;        // markers.csv of the labelled markers handed to Add
+  bool overwrite = false;     // write into a non-empty folder
   std::string kind = "live";  // session.yaml source.kind
   std::string config_path;
   // Keep every k-th frame of each camera in the video; 0: decide from a measured encode budget.
@@ -31,8 +31,8 @@ struct LiveRecorderOptions {
   // pipeline's CapturePipelineOptions::region_margin is shared here (the recorder sets it).
   std::shared_ptr<std::atomic<int>> region_margin;
   int regions_margin_px = 4;  // px around each blob's box: at least the detection's margin
-  size_t queued_images = 8;  // per camera waiting for its encoder; beyond, an image is skipped
-  int slice_threads = 2;     // FFV1 slice threads of each camera's encoder
+  size_t queued_images = 8;   // per camera waiting for its encoder; beyond, an image is skipped
+  int slice_threads = 2;      // FFV1 slice threads of each camera's encoder
 };
 
 // What a recording holds; after Finish() it matches the files (frames.csv, the videos).

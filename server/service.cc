@@ -60,8 +60,8 @@ struct Service::Impl : ControlHandler {
   ServiceOptions options;
   std::atomic<bool> stop{false};
 
-  zmq::context_t ctx{1};  // outlives the sockets below
-  std::unique_ptr<ZapHandler> zap;          // with CURVE, made before the sockets it guards
+  zmq::context_t ctx{1};            // outlives the sockets below
+  std::unique_ptr<ZapHandler> zap;  // with CURVE, made before the sockets it guards
   std::unique_ptr<ControlServer> control;
   bool curve = false;
 
@@ -85,7 +85,8 @@ struct Service::Impl : ControlHandler {
   // The sinks, in the order every set goes to them: the stream, then the recorder (which takes the
   // set's results). The recorder exists from the start: control requests reach it at any time.
   std::unique_ptr<PublisherSink> publisher;
-  RecorderSink recorder{[this](const std::string& dir, bool video) { return MakeRecorder(dir, video); }};
+  RecorderSink recorder{
+      [this](const std::string& dir, bool video) { return MakeRecorder(dir, video); }};
   std::vector<FrameSetSink*> sinks;
 
   void Setup();
@@ -217,8 +218,7 @@ void Service::Impl::LoadModel() {
   if (missing.any())
     throw InputError(config.model_path + ": the model's inputs need " +
                      MarkerList(model->minimal_markers()) + ", but the session's marker set '" +
-                     set.name + "' (" + config.marker_set_path + ") has no " +
-                     MarkerList(missing));
+                     set.name + "' (" + config.marker_set_path + ") has no " + MarkerList(missing));
   if ((model->input_markers() & ~labels).any())
     std::fprintf(stderr,
                  "yubi serve: marker set '%s' has no %s: the joints come from the model's "
@@ -240,7 +240,8 @@ void Service::Impl::MainLoop() {
     sets.clear();
     source->Poll(20000000, &sets);
     for (FrameSet& set : sets) {
-      for (size_t c = 0; c < ptrs.size(); ++c) ptrs[c] = set.cameras[c] ? &set.cameras[c]->blobs : nullptr;
+      for (size_t c = 0; c < ptrs.size(); ++c)
+        ptrs[c] = set.cameras[c] ? &set.cameras[c]->blobs : nullptr;
       tracker->Process(set.frame, set.timestamp_ns, ptrs, &markers);
       // The model fills hidden joint markers, so the stream and a recording both carry them.
       EstimateHandJoints(model.get(), &markers, &hand);
@@ -278,11 +279,14 @@ void Service::Impl::MainLoop() {
     if (tty && now >= next_line) {
       next_line = now + 500000000LL;
       int streaming = 0;
-      for (const auto& s : source->status().cameras) streaming += s.state == CameraState::kStreaming;
+      for (const auto& s : source->status().cameras)
+        streaming += s.state == CameraState::kStreaming;
       const auto p = latency.Percentiles();
-      std::fprintf(stderr, "\rcameras %d/%zu | %.1f fps | points %zu | latency p50 %.2f ms p99 %.2f ms | %s  ",
-                   streaming, rig.cameras.size(), fps, last_markers, p[0] / 1000.0, p[1] / 1000.0,
-                   config.server.pub.c_str());
+      std::fprintf(
+          stderr,
+          "\rcameras %d/%zu | %.1f fps | points %zu | latency p50 %.2f ms p99 %.2f ms | %s  ",
+          streaming, rig.cameras.size(), fps, last_markers, p[0] / 1000.0, p[1] / 1000.0,
+          config.server.pub.c_str());
       std::fflush(stderr);
     }
     if (source->finished()) break;
@@ -332,8 +336,7 @@ int Service::Run() {
   Impl& m = *impl_;
   m.Setup();
   // A recording from the start has its marker regions from the cameras' first frame on.
-  if (!m.options.record_dir.empty())
-    m.region_margin->store(std::max(4, m.config.detection.margin));
+  if (!m.options.record_dir.empty()) m.region_margin->store(std::max(4, m.config.detection.margin));
   const auto failures = m.source->Start();
   for (const auto& f : failures) std::fprintf(stderr, "yubi serve: camera failed: %s\n", f.c_str());
   if (static_cast<int>(failures.size()) == m.source->cameras()) {

@@ -10,29 +10,29 @@ namespace yubi {
 
 // What a service has done so far (thread-safe snapshot).
 struct ServiceStats {
-  int64_t published = 0;        // frame sets published
+  int64_t published = 0;         // frame sets published
   uint64_t incomplete_sets = 0;  // published with a camera missing
-  uint64_t late = 0;            // camera results that came after their set had gone
+  uint64_t late = 0;             // camera results that came after their set had gone
   int64_t latency_p50_us = 0, latency_p99_us = 0, latency_max_us = 0;  // over the last 4096 sets
   uint64_t dropped_results = 0;  // camera results dropped because the pipeline was behind
   uint64_t camera_frames = 0;
-  uint64_t dropped_sets = 0;     // whole frame sets dropped because the service was behind
+  uint64_t dropped_sets = 0;  // whole frame sets dropped because the service was behind
 };
 
 struct ServiceOptions {
-  std::string source;        // a recording to replay instead of the config's cameras
-  bool source_paced = true;  // replay at the recording's pace
+  std::string source;                    // a recording to replay instead of the config's cameras
+  bool source_paced = true;              // replay at the recording's pace
   bool source_allow_incomplete = false;  // replay a recording whose writer did not finish
   bool source_from_blobs = false;  // replay its 2-D observations (also when its video lacks frames)
   // Detect on its marker regions (also when its video lacks frames and it has regions).
   bool source_from_regions = false;
-  int64_t frames = 0;        // stop after this many frame sets (0: run until shutdown)
-  std::string pub, ctl;      // override the config's endpoints
-  bool status_line = true;   // a live status line on a terminal
-  std::string record_dir;    // start recording at once into this folder
+  int64_t frames = 0;       // stop after this many frame sets (0: run until shutdown)
+  std::string pub, ctl;     // override the config's endpoints
+  bool status_line = true;  // a live status line on a terminal
+  std::string record_dir;   // start recording at once into this folder
   bool record_video = false;
-  bool record_raw = false;      // raw video instead of FFV1
-  int record_video_every = 0;   // keep every k-th frame in the video (0: from the encode budget)
+  bool record_raw = false;     // raw video instead of FFV1
+  int record_video_every = 0;  // keep every k-th frame in the video (0: from the encode budget)
   // Overload: how long a frame set may wait before it is dropped whole (CapturePipelineOptions);
   // <0: the pipeline's default, 0: never drop.
   int64_t max_lag_ns = -1;

@@ -12,11 +12,12 @@ namespace {
 double CpuSeconds() {
   rusage u;
   getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec + u.ru_stime.tv_usec * 1e-6;
+  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
+         u.ru_stime.tv_usec * 1e-6;
 }
 
-// Six synthetic cameras at 1280×1024 and 240 Hz on their own threads, frames pre-rendered, for 10 s,
-// with a no-op callback (arg 0) or a callback that reads every pixel (arg 1). A consumer thread
+// Six synthetic cameras at 1280×1024 and 240 Hz on their own threads, frames pre-rendered, for 10
+// s, with a no-op callback (arg 0) or a callback that reads every pixel (arg 1). A consumer thread
 // takes the results as the reconstruction thread would.
 void BM_AcquisitionSixCameras240Hz(benchmark::State& state) {
   const bool scan = state.range(0) == 1;
@@ -44,8 +45,8 @@ void BM_AcquisitionSixCameras240Hz(benchmark::State& state) {
           }
           r->blobs.resize(sum > 0 ? 1 : 0);
         };
-      threads.push_back(std::make_unique<AcquisitionThread>(std::move(cam), proc, &queue,
-                                                            AcquisitionOptions()));
+      threads.push_back(
+          std::make_unique<AcquisitionThread>(std::move(cam), proc, &queue, AcquisitionOptions()));
     }
     for (auto& t : threads) {
       if (const Status st = t->Start(); !st) state.SkipWithError(st.message.c_str());
@@ -59,7 +60,8 @@ void BM_AcquisitionSixCameras240Hz(benchmark::State& state) {
         consumed += queue.PopAll(20000000, &got);
       }
     });
-    std::this_thread::sleep_until(std::chrono::steady_clock::now() + std::chrono::milliseconds(600));
+    std::this_thread::sleep_until(std::chrono::steady_clock::now() +
+                                  std::chrono::milliseconds(600));
     std::vector<uint64_t> f0;
     for (auto& t : threads) f0.push_back(t->stats().frames);
     const double cpu0 = CpuSeconds();

@@ -8,9 +8,15 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-Eigen::Matrix3d Rx(double deg) { return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
-Eigen::Matrix3d Ry(double deg) { return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix(); }
-Eigen::Matrix3d Rz(double deg) { return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d Rx(double deg) {
+  return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+Eigen::Matrix3d Ry(double deg) {
+  return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+}
+Eigen::Matrix3d Rz(double deg) {
+  return Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
 
 // The back-of-finger direction halfway between two segment frames: where the skin over a joint
 // faces when the joint bends.
@@ -53,7 +59,7 @@ double SegmentSegmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& 
 
 const std::array<std::string, kHandMarkers>& HandMarkerLabels() {
   static const std::array<std::string, kHandMarkers> labels = {"J1", "J2", "J3", "J4", "J5",
-                                                                "J6", "J7", "J8", "J9"};
+                                                               "J6", "J7", "J8", "J9"};
   return labels;
 }
 
@@ -121,15 +127,15 @@ HandState ComputeHand(const HandParams& p, const HandPose& pose) {
   s.joints = {tip, dip, pip, mp, cm, wrist, tmp, tip_joint, ttip};
   // Skin normals over each joint (the marker's direction from the joint centre).
   const std::array<Eigen::Vector3d, kHandMarkers> normal = {
-      f_dist.col(1),                      // J1 fingertip: on the nail
-      DorsalBisector(f_mid, f_dist),      // J2 DIP
-      DorsalBisector(f_prox, f_mid),      // J3 PIP
-      DorsalBisector(f_meta, f_prox),     // J4 MP knuckle
-      DorsalBisector(hand, f_tmeta),      // J5 thumb CM
-      hand.col(1),                        // J6 wrist
-      DorsalBisector(f_tmeta, f_tprox),   // J7 thumb MP
-      DorsalBisector(f_tprox, f_tdist),   // J8 thumb IP
-      f_tdist.col(1)};                    // J9 thumb tip: on the nail
+      f_dist.col(1),                     // J1 fingertip: on the nail
+      DorsalBisector(f_mid, f_dist),     // J2 DIP
+      DorsalBisector(f_prox, f_mid),     // J3 PIP
+      DorsalBisector(f_meta, f_prox),    // J4 MP knuckle
+      DorsalBisector(hand, f_tmeta),     // J5 thumb CM
+      hand.col(1),                       // J6 wrist
+      DorsalBisector(f_tmeta, f_tprox),  // J7 thumb MP
+      DorsalBisector(f_tprox, f_tdist),  // J8 thumb IP
+      f_tdist.col(1)};                   // J9 thumb tip: on the nail
   for (int i = 0; i < kHandMarkers; ++i)
     s.markers[i] = s.joints[i] + (p.skin[i] + p.marker_radius) * normal[i];
 
@@ -161,7 +167,8 @@ double FingerPenetration(const HandState& s, double marker_radius) {
   double depth = -1e9;
   for (int i : kIndexCapsules)
     for (int j : kThumbCapsules)
-      depth = std::max(depth, capsule_depth(s.capsules[i].a, s.capsules[i].b, s.capsules[i].radius, j));
+      depth =
+          std::max(depth, capsule_depth(s.capsules[i].a, s.capsules[i].b, s.capsules[i].radius, j));
   for (int m : kIndexMarkers) {
     for (int j : kThumbCapsules)
       depth = std::max(depth, capsule_depth(s.markers[m], s.markers[m], marker_radius, j));

@@ -23,9 +23,9 @@ struct Capsule {
 };
 
 // One subject's hand (mm). Bone lengths are between joint centres; `skin_*` is the height of the
-// skin surface above the joint centre on the back of the finger, where each marker sits (the marker's
-// centre is another marker radius above that). Capsule radii are kept below the skin heights, so a
-// marker is never inside its own finger.
+// skin surface above the joint centre on the back of the finger, where each marker sits (the
+// marker's centre is another marker radius above that). Capsule radii are kept below the skin
+// heights, so a marker is never inside its own finger.
 struct HandParams {
   // Index finger.
   double index_metacarpal = 68.0;  // wrist centre → MP
@@ -34,13 +34,13 @@ struct HandParams {
   double index_distal = 19.0;      // DIP → fingertip
   // Thumb.
   Eigen::Vector3d thumb_cm_offset{22.0, -8.0, -20.0};  // CM joint in the hand frame
-  double thumb_metacarpal = 45.0;  // CM → MP
-  double thumb_proximal = 31.0;    // MP → IP
-  double thumb_distal = 24.0;      // IP → thumb tip
+  double thumb_metacarpal = 45.0;                      // CM → MP
+  double thumb_proximal = 31.0;                        // MP → IP
+  double thumb_distal = 24.0;                          // IP → thumb tip
   // Skin heights over each joint J1…J9 (marker seat).
   std::array<double, kHandMarkers> skin = {7.0, 7.5, 9.0, 11.0, 12.0, 16.0, 10.0, 8.5, 7.5};
   double finger_thickness_scale = 1.0;  // scales capsule radii (and skin heights)
-  double marker_radius = 2.5;            // 5 mm markers
+  double marker_radius = 2.5;           // 5 mm markers
 
   // Reads a subject (all keys optional, defaults above); names file, line and key of bad values.
   static HandParams FromYaml(const YamlNode& node);
@@ -84,7 +84,8 @@ struct HandPose {
 // The pose's finger joint angles (not the wrist), for code that treats them alike.
 inline constexpr double HandPose::*kFingerJoints[] = {
     &HandPose::index_mp_flex, &HandPose::index_mp_abd, &HandPose::index_pip,
-    &HandPose::thumb_cm_flex, &HandPose::thumb_cm_abd, &HandPose::thumb_mp, &HandPose::thumb_ip};
+    &HandPose::thumb_cm_flex, &HandPose::thumb_cm_abd, &HandPose::thumb_mp,
+    &HandPose::thumb_ip};
 
 // The hand computed from params and pose, in the world frame.
 struct HandState {

@@ -26,8 +26,8 @@ TEST(Hand, EveryMotionKeepsSegmentLengthsAndJointLimits) {
   small.index_proximal = 35;
   small.thumb_distal = 21;
   for (const HandParams& params : {HandParams(), small}) {
-    for (MotionKind kind : {MotionKind::kGrasp, MotionKind::kIndexRotation, MotionKind::kFree,
-                            MotionKind::kStatic}) {
+    for (MotionKind kind :
+         {MotionKind::kGrasp, MotionKind::kIndexRotation, MotionKind::kFree, MotionKind::kStatic}) {
       MotionOptions o;
       o.kind = kind;
       o.seed = 42;

@@ -82,10 +82,10 @@ class HandMotion : public Motion {
   }
 
  private:
-  static constexpr double kStep = 1.0 / 960;    // s
-  static constexpr double kMaxSpeed = 200.0;    // degrees per second, any joint
-  static constexpr int64_t kKeepEvery = 960;    // steps between kept states
-  static constexpr size_t kKeptStates = 64;     // kept states, the newest
+  static constexpr double kStep = 1.0 / 960;  // s
+  static constexpr double kMaxSpeed = 200.0;  // degrees per second, any joint
+  static constexpr int64_t kKeepEvery = 960;  // steps between kept states
+  static constexpr size_t kKeptStates = 64;   // kept states, the newest
 
   HandPose Start() const {
     HandPose open;  // the default pose has the fingers apart
@@ -156,7 +156,8 @@ class HandMotion : public Motion {
       case MotionKind::kStatic:
         break;
       case MotionKind::kGrasp: {
-        // Thumb and index close and open together (a pinch grasp), depth varying from cycle to cycle.
+        // Thumb and index close and open together (a pinch grasp), depth varying from cycle to
+        // cycle.
         const double depth = 0.75 + 0.25 * signals_[0](t);
         auto grasp = [&](double s, double lag) {
           HandPose g = p;
@@ -222,7 +223,7 @@ class HandMotion : public Motion {
   double period_ = 2.5;
   mutable std::mutex mu_;
   mutable std::deque<HandPose> kept_;  // the state every kKeepEvery steps, the newest ones
-  mutable int64_t kept_first_ = 0;      // kept_[i] is the state after (kept_first_ + i) · kKeepEvery
+  mutable int64_t kept_first_ = 0;  // kept_[i] is the state after (kept_first_ + i) · kKeepEvery
   mutable int64_t last_k_ = 0;
   mutable HandPose last_;
 };
@@ -247,8 +248,8 @@ class WandMotion : public Motion {
     const double mid = 0.5 * (o_.wand.positions_mm.front() + o_.wand.positions_mm.back());
     Scene scene;
     for (size_t i = 0; i < o_.wand.positions_mm.size(); ++i)
-      scene.markers.push_back({"W" + std::to_string(i + 1),
-                               centre + (o_.wand.positions_mm[i] - mid) * dir, 2.5});
+      scene.markers.push_back(
+          {"W" + std::to_string(i + 1), centre + (o_.wand.positions_mm[i] - mid) * dir, 2.5});
     strays_.Add(t, &scene);
     return scene;
   }
@@ -295,7 +296,8 @@ SmoothSignal::SmoothSignal(std::mt19937_64& rng, double min_hz, double max_hz, i
 
 double SmoothSignal::operator()(double t) const {
   double v = 0;
-  for (size_t i = 0; i < amp_.size(); ++i) v += amp_[i] * std::sin(2 * M_PI * freq_[i] * t + phase_[i]);
+  for (size_t i = 0; i < amp_.size(); ++i)
+    v += amp_[i] * std::sin(2 * M_PI * freq_[i] * t + phase_[i]);
   return amp_.empty() ? 0.0 : v / norm_;
 }
 
@@ -312,23 +314,34 @@ MotionKind ParseMotion(const std::string& name) {
 
 std::string MotionName(MotionKind kind) {
   switch (kind) {
-    case MotionKind::kGrasp: return "grasp";
-    case MotionKind::kIndexRotation: return "index-rotation";
-    case MotionKind::kFree: return "free";
-    case MotionKind::kStatic: return "static";
-    case MotionKind::kWand: return "wand";
-    case MotionKind::kLFrame: return "lframe";
+    case MotionKind::kGrasp:
+      return "grasp";
+    case MotionKind::kIndexRotation:
+      return "index-rotation";
+    case MotionKind::kFree:
+      return "free";
+    case MotionKind::kStatic:
+      return "static";
+    case MotionKind::kWand:
+      return "wand";
+    case MotionKind::kLFrame:
+      return "lframe";
   }
   return "?";
 }
 
-bool IsHandMotion(MotionKind kind) { return kind != MotionKind::kWand && kind != MotionKind::kLFrame; }
+bool IsHandMotion(MotionKind kind) {
+  return kind != MotionKind::kWand && kind != MotionKind::kLFrame;
+}
 
 std::unique_ptr<Motion> MakeMotion(const MotionOptions& o) {
   switch (o.kind) {
-    case MotionKind::kWand: return std::make_unique<WandMotion>(o);
-    case MotionKind::kLFrame: return std::make_unique<LFrameMotion>(o);
-    default: return std::make_unique<HandMotion>(o);
+    case MotionKind::kWand:
+      return std::make_unique<WandMotion>(o);
+    case MotionKind::kLFrame:
+      return std::make_unique<LFrameMotion>(o);
+    default:
+      return std::make_unique<HandMotion>(o);
   }
 }
 

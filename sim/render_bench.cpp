@@ -20,8 +20,8 @@ void BM_RenderFrame1280x1024(benchmark::State& state) {
     world.Render(0, truths[i++ % truths.size()], img.data(), 1280);
     benchmark::DoNotOptimize(img.data());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                  benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RenderFrame1280x1024)->Unit(benchmark::kMicrosecond);
 

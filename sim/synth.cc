@@ -12,7 +12,8 @@ SynthSummary WriteSyntheticRecording(const SyntheticWorld& world, const std::str
   const Rig& rig = world.rig();
   SessionInfo info;
   info.fps = world.fps();
-  for (const PinholeCamera& c : rig.cameras) info.cameras.push_back({c.name, c.width, c.height, "", ""});
+  for (const PinholeCamera& c : rig.cameras)
+    info.cameras.push_back({c.name, c.width, c.height, "", ""});
   info.rig = rig;
   info.marker_set = IsHandMotion(world.options().motion.kind) ? options.marker_set : "";
   info.source["kind"] = "synthetic";

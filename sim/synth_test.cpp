@@ -24,7 +24,8 @@ std::string ReadAll(const fs::path& p) {
 }
 
 fs::path Temp(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("yubi_synth_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("yubi_synth_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   return p;
 }

@@ -11,10 +11,10 @@ namespace yubi {
 
 // Faults a synthetic camera can be told to have, to test what the pipeline does about them.
 struct SyntheticFaults {
-  double unplug_at_s = -1;    // from this time on the camera is lost (Grab returns kLost)...
-  double unplug_for_s = 0;    // ...for this long; then Reopen() brings it back
-  double stall_at_s = -1;     // from this time on it delivers nothing (timeouts)...
-  double stall_for_s = 0;     // ...for this long
+  double unplug_at_s = -1;  // from this time on the camera is lost (Grab returns kLost)...
+  double unplug_for_s = 0;  // ...for this long; then Reopen() brings it back
+  double stall_at_s = -1;   // from this time on it delivers nothing (timeouts)...
+  double stall_for_s = 0;   // ...for this long
   // >0: the faults above come back with this period (their times are then within one period).
   double repeat_every_s = 0;
   // While this is true the camera is unplugged: Grab returns kLost and Reopen fails (a switch for
@@ -23,8 +23,8 @@ struct SyntheticFaults {
 };
 
 struct SyntheticCameraOptions {
-  bool paced = true;      // deliver at the world's frame rate (false: as fast as possible)
-  int prerender = 0;      // >0: render this many frames at Configure and cycle them (benchmarks)
+  bool paced = true;  // deliver at the world's frame rate (false: as fast as possible)
+  int prerender = 0;  // >0: render this many frames at Configure and cycle them (benchmarks)
   SyntheticFaults faults;
   // CLOCK_MONOTONIC time of frame 0, shared by the cameras of one world so that they expose frame k
   // together (a synchronised rig). Read at Start(): set it after every camera is configured.
@@ -63,7 +63,7 @@ class SyntheticCamera : public Camera {
   std::vector<std::vector<uint8_t>> pool_;
   size_t next_buffer_ = 0;
   int64_t next_frame_ = 0;
-  int64_t start_ns_ = 0;        // when frame 0 is due
+  int64_t start_ns_ = 0;  // when frame 0 is due
   int64_t first_start_ns_ = -1;
   std::vector<int64_t> prerendered_ids_;
 };

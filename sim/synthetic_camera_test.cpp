@@ -77,7 +77,8 @@ TEST(SyntheticCamera, DroppedFramesSkipIds) {
 // A camera with a time offset exposes each frame that much later: its timestamps say so, and it
 // sees the motion where it is then.
 TEST(SyntheticCamera, AReaderThatFallsBehindLosesFramesNotTime) {
-  // Like a real camera whose buffers are full: the frames not taken are gone, the next is the newest.
+  // Like a real camera whose buffers are full: the frames not taken are gone, the next is the
+  // newest.
   auto world = World();
   SyntheticCamera cam(world, 0, SyntheticCameraOptions());
   ASSERT_TRUE(cam.Open().ok);
@@ -87,7 +88,7 @@ TEST(SyntheticCamera, AReaderThatFallsBehindLosesFramesNotTime) {
   ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
   EXPECT_EQ(f.frame_id, 0u);
   ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
-  EXPECT_EQ(f.frame_id, 1u);  // in time: the next frame
+  EXPECT_EQ(f.frame_id, 1u);                                    // in time: the next frame
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // 36 frame periods at 120 Hz
   ASSERT_EQ(cam.Grab(100, &f), GrabStatus::kFrame);
   EXPECT_GE(f.frame_id, 36u);
@@ -182,7 +183,8 @@ TEST(SyntheticRecording, FramesCarryTheCamerasTimeOffsets) {
   int checked = 0;
   for (const FrameRow& r : rec.rows()) {
     const int64_t nominal = std::llround(r.frame * 1e9 / 120);
-    EXPECT_EQ(r.timestamp_ns, nominal + (r.camera == 1 ? 2500000 : 0)) << r.frame << " " << r.camera;
+    EXPECT_EQ(r.timestamp_ns, nominal + (r.camera == 1 ? 2500000 : 0))
+        << r.frame << " " << r.camera;
     ++checked;
   }
   EXPECT_EQ(checked, 6 * 6);
@@ -273,7 +275,7 @@ TEST(Acquisition, SlowConsumerCostsDroppedResultsNotCameraRate) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // nobody reads
   t.Stop();
   const CameraStats st = t.stats();
-  EXPECT_GT(st.frames, 50u);            // the camera kept its rate (~60 frames in 0.5 s)
+  EXPECT_GT(st.frames, 50u);             // the camera kept its rate (~60 frames in 0.5 s)
   EXPECT_GE(st.dropped, st.frames - 4);  // all but the newest four were dropped
 }
 

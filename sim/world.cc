@@ -51,7 +51,8 @@ void DrawMarkerDisc(uint8_t* img, int width, int height, int stride, const Eigen
 void DrawMarkerBlob(uint8_t* img, int width, int height, int stride, const Eigen::Vector2d& uv,
                     double radius_px, double peak, double blur_px, const BlobLook& look) {
   const double sa = std::sqrt(std::max(1.0, look.aspect));
-  const double reach = radius_px * sa + 3.5 * blur_px + (look.halo > 0 ? 4 * look.halo_sigma : 0) + 1;
+  const double reach =
+      radius_px * sa + 3.5 * blur_px + (look.halo > 0 ? 4 * look.halo_sigma : 0) + 1;
   const int x0 = std::max(0, static_cast<int>(std::floor(uv.x() - reach)));
   const int x1 = std::min(width - 1, static_cast<int>(std::ceil(uv.x() + reach)));
   const int y0 = std::max(0, static_cast<int>(std::floor(uv.y() - reach)));
@@ -105,7 +106,8 @@ bool SimOptions::Worn(const std::string& label) const {
 }
 
 SimOptions SimOptions::FromYaml(const YamlNode& n) {
-  // paced and prerender describe the synthetic cameras, not the world: the session config reads them.
+  // paced and prerender describe the synthetic cameras, not the world: the session config reads
+  // them.
   n.CheckKeys({"motion", "seed", "subject", "render", "occlusion", "stray_reflections",
                "dropped_frames", "wand", "volume", "paced", "prerender", "time_offsets_ms",
                "markers_worn"});
@@ -235,8 +237,7 @@ SyntheticWorld::SyntheticWorld(Rig rig, SimOptions options, double fps)
   offset_ns_.assign(rig_.cameras.size(), 0);
   for (const auto& [name, ms] : options_.time_offsets_ms) {
     const int c = rig_.Find(name);
-    if (c < 0)
-      throw InputError("synthetic.time_offsets_ms: the rig has no camera '" + name + "'");
+    if (c < 0) throw InputError("synthetic.time_offsets_ms: the rig has no camera '" + name + "'");
     if (!(ms >= 0 && ms * 1e-3 * fps_ < 1))
       throw InputError("synthetic.time_offsets_ms." + name + ": " + std::to_string(ms) +
                        " ms is not within one frame period [0, " + std::to_string(1e3 / fps_) +
@@ -255,8 +256,7 @@ FrameTruth SyntheticWorld::Truth(int64_t frame, int only_camera) const {
   if (!any_offset_) return t;
   // Each offset camera sees the motion where it is at that camera's exposure.
   for (size_t c = 0; c < rig_.cameras.size(); ++c) {
-    if (offset_ns_[c] == 0 || (only_camera >= 0 && static_cast<size_t>(only_camera) != c))
-      continue;
+    if (offset_ns_[c] == 0 || (only_camera >= 0 && static_cast<size_t>(only_camera) != c)) continue;
     const Scene at = motion_->At(t.camera_timestamp_ns[c] * 1e-9);
     std::vector<MarkerView> views;
     ComputeViews(c, at, &views);
@@ -325,7 +325,8 @@ void SyntheticWorld::Render(int cam_index, const FrameTruth& truth, uint8_t* out
                             int stride) const {
   const PinholeCamera& cam = rig_.cameras[cam_index];
   const RenderOptions& r = options_.render;
-  // Noise is precomputed: each frame copies the bank from a pseudo-random, cache-line aligned offset.
+  // Noise is precomputed: each frame copies the bank from a pseudo-random, cache-line aligned
+  // offset.
   const size_t offset =
       (Hash3(options_.motion.seed, truth.frame, cam_index) % bank_frame_) & ~size_t{63};
   const uint8_t* src = noise_bank_.data() + offset;

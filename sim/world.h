@@ -62,14 +62,14 @@ struct SimOptions {
 // What one camera sees of one scene marker.
 struct MarkerView {
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // projection of the sphere's centre (distorted px)
-  double radius_px = 0;                         // radius of the drawn disc
-  bool visible = false;                         // drawn: in front, inside the image, not hidden
+  double radius_px = 0;                          // radius of the drawn disc
+  bool visible = false;                          // drawn: in front, inside the image, not hidden
 };
 
 // The ground truth of one frame set.
 struct FrameTruth {
   int64_t frame = 0;
-  int64_t timestamp_ns = 0;                    // the frame's nominal time; `scene` is at it
+  int64_t timestamp_ns = 0;  // the frame's nominal time; `scene` is at it
   Scene scene;
   std::vector<int64_t> camera_timestamp_ns;    // [camera] when each camera exposed the frame
   std::vector<std::vector<MarkerView>> views;  // [camera][scene marker], each at its camera's time
@@ -111,8 +111,8 @@ class SyntheticWorld {
   SimOptions options_;
   double fps_;
   std::unique_ptr<Motion> motion_;
-  std::vector<uint8_t> noise_bank_;  // background + noise, twice the largest image
-  size_t bank_frame_ = 0;            // pixels of the largest image
+  std::vector<uint8_t> noise_bank_;               // background + noise, twice the largest image
+  size_t bank_frame_ = 0;                         // pixels of the largest image
   std::vector<std::vector<Spot>> static_strays_;  // [camera]
   std::vector<int64_t> offset_ns_;                // [camera] exposure time offset
   bool any_offset_ = false;

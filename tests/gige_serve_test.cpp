@@ -53,7 +53,9 @@ json Status(const std::string& ctl) {
 }
 
 TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
-  if (!OnlyLoopback()) GTEST_SKIP() << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
+  if (!OnlyLoopback())
+    GTEST_SKIP()
+        << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
   const fs::path dir = fs::temp_directory_path() / ("yubi_gige_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -71,17 +73,19 @@ TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
   rig.cameras.push_back(g);
   rig.Save((dir / "rig.yaml").string());
   const std::string cfg = (dir / "config.yaml").string();
-  std::ofstream(cfg) << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
-                     << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n  - {name: cam2}\n"
-                     << "  - {name: cam3}\n  - {name: cam4}\n"
-                     << "  - {name: gige, backend: aravis, id: 127.0.0.1, width: 320, height: 240, fps: 25}\n"
-                     << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
+  std::ofstream(cfg)
+      << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
+      << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n  - {name: cam2}\n"
+      << "  - {name: cam3}\n  - {name: cam4}\n"
+      << "  - {name: gige, backend: aravis, id: 127.0.0.1, width: 320, height: 240, fps: 25}\n"
+      << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
 
   pid_t fake = StartFakeCamera();
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   testing::ServeProcess serve({"--config", cfg}, 17500);
   json s;
-  for (int i = 0; i < 50 && !(s.contains("cameras") && s["cameras"]["gige"]["frames"].get<int>() > 10); ++i) {
+  for (int i = 0;
+       i < 50 && !(s.contains("cameras") && s["cameras"]["gige"]["frames"].get<int>() > 10); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     try {
       s = Status(serve.ctl());
@@ -141,7 +145,9 @@ TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
 // read past its images. It is refused with both sizes named, the synthetic cameras are recorded,
 // and nothing crashes.
 TEST(GigERecord, ACameraOfAnotherSizeThanTheRigIsRefusedByName) {
-  if (!OnlyLoopback()) GTEST_SKIP() << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
+  if (!OnlyLoopback())
+    GTEST_SKIP()
+        << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
   const fs::path dir = fs::temp_directory_path() / ("yubi_gige_size_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -157,15 +163,17 @@ TEST(GigERecord, ACameraOfAnotherSizeThanTheRigIsRefusedByName) {
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   for (const std::string size : {"", ", width: 640, height: 480"}) {
     const std::string cfg = (dir / "config.yaml").string();
-    std::ofstream(cfg) << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
-                       << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n"
-                       << "  - {name: gige, backend: aravis, id: 127.0.0.1, fps: 25" << size << "}\n"
-                       << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
+    std::ofstream(cfg)
+        << "format: yubi.config/1\nrig: rig.yaml\nfps: 25\n"
+        << "cameras:\n  - {name: cam0}\n  - {name: cam1}\n"
+        << "  - {name: gige, backend: aravis, id: 127.0.0.1, fps: 25" << size << "}\n"
+        << "sync: {mode: timestamp, tolerance_ms: 5, deadline_ms: 60, absent_after_ms: 500}\n";
     for (const char* video : {"raw", "none"}) {
       const fs::path out = dir / (std::string("rec_") + video);
       fs::remove_all(out);
-      const auto r = testing::RunCommand(testing::Yubi() + " record --config " + cfg +
-                                         " --seconds 1 --video " + video + " --out " + out.string());
+      const auto r =
+          testing::RunCommand(testing::Yubi() + " record --config " + cfg +
+                              " --seconds 1 --video " + video + " --out " + out.string());
       EXPECT_EQ(r.exit_code, 0) << r.output;
       EXPECT_NE(r.output.find(size.empty() ? "gige: delivers 2048x2048" : "gige: delivers 640x480"),
                 std::string::npos)

@@ -32,8 +32,8 @@ TEST_F(RecordCli, RecordsSyntheticCamerasWithVideoAndObservations) {
   const std::string cfg = TestConfig(dir_, "", "config.yaml", 30);
   // Every 3rd frame asked for: on a machine whose cores are busy (tests side by side) the
   // encoders' own timing, at background priority, may find no time at all.
-  const auto r = RunCommand(Yubi() + " record --config " + cfg + " --seconds 4 --video-every 3 --out " +
-                            (dir_ / "rec").string());
+  const auto r = RunCommand(Yubi() + " record --config " + cfg +
+                            " --seconds 4 --video-every 3 --out " + (dir_ / "rec").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const RecordingReader rec = RecordingReader::Open((dir_ / "rec").string());
   EXPECT_TRUE(rec.info().complete);
@@ -68,8 +68,8 @@ TEST_F(RecordCli, ACameraThatCannotBeOpenedIsReportedAndTheOthersRecord) {
                                      "  - {name: cam2, backend: v4l2, device: /dev/video-none}\n"
                                      "  - {name: cam3}\n  - {name: cam4}\n  - {name: cam5}\n",
                                      "config.yaml", 30);
-  const auto r = RunCommand(Yubi() + " record --video none --config " + cfg + " --seconds 1 --out " +
-                            (dir_ / "rec").string());
+  const auto r = RunCommand(Yubi() + " record --video none --config " + cfg +
+                            " --seconds 1 --out " + (dir_ / "rec").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("camera failed: cam2"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("/dev/video-none"), std::string::npos) << r.output;
@@ -83,18 +83,24 @@ TEST_F(RecordCli, ACameraThatCannotBeOpenedIsReportedAndTheOthersRecord) {
 TEST_F(RecordCli, BadPlaybackInputNamesTheCameraAndFile) {
   const std::string cfg = TestConfig(dir_, "", "config.yaml", 30);
   ASSERT_EQ(RunCommand(Yubi() + " synth --config " + cfg + " --seconds 0.2 --out " +
-                       (dir_ / "rec").string()).exit_code, 0);
+                       (dir_ / "rec").string())
+                .exit_code,
+            0);
   fs::remove(dir_ / "rec" / "cam3.mkv");
-  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " + (dir_ / "rec").string());
+  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " +
+                      (dir_ / "rec").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("cam3.mkv: video of camera 'cam3' is missing"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("cam3.mkv: video of camera 'cam3' is missing"), std::string::npos)
+      << r.output;
   r = RunCommand(Yubi() + " track --recording " + (dir_ / "rec").string() + " --out " +
                  (dir_ / "m.csv").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("cam3"), std::string::npos) << r.output;
   // A rig without the recording's cameras.
   ASSERT_EQ(RunCommand(Yubi() + " synth --config " + cfg + " --seconds 0.2 --out " +
-                       (dir_ / "rec2").string()).exit_code, 0);
+                       (dir_ / "rec2").string())
+                .exit_code,
+            0);
   r = RunCommand(Yubi() + " track --recording " + (dir_ / "rec2").string() + " --rig " +
                  testing::Configs() + "/demo_rig.yaml --out " + (dir_ / "m2.csv").string());
   EXPECT_EQ(r.exit_code, 2);
@@ -150,9 +156,8 @@ TEST_F(RecordCli, TheSummaryMatchesTheFilesAndTheDecimationIsInSessionYaml) {
   for (size_t i = 0; i < 6; ++i) {
     const std::string name = reader.info().cameras[i].name;
     const auto& n = counts.cameras.at(name);
-    const std::string expect = name + " " + std::to_string(n[0]) + " ok, " +
-                               std::to_string(n[1]) + " dropped, " + std::to_string(n[2]) +
-                               " in video";
+    const std::string expect = name + " " + std::to_string(n[0]) + " ok, " + std::to_string(n[1]) +
+                               " dropped, " + std::to_string(n[2]) + " in video";
     EXPECT_NE(r.output.find(expect), std::string::npos) << expect << "\n" << r.output;
     EXPECT_EQ(CountVideoFrames((rec / reader.info().cameras[i].video).string()), n[2]) << name;
     // Every third frame, never more; those the encoder could not take are counted as skipped.
@@ -169,11 +174,11 @@ TEST_F(RecordCli, AKilledRecordingLosesAtMostTheLastSecondAndReadsWithTheOption)
   const std::string cfg = TestConfig(dir_, "", "config.yaml", fps);
   const fs::path rec = dir_ / "rec";
   const std::string pid_file = (dir_ / "pid").string();
-  ASSERT_EQ(std::system((Yubi() + " record --config " + cfg + " --seconds 60 --out " +
-                         rec.string() + " > " + (dir_ / "log").string() + " 2>&1 & echo $! > " +
-                         pid_file)
-                            .c_str()),
-            0);
+  ASSERT_EQ(
+      std::system((Yubi() + " record --config " + cfg + " --seconds 60 --out " + rec.string() +
+                   " > " + (dir_ / "log").string() + " 2>&1 & echo $! > " + pid_file)
+                      .c_str()),
+      0);
   pid_t pid = 0;
   std::ifstream(pid_file) >> pid;
   ASSERT_GT(pid, 0);
@@ -185,9 +190,9 @@ TEST_F(RecordCli, AKilledRecordingLosesAtMostTheLastSecondAndReadsWithTheOption)
   const int64_t first = CountRows(rec / "frames.csv").last_frame;
   if (first < 0) kill(pid, SIGKILL);
   ASSERT_GE(first, 0) << "no rows within 20 s: "
-                      << std::string(std::istreambuf_iterator<char>(
-                                         std::ifstream(dir_ / "log").rdbuf()),
-                                     {});
+                      << std::string(
+                             std::istreambuf_iterator<char>(std::ifstream(dir_ / "log").rdbuf()),
+                             {});
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   ASSERT_EQ(kill(pid, SIGKILL), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -208,9 +213,9 @@ TEST_F(RecordCli, AKilledRecordingLosesAtMostTheLastSecondAndReadsWithTheOption)
             std::string::npos)
       << t.output;
   // The service replays it too, from its observations.
-  const auto s = RunCommand(Yubi() + " serve --quiet --fast --allow-incomplete --pub " +
-                            "tcp://127.0.0.1:17791 --ctl tcp://127.0.0.1:17792 --source " +
-                            rec.string());
+  const auto s =
+      RunCommand(Yubi() + " serve --quiet --fast --allow-incomplete --pub " +
+                 "tcp://127.0.0.1:17791 --ctl tcp://127.0.0.1:17792 --source " + rec.string());
   EXPECT_EQ(s.exit_code, 0) << s.output;
 }
 

@@ -60,9 +60,13 @@ class Serve : public ::testing::Test {
 };
 
 TEST_F(Serve, ReplayStreamsTheRecordingsMarkersToCppAndPythonClients) {
-  const std::string cfg = TestConfig(dir_, "synthetic: {motion: grasp, seed: 3, stray_reflections: {static_per_camera: 1, moving: 1}}\n");
+  const std::string cfg = TestConfig(dir_,
+                                     "synthetic: {motion: grasp, seed: 3, stray_reflections: "
+                                     "{static_per_camera: 1, moving: 1}}\n");
   const fs::path rec = dir_ / "rec";
-  ASSERT_EQ(RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1.5 --out " + rec.string()).exit_code, 0);
+  ASSERT_EQ(RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1.5 --out " + rec.string())
+                .exit_code,
+            0);
   // The same recording through yubi track, for the accuracy to match.
   const auto track = RunCommand(Yubi() + " track --recording " + rec.string() + " --config " + cfg +
                                 " --out " + (dir_ / "track.csv").string());
@@ -102,7 +106,8 @@ TEST_F(Serve, ReplayStreamsTheRecordingsMarkersToCppAndPythonClients) {
       double best = 1e9;
       for (const auto* list : {&f.markers, &f.unlabeled})
         for (const auto& q : *list)
-          best = std::min(best, (p.position - Eigen::Vector3d(q.pos[0], q.pos[1], q.pos[2])).norm());
+          best =
+              std::min(best, (p.position - Eigen::Vector3d(q.pos[0], q.pos[1], q.pos[2])).norm());
       EXPECT_LT(best, 0.002) << "frame " << t.frame;  // JSON keeps 3 decimals
     }
     ++compared;
@@ -160,8 +165,9 @@ TEST_F(Serve, ControlCommandsAndBadRequests) {
   EXPECT_EQ(s["cameras"].size(), 6u);
   // Bad requests get an error reply and the service runs on.
   EXPECT_FALSE(Ctl(serve.ctl(), "not json")["ok"].get<bool>());
-  EXPECT_NE(Ctl(serve.ctl(), R"({"cmd":"dance"})")["error"].get<std::string>().find("unknown command"),
-            std::string::npos);
+  EXPECT_NE(
+      Ctl(serve.ctl(), R"({"cmd":"dance"})")["error"].get<std::string>().find("unknown command"),
+      std::string::npos);
   EXPECT_FALSE(Ctl(serve.ctl(), R"({"command":"status"})")["ok"].get<bool>());
   EXPECT_FALSE(Ctl(serve.ctl(), R"([1,2,3])")["ok"].get<bool>());
   EXPECT_FALSE(Ctl(serve.ctl(), R"({"cmd":"record-start"})")["ok"].get<bool>());
@@ -198,13 +204,17 @@ TEST_F(Serve, ControlCommandsAndBadRequests) {
 
 TEST_F(Serve, LiveRecordingReplaysToTheSameMarkers) {
   // 20 Hz, so that the encoder keeps up with six cameras on two cores and every image is recorded.
-  const std::string cfg = TestConfig(dir_, "synthetic: {motion: free, seed: 5}\n", "config.yaml", 20);
+  const std::string cfg =
+      TestConfig(dir_, "synthetic: {motion: free, seed: 5}\n", "config.yaml", 20);
   ServeProcess serve({"--config", cfg, "--record-video"}, NextPort());
   ASSERT_FALSE(WaitStatus(serve.ctl()).is_null()) << serve.Log();
   const fs::path rec = dir_ / "live";
-  const json started = Ctl(serve.ctl(), json{{"cmd", "record-start"}, {"dir", rec.string()}, {"video", true}}.dump());
+  const json started = Ctl(
+      serve.ctl(), json{{"cmd", "record-start"}, {"dir", rec.string()}, {"video", true}}.dump());
   ASSERT_TRUE(started["ok"].get<bool>()) << started.dump();
-  EXPECT_FALSE(Ctl(serve.ctl(), json{{"cmd", "record-start"}, {"dir", (dir_ / "b").string()}}.dump())["ok"].get<bool>());
+  EXPECT_FALSE(
+      Ctl(serve.ctl(), json{{"cmd", "record-start"}, {"dir", (dir_ / "b").string()}}.dump())["ok"]
+          .get<bool>());
   std::this_thread::sleep_for(std::chrono::milliseconds(3000));
   const json stopped = Ctl(serve.ctl(), R"({"cmd":"record-stop"})");
   ASSERT_TRUE(stopped["ok"].get<bool>()) << stopped.dump();
@@ -220,8 +230,8 @@ TEST_F(Serve, LiveRecordingReplaysToTheSameMarkers) {
   // yubi track over the recorded 2-D observations gives the markers recorded live (after the
   // first second, when the live tracker's history before the recording no longer matters).
   const int64_t settled = 20;
-  auto t = RunCommand(Yubi() + " track --from-blobs --recording " + rec.string() + " --config " + cfg +
-                      " --out " + (dir_ / "replay.csv").string());
+  auto t = RunCommand(Yubi() + " track --from-blobs --recording " + rec.string() + " --config " +
+                      cfg + " --out " + (dir_ / "replay.csv").string());
   ASSERT_EQ(t.exit_code, 0) << t.output;
   const auto live = ReadMarkersCsv((rec / "markers.csv").string());
   const auto replay = ReadMarkersCsv((dir_ / "replay.csv").string());
@@ -264,10 +274,11 @@ TEST_F(Serve, LiveRecordingReplaysToTheSameMarkers) {
 }
 
 TEST_F(Serve, UnpluggedCameraIsShownAndRejoins) {
-  const std::string cfg = TestConfig(
-      dir_, "cameras:\n"
-            "  - {name: cam0}\n  - {name: cam1}\n  - {name: cam2, faults: {unplug_at_s: 1.0, unplug_for_s: 1.5}}\n"
-            "  - {name: cam3}\n  - {name: cam4}\n  - {name: cam5}\n");
+  const std::string cfg = TestConfig(dir_,
+                                     "cameras:\n"
+                                     "  - {name: cam0}\n  - {name: cam1}\n  - {name: cam2, faults: "
+                                     "{unplug_at_s: 1.0, unplug_for_s: 1.5}}\n"
+                                     "  - {name: cam3}\n  - {name: cam4}\n  - {name: cam5}\n");
   ServeProcess serve({"--config", cfg}, NextPort());
   ASSERT_FALSE(WaitStatus(serve.ctl()).is_null()) << serve.Log();
   bool saw_lost = false, saw_back = false;
@@ -364,17 +375,19 @@ TEST_F(Serve, BadSetupsAreRefusedClearly) {
   Ctl(first.ctl(), R"({"cmd":"shutdown"})");
   first.Wait(10);
   // A non-loopback bind without CURVE keys.
-  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --pub tcp://0.0.0.0:" +
-                      std::to_string(NextPort()) + " --frames 1");
+  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg +
+                      " --pub tcp://0.0.0.0:" + std::to_string(NextPort()) + " --frames 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("needs CURVE keys"), std::string::npos) << r.output;
   // A config naming a camera twice.
-  const std::string twice = TestConfig(dir_, "cameras: [{name: cam0}, {name: cam0}]\n", "twice.yaml");
+  const std::string twice =
+      TestConfig(dir_, "cameras: [{name: cam0}, {name: cam0}]\n", "twice.yaml");
   r = RunCommand(Yubi() + " serve --quiet --config " + twice + " --frames 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("configured twice"), std::string::npos) << r.output;
   // A missing source recording.
-  r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " + (dir_ / "none").string());
+  r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " +
+                 (dir_ / "none").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("no such recording"), std::string::npos) << r.output;
 }
@@ -384,9 +397,9 @@ TEST_F(Serve, CurveUnknownKeyGetsNothingKnownKeyStreams) {
   ASSERT_EQ(zmq_curve_keypair(server_pub, server_sec), 0);
   zmq_curve_keypair(good_pub, good_sec);
   zmq_curve_keypair(bad_pub, bad_sec);
-  const std::string cfg = TestConfig(
-      dir_, std::string("server: {curve_secret_key: \"") + server_sec + "\", curve_client_keys: [\"" +
-                good_pub + "\"]}\n");
+  const std::string cfg =
+      TestConfig(dir_, std::string("server: {curve_secret_key: \"") + server_sec +
+                           "\", curve_client_keys: [\"" + good_pub + "\"]}\n");
   ServeProcess serve({"--config", cfg}, NextPort());
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   client::Subscriber good(serve.pub(), "frame", {server_pub, good_pub, good_sec});

@@ -22,8 +22,8 @@ class ServeProcess {
   ServeProcess(const std::vector<std::string>& args, int port) : port_(port) {
     pub_ = "tcp://127.0.0.1:" + std::to_string(port);
     ctl_ = "tcp://127.0.0.1:" + std::to_string(port + 1);
-    log_ = std::filesystem::temp_directory_path() / ("yubi_serve_" + std::to_string(getpid()) + "_" +
-                                                     std::to_string(port) + ".log");
+    log_ = std::filesystem::temp_directory_path() /
+           ("yubi_serve_" + std::to_string(getpid()) + "_" + std::to_string(port) + ".log");
     pid_ = fork();
     if (pid_ == 0) {
       std::vector<std::string> all = {Yubi(), "serve", "--quiet", "--pub", pub_, "--ctl", ctl_};

@@ -52,17 +52,19 @@ TEST_F(SynthCli, MalformedRigNamesFileLineAndKey) {
   rig.replace(rig.find("height: 1024"), 12, "height: tall");
   const std::string rig_path = Write("rig.yaml", rig);
   const std::string cfg = Write("cfg.yaml", "rig: rig.yaml\n");
-  const auto r = RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1 --out " +
-                            (dir_ / "o").string());
+  const auto r =
+      RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1 --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find(rig_path + ":7:13: cameras[0].height: expected a whole number, got 'tall'"),
-            std::string::npos)
+  EXPECT_NE(
+      r.output.find(rig_path + ":7:13: cameras[0].height: expected a whole number, got 'tall'"),
+      std::string::npos)
       << r.output;
 }
 
 TEST_F(SynthCli, UnreadableConfig) {
   const std::string cfg = Write("cfg.yaml", "rig: [demo_rig.yaml\n");
-  auto r = RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1 --out " + (dir_ / "o").string());
+  auto r =
+      RunCommand(Yubi() + " synth --config " + cfg + " --seconds 1 --out " + (dir_ / "o").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("cfg.yaml:2:1: not valid YAML"), std::string::npos) << r.output;
   r = RunCommand(Yubi() + " synth --config " + (dir_ / "none.yaml").string() +
@@ -75,7 +77,8 @@ TEST_F(SynthCli, UnwritableOrNonEmptyOutput) {
   auto r = RunCommand(Yubi() + " synth --config " + Configs() +
                       "/demo.yaml --seconds 0.1 --no-video --out /proc/yubi-out");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("/proc/yubi-out: cannot create the folder"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("/proc/yubi-out: cannot create the folder"), std::string::npos)
+      << r.output;
   Write("keep.txt", "recorded data");
   r = RunCommand(Yubi() + " synth --config " + Configs() + "/demo.yaml --seconds 0.1 --out " +
                  dir_.string());
@@ -111,7 +114,8 @@ TEST(ReplayData, KeptRecordingTracksToItsGroundTruth) {
                               .string();
   auto r = testing::RunCommand(testing::Yubi() + " track --recording " + rec + " --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = testing::RunCommand(testing::Yubi() + " eval --json --recording " + rec + " --markers " + out);
+  r = testing::RunCommand(testing::Yubi() + " eval --json --recording " + rec + " --markers " +
+                          out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("\"frames\": 60"), std::string::npos) << r.output;
   const auto num = [&](const std::string& key) {

@@ -149,9 +149,9 @@ class BlobDetector {
   std::vector<int> acc_of_root_;
   std::vector<int> areas_;
   struct Core {
-    int n;           // saturated pixels
-    double sx, sy;   // their sums of x and y
-    bool joined;     // no dip between it and a larger core: part of that one
+    int n;          // saturated pixels
+    double sx, sy;  // their sums of x and y
+    bool joined;    // no dip between it and a larger core: part of that one
   };
   struct Part {
     double w = 0, wx = 0, wy = 0;

@@ -88,7 +88,8 @@ void BM_OpenCvThresholdComponents1280x1024(benchmark::State& state) {
   cv::Mat bin, labels, stats, centroids;
   size_t i = 0, blobs = 0;
   for (auto _ : state) {
-    const cv::Mat img(1024, 1280, CV_8UC1, const_cast<uint8_t*>(frames[i++ % frames.size()].data()));
+    const cv::Mat img(1024, 1280, CV_8UC1,
+                      const_cast<uint8_t*>(frames[i++ % frames.size()].data()));
     cv::threshold(img, bin, 40, 255, cv::THRESH_BINARY);
     const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
     blobs += n - 1;

@@ -34,7 +34,8 @@ double CentroidRms(const std::vector<Disc>& discs, const std::vector<Observation
   double s = 0;
   for (const Disc& d : discs) {
     double best = 1e9;
-    for (const Observation& o : obs) best = std::min(best, (Eigen::Vector2d(o.x, o.y) - d.uv).norm());
+    for (const Observation& o : obs)
+      best = std::min(best, (Eigen::Vector2d(o.x, o.y) - d.uv).norm());
     s += best * best;
   }
   return std::sqrt(s / discs.size());
@@ -197,7 +198,7 @@ TEST(BlobDetector, OddWidthsAndStrides) {
     const int stride = w + 3;
     std::vector<uint8_t> img(size_t(stride) * 9, 0);
     for (int x = 0; x < w; ++x) img[size_t(4) * stride + x] = 100;  // a full-width line
-    img[size_t(4) * stride + w] = 255;                             // padding must be ignored
+    img[size_t(4) * stride + w] = 255;                              // padding must be ignored
     BlobDetectorOptions o;
     o.min_area = 0;
     o.min_roundness = 0;
@@ -332,7 +333,8 @@ TEST(BlobDetector, SimulatedRealBlobsOnTheDemoRig) {
   ASSERT_GT(n, 100);
   EXPECT_GT(saturated, 0);  // the look does saturate
   const double rms = std::sqrt(sq / n);
-  std::printf("simulated real-looking markers on the demo rig: centroid RMS %.3f px over %d\n", rms, n);
+  std::printf("simulated real-looking markers on the demo rig: centroid RMS %.3f px over %d\n", rms,
+              n);
   EXPECT_LE(rms, 0.1);
 }
 

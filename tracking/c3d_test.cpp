@@ -212,10 +212,10 @@ TEST(C3dWriter, ResidualWordEdgeCases) {
   o.frame_rate = 100;
   o.labels = {"A", "B", "C", "D"};
   Frames frames(1, std::vector<C3dPoint>(4));
-  frames[0][0] = {{10, 20, 30}, 0.0f, 0xFF, true};   // not measured; 8th camera bit dropped
-  frames[0][1] = {{-5, 0, 5}, 1e-6f, 0x01, true};    // tiny but measured
-  frames[0][2] = {{1, 2, 3}, 50.0f, 0x40, true};     // large: the scale widens to keep it
-  frames[0][3] = {{7, 8, 9}, 0.5f, 0x7F, false};     // missing
+  frames[0][0] = {{10, 20, 30}, 0.0f, 0xFF, true};  // not measured; 8th camera bit dropped
+  frames[0][1] = {{-5, 0, 5}, 1e-6f, 0x01, true};   // tiny but measured
+  frames[0][2] = {{1, 2, 3}, 50.0f, 0x40, true};    // large: the scale widens to keep it
+  frames[0][3] = {{7, 8, 9}, 0.5f, 0x7F, false};    // missing
   WriteC3d(path, o, frames);
   const C3dFile f = ReadC3d(path);
   const auto& s = f.frames.at(0);
@@ -278,7 +278,9 @@ TEST(C3dWriter, FrameCountsBeyondSixteenBitsUseTrialAndLongFrames) {
   Frames frames(n, std::vector<C3dPoint>(9));
   for (int i = 0; i < n; ++i)
     for (int p = 0; p < 9; ++p)
-      frames[i][p] = {{static_cast<float>(i % 1000), static_cast<float>(p), 1.5f}, 0.25f, 0x3F,
+      frames[i][p] = {{static_cast<float>(i % 1000), static_cast<float>(p), 1.5f},
+                      0.25f,
+                      0x3F,
                       (i + p) % 97 != 0};
   WriteC3d(path, JointOptions(), frames);
   const C3dFile f = ReadC3d(path);

@@ -26,7 +26,7 @@ constexpr uint8_t kDataFormatKey = 0x50;     // 'P': 3-D points with analog samp
 constexpr uint8_t kIntelProcessor = 84;      // little-endian integers, IEEE floats
 constexpr uint16_t kEventLabelKey = 0x3039;  // header word 150: 4-character event labels
 constexpr uint32_t kMaxShortFrames = 0xFFFF;
-constexpr int kMaxArrayCount = 255;      // dimensions are unsigned bytes
+constexpr int kMaxArrayCount = 255;       // dimensions are unsigned bytes
 constexpr int kMaxParameterBlocks = 255;  // the block count is one byte
 // The integer-format range the guide derives POINT:SCALE from, so the file could be converted.
 constexpr float kIntegerRange = 32000.0f;
@@ -266,8 +266,8 @@ std::vector<std::string> Slice(const std::vector<std::string>& v, size_t begin, 
   return std::vector<std::string>(v.begin() + begin, v.begin() + end);
 }
 
-ParameterSection BuildParameters(const C3dWriteOptions& options, uint32_t frame_count,
-                                 float scale, uint32_t data_start) {
+ParameterSection BuildParameters(const C3dWriteOptions& options, uint32_t frame_count, float scale,
+                                 uint32_t data_start) {
   const size_t points = options.labels.size();
   const uint32_t short_frames = std::min(frame_count, kMaxShortFrames);
   const float rate = static_cast<float>(options.frame_rate);
@@ -278,8 +278,8 @@ ParameterSection BuildParameters(const C3dWriteOptions& options, uint32_t frame_
   const int point = ps.AddGroup("POINT", "3-D point parameters");
   ps.AddInt16(point, "USED", "Number of 3-D points per frame", {static_cast<uint32_t>(points)},
               true);
-  ps.AddInt16(point, "FRAMES", "Number of frames (65535: see TRIAL / LONG_FRAMES)",
-              {short_frames}, true);
+  ps.AddInt16(point, "FRAMES", "Number of frames (65535: see TRIAL / LONG_FRAMES)", {short_frames},
+              true);
   if (frame_count > kMaxShortFrames)
     ps.AddFloat(point, "LONG_FRAMES", "Number of frames", static_cast<float>(frame_count));
   ps.AddInt16(point, "DATA_START", "First block of the 3-D data", {data_start}, true);

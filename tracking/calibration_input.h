@@ -18,8 +18,8 @@
 namespace yubi {
 
 // What the calibration steps make of a recording's observations (tracking/recording_observations.h,
-// kept out of calibration/, the lowest layer): the wand picked out of them, and reconstructed points
-// for the L-frame.
+// kept out of calibration/, the lowest layer): the wand picked out of them, and reconstructed
+// points for the L-frame.
 
 // The wand in one frame set: the cameras (rig indices) whose blobs held it. `stats` (one per rig
 // camera) accumulate what the finder saw.

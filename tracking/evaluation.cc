@@ -21,9 +21,9 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
   std::vector<double> errors;
   double sq_all = 0;
   const size_t frames = std::min(points.size(), truth.size());
-  std::map<std::string, int64_t> wrong_run;      // per true marker: current wrong-label run
+  std::map<std::string, int64_t> wrong_run;       // per true marker: current wrong-label run
   std::map<std::string, std::string> last_label;  // per true marker: label last frame
-  std::map<std::string, int64_t> gone_since;      // per true marker: frame it reappeared, unlabelled
+  std::map<std::string, int64_t> gone_since;  // per true marker: frame it reappeared, unlabelled
   std::map<std::string, bool> was_visible;
   for (size_t f = 0; f < frames; ++f) {
     const auto& pts = points[f];
@@ -147,8 +147,12 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
 std::string MarkerEvaluation::ToJson() const {
   nlohmann::json j;
   j["frames"] = frames;
-  j["error_mm"] = {{"rms", rms_mm}, {"p95", p95_mm}, {"max", max_mm}, {"matched", matched},
-                   {"rms_all_views", rms_all_views_mm}, {"matched_all_views", matched_all_views}};
+  j["error_mm"] = {{"rms", rms_mm},
+                   {"p95", p95_mm},
+                   {"max", max_mm},
+                   {"matched", matched},
+                   {"rms_all_views", rms_all_views_mm},
+                   {"matched_all_views", matched_all_views}};
   j["reconstruction"] = {{"visible_2plus", visible2},
                          {"reconstructed", reconstructed2},
                          {"fraction", reconstructed_fraction()},
@@ -175,8 +179,8 @@ std::string MarkerEvaluation::ToText() const {
   std::ostringstream os;
   os.precision(4);
   os << "frames                 " << frames << "\n"
-     << "3-D error (mm)         rms " << rms_mm << "  p95 " << p95_mm << "  max " << max_mm
-     << "  (" << matched << " marker-frames)\n"
+     << "3-D error (mm)         rms " << rms_mm << "  p95 " << p95_mm << "  max " << max_mm << "  ("
+     << matched << " marker-frames)\n"
      << "  seen by all cameras  rms " << rms_all_views_mm << "  (" << matched_all_views << ")\n"
      << "reconstructed          " << reconstructed2 << " of " << visible2
      << " marker-frames seen by >= 2 cameras (" << 100 * reconstructed_fraction() << " %), missed "

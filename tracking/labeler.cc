@@ -81,10 +81,10 @@ class Assignment {
 struct Graph {
   int k = 0;
   std::vector<MarkerSet::Segment> seg;
-  std::vector<int> seg_of;           // [a * k + b] → segment, or -1
-  std::vector<double> reach_hi;      // [a * k + b], unscaled mm; infinite: not connected
-  std::vector<double> reach_lo;      // [a * k + b], unscaled mm
-  std::vector<int> hops;             // [a * k + b] → number of segments between, large: none
+  std::vector<int> seg_of;       // [a * k + b] → segment, or -1
+  std::vector<double> reach_hi;  // [a * k + b], unscaled mm; infinite: not connected
+  std::vector<double> reach_lo;  // [a * k + b], unscaled mm
+  std::vector<int> hops;         // [a * k + b] → number of segments between, large: none
   std::vector<std::vector<std::pair<int, int>>> adj;  // [label] → (other label, segment)
   // Angles as limits on the cosine: cos_lo <= cos(angle) <= cos_hi.
   struct Angle {
@@ -126,7 +126,8 @@ struct Graph {
     for (int m = 0; m < k; ++m)
       for (int a = 0; a < k; ++a)
         for (int b = 0; b < k; ++b) {
-          reach_hi[a * k + b] = std::min(reach_hi[a * k + b], reach_hi[a * k + m] + reach_hi[m * k + b]);
+          reach_hi[a * k + b] =
+              std::min(reach_hi[a * k + b], reach_hi[a * k + m] + reach_hi[m * k + b]);
           hops[a * k + b] = std::min(hops[a * k + b], hops[a * k + m] + hops[m * k + b]);
         }
     // Two segments a-m-b in a row: |a - b| >= |a - m| - |m - b|.
@@ -179,12 +180,12 @@ class LabelSearch {
   explicit LabelSearch(const Graph& g) : g_(g) {}
 
   // Inputs of a run, set by the caller.
-  std::vector<SegParam> seg;      // [segment]
+  std::vector<SegParam> seg;  // [segment]
   double reach_hi_scale = 1, reach_lo_scale = 1, reach_margin = 0;
-  std::vector<int> fixed;         // [label] → point, or -1
-  std::vector<int> free_labels;   // labels to search
+  std::vector<int> fixed;              // [label] → point, or -1
+  std::vector<int> free_labels;        // labels to search
   std::vector<std::vector<Cand>> raw;  // [label] → candidate points with their own cost
-  std::vector<double> miss;       // [label] → cost of leaving it out
+  std::vector<double> miss;            // [label] → cost of leaving it out
   int max_missing = 0;
   double cost_cap = 9;
   // Free ends (a chain's end on no other chain) and the marker set's end clearance: a solution that
@@ -272,8 +273,8 @@ class LabelSearch {
       }
       std::sort(c.begin(), c.end(), [](const Cand& a, const Cand& b) { return a.cost < b.cost; });
     }
-    // Order: next the free label with the most segments to labels already placed (fixed or earlier),
-    // then the one with fewer candidates, then the one with more segments.
+    // Order: next the free label with the most segments to labels already placed (fixed or
+    // earlier), then the one with fewer candidates, then the one with more segments.
     order_.clear();
     std::vector<char>& placed = placed_;
     std::vector<char>& pending = pending_;
@@ -290,9 +291,9 @@ class LabelSearch {
         for (const auto& [m, s] : g_.adj[l]) links += placed[m];
         const bool better =
             pick < 0 || links > pick_links ||
-            (links == pick_links && (cands_[l].size() < pick_cands ||
-                                     (cands_[l].size() == pick_cands &&
-                                      g_.adj[l].size() > g_.adj[pick].size())));
+            (links == pick_links &&
+             (cands_[l].size() < pick_cands ||
+              (cands_[l].size() == pick_cands && g_.adj[l].size() > g_.adj[pick].size())));
         if (better) {
           pick = l;
           pick_links = links;
@@ -345,7 +346,8 @@ class LabelSearch {
       cand_index_.assign(static_cast<size_t>(k) * pts.size(), -1);
       for (int l : free_labels)
         for (size_t i = 0; i < cands_[l].size(); ++i)
-          cand_index_[static_cast<size_t>(l) * pts.size() + cands_[l][i].point] = static_cast<int>(i);
+          cand_index_[static_cast<size_t>(l) * pts.size() + cands_[l][i].point] =
+              static_cast<int>(i);
     }
     // Lower bounds on the cost of the labels still to place.
     lb_.assign(order_.size() + 1, 0);
@@ -425,9 +427,7 @@ class LabelSearch {
   double Bound() const { return best_ >= 0 ? sol_cost_[best_] + margin_ : kInf; }
 
   // Position of label m while label l is being tried at point p.
-  const Eigen::Vector3d& Pos(int m, int l, int p) const {
-    return (*pts_)[m == l ? p : assign_[m]];
-  }
+  const Eigen::Vector3d& Pos(int m, int l, int p) const { return (*pts_)[m == l ? p : assign_[m]]; }
   bool Placed(int m, int l) const { return m == l || assign_[m] >= 0; }
   bool Connected(size_t depth) const {
     for (int m : conn_checks_[depth]) {
@@ -461,7 +461,8 @@ class LabelSearch {
       // Many points: only those at the right distance from the placed neighbour.
       const SegParam& sp = seg[g_.seg_of[l * g_.k + anchor]];
       const auto& shell = shells_[assign_[anchor]];
-      auto it = std::lower_bound(shell.begin(), shell.end(), std::make_pair(static_cast<float>(sp.lo), -1));
+      auto it = std::lower_bound(shell.begin(), shell.end(),
+                                 std::make_pair(static_cast<float>(sp.lo), -1));
       for (; it != shell.end() && it->first <= sp.hi; ++it) {
         ++evals_;
         const int ci = cand_index_[static_cast<size_t>(l) * pts.size() + it->second];
@@ -528,7 +529,8 @@ class LabelSearch {
       }
       bool between = false;
       for (size_t i = 0; i < near_.size() && !between; ++i)
-        for (size_t j = i + 1; j < near_.size() && !between; ++j) between = near_[i].dot(near_[j]) < 0;
+        for (size_t j = i + 1; j < near_.size() && !between; ++j)
+          between = near_[i].dot(near_[j]) < 0;
       if (between) pen += end_penalty;
     }
     return pen;
@@ -598,13 +600,12 @@ class LabelSearch {
   std::vector<int> sol_assign_;
   std::vector<double> sol_cost_;
   std::vector<int> sol_tag_;
-  std::vector<char> keep_;  // Compact's marks, [solution]
+  std::vector<char> keep_;             // Compact's marks, [solution]
   std::vector<Eigen::Vector3d> near_;  // EndPenalty's points around a free end
 };
 
 // How much a label's motion tells about another's, by the number of segments between them.
 double HopWeight(int hops) { return hops <= 1 ? 1.0 : hops == 2 ? 0.5 : 0.25; }
-
 
 }  // namespace
 
@@ -613,7 +614,8 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
     if (error) *error = "marker tracker options: " + m;
     return false;
   };
-  if (!(gate_min_mm > 0 && gate_min_mm <= gate_max_mm)) return fail("need 0 < gate_min_mm <= gate_max_mm");
+  if (!(gate_min_mm > 0 && gate_min_mm <= gate_max_mm))
+    return fail("need 0 < gate_min_mm <= gate_max_mm");
   if (!(gate_sigmas > 0)) return fail("gate_sigmas must be positive");
   if (!(gate_growth_mm >= 0)) return fail("gate_growth_mm must be >= 0");
   if (coast_frames < 1) return fail("coast_frames must be >= 1");
@@ -622,16 +624,19 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (!(reacquire_growth_mm >= 0)) return fail("reacquire_growth_mm must be >= 0");
   if (!(immediate_mm >= 0)) return fail("immediate_mm must be >= 0");
   if (!(accept_radius_mm >= 0 && accept_growth_mm >= 0 && accept_max_mm >= accept_radius_mm))
-    return fail("need accept_radius_mm, accept_growth_mm >= 0 and accept_max_mm >= accept_radius_mm");
+    return fail(
+        "need accept_radius_mm, accept_growth_mm >= 0 and accept_max_mm >= accept_radius_mm");
   if (predict_frames < coast_frames) return fail("predict_frames must be >= coast_frames");
   if (!(length_tolerance_min_mm > 0 && length_tolerance_min_mm <= length_tolerance_mm &&
         length_sigmas > 0 && length_growth_mm >= 0))
-    return fail("need 0 < length_tolerance_min_mm <= length_tolerance_mm, length_sigmas > 0 and "
-                "length_growth_mm >= 0");
+    return fail(
+        "need 0 < length_tolerance_min_mm <= length_tolerance_mm, length_sigmas > 0 and "
+        "length_growth_mm >= 0");
   if (!(range_margin_mm >= 0)) return fail("range_margin_mm must be >= 0");
   if (!(swap_radius_mm >= 0)) return fail("swap_radius_mm must be >= 0");
   if (!(close_mm >= 0)) return fail("close_mm must be >= 0");
-  if (!(angle_margin_deg >= 0 && angle_margin_deg <= 90)) return fail("angle_margin_deg must be in [0, 90]");
+  if (!(angle_margin_deg >= 0 && angle_margin_deg <= 90))
+    return fail("angle_margin_deg must be in [0, 90]");
   if (!(missing_cost > 0 && reacquire_missing_cost > 0 && ambiguity_margin >= 0))
     return fail("need missing_cost > 0, reacquire_missing_cost > 0 and ambiguity_margin >= 0");
   if (init_max_missing < 0) return fail("init_max_missing must be >= 0");
@@ -639,9 +644,11 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
   if (search_budget < 1000) return fail("search_budget must be >= 1000");
   if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
   if (probation_frames < 0) return fail("probation_frames must be >= 0");
-  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1 && drift_mm > 0))
-    return fail("need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1, rigid_samples >= 1 and "
-                "drift_mm > 0");
+  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1 &&
+        drift_mm > 0))
+    return fail(
+        "need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1, rigid_samples >= 1 and "
+        "drift_mm > 0");
   return true;
 }
 
@@ -653,12 +660,12 @@ int LabelledFrame::measured() const {
 
 struct MarkerTracker::Impl {
   struct Track {
-    bool alive = false;  // measured at least once since the last reset
+    bool alive = false;                             // measured at least once since the last reset
     Eigen::Vector3d pos = Eigen::Vector3d::Zero();  // last measured, mm
     Eigen::Vector3d vel = Eigen::Vector3d::Zero();  // mm per frame
     int64_t last_frame = 0;
     int64_t found = 0;  // frame it was last found after a gap (or first)
-    double err2 = 0;  // running mean of the squared prediction error, mm²
+    double err2 = 0;    // running mean of the squared prediction error, mm²
     // Where every label was when this one was last measured, for predicting it from them.
     std::vector<Eigen::Vector3d> snap;
     uint64_t snap_valid = 0;
@@ -769,7 +776,8 @@ struct MarkerTracker::Impl {
     close.assign(k, 0);
     segs.resize(set.segments.size());
     // Sizes 3 % apart: the ranges of neighbouring scales overlap well within the length spread.
-    const int steps = std::max(0, static_cast<int>(std::ceil((set.scale_max - set.scale_min) / 0.03)));
+    const int steps =
+        std::max(0, static_cast<int>(std::ceil((set.scale_max - set.scale_min) / 0.03)));
     scale_step = steps > 0 ? (set.scale_max - set.scale_min) / steps : 0;
     for (int i = 0; i <= steps; ++i) scales.push_back(set.scale_min + i * scale_step);
     std::sort(scales.begin(), scales.end(),
@@ -853,7 +861,8 @@ struct MarkerTracker::Impl {
   }
 
   // Where a missing label should be now: constant velocity for a short gap, else moved as its
-  // labelled neighbours moved since it was last seen (weighted rigid fit, nearer labels count more).
+  // labelled neighbours moved since it was last seen (weighted rigid fit, nearer labels count
+  // more).
   bool Predict(int l, Eigen::Vector3d* out) const {
     const Track& t = tracks[l];
     if (!t.alive) return false;
@@ -917,38 +926,38 @@ struct MarkerTracker::Impl {
     // n1: the nearest label along the segments (the neighbour, or past it when it is missing too);
     // n2: n1's neighbour farther from l.
     for (int hop = 1; hop <= 3; ++hop)
-    for (int n1 = 0; n1 < k; ++n1) {
-      if (g.hops[l * k + n1] != hop || !both(n1)) continue;
-      for (const auto& [n2, s2] : g.adj[n1]) {
-        if (n2 == l || !both(n2) || g.hops[l * k + n2] <= hop) continue;
-        const Eigen::Vector3d& a1 = t.snap[n1];
-        const Eigen::Vector3d& a2 = t.snap[n2];
-        const Eigen::Vector3d& b1 = pts[label_point[n1]];
-        const Eigen::Vector3d& b2 = pts[label_point[n2]];
-        const Eigen::Vector3d ea = (a1 - a2).normalized(), eb = (b1 - b2).normalized();
-        int best = -1, best_hops = 1 << 20;
-        for (int m = 0; m < k; ++m) {
-          if (m == n1 || m == n2 || !both(m) || g.hops[l * k + m] >= best_hops) continue;
-          const Eigen::Vector3d da = t.snap[m] - a2, db = pts[label_point[m]] - b2;
-          if ((da - da.dot(ea) * ea).norm() < 5 || (db - db.dot(eb) * eb).norm() < 5) continue;
-          best = m;
-          best_hops = g.hops[l * k + m];
+      for (int n1 = 0; n1 < k; ++n1) {
+        if (g.hops[l * k + n1] != hop || !both(n1)) continue;
+        for (const auto& [n2, s2] : g.adj[n1]) {
+          if (n2 == l || !both(n2) || g.hops[l * k + n2] <= hop) continue;
+          const Eigen::Vector3d& a1 = t.snap[n1];
+          const Eigen::Vector3d& a2 = t.snap[n2];
+          const Eigen::Vector3d& b1 = pts[label_point[n1]];
+          const Eigen::Vector3d& b2 = pts[label_point[n2]];
+          const Eigen::Vector3d ea = (a1 - a2).normalized(), eb = (b1 - b2).normalized();
+          int best = -1, best_hops = 1 << 20;
+          for (int m = 0; m < k; ++m) {
+            if (m == n1 || m == n2 || !both(m) || g.hops[l * k + m] >= best_hops) continue;
+            const Eigen::Vector3d da = t.snap[m] - a2, db = pts[label_point[m]] - b2;
+            if ((da - da.dot(ea) * ea).norm() < 5 || (db - db.dot(eb) * eb).norm() < 5) continue;
+            best = m;
+            best_hops = g.hops[l * k + m];
+          }
+          if (best < 0) continue;
+          auto frame = [](const Eigen::Vector3d& e1, const Eigen::Vector3d& origin,
+                          const Eigen::Vector3d& p3) {
+            const Eigen::Vector3d d = p3 - origin;
+            const Eigen::Vector3d e2 = (d - d.dot(e1) * e1).normalized();
+            Eigen::Matrix3d r;
+            r << e1, e2, e1.cross(e2);
+            return r;
+          };
+          const Eigen::Matrix3d ra = frame(ea, a2, t.snap[best]);
+          const Eigen::Matrix3d rb = frame(eb, b2, pts[label_point[best]]);
+          *out = b1 + rb * (ra.transpose() * (t.pos - a1));
+          return true;
         }
-        if (best < 0) continue;
-        auto frame = [](const Eigen::Vector3d& e1, const Eigen::Vector3d& origin,
-                        const Eigen::Vector3d& p3) {
-          const Eigen::Vector3d d = p3 - origin;
-          const Eigen::Vector3d e2 = (d - d.dot(e1) * e1).normalized();
-          Eigen::Matrix3d r;
-          r << e1, e2, e1.cross(e2);
-          return r;
-        };
-        const Eigen::Matrix3d ra = frame(ea, a2, t.snap[best]);
-        const Eigen::Matrix3d rb = frame(eb, b2, pts[label_point[best]]);
-        *out = b1 + rb * (ra.transpose() * (t.pos - a1));
-        return true;
       }
-    }
     return false;
   }
 
@@ -1061,14 +1070,16 @@ struct MarkerTracker::Impl {
 
   // A chain's end (a fingertip) has one segment to tell it from a reflection beside its neighbour:
   // found again at point p (and confirmed the next frame), that length must be within half its
-  // tolerance of the tracked length, where one is tracked. The neighbour is its labelled point, else
+  // tolerance of the tracked length, where one is tracked. The neighbour is its labelled point,
+  // else
   // (`searched`) the point the same search gives it, else not there to check against.
   bool EndHoldsItsLength(int l, int p, bool searched) const {
     if (g.adj[l].size() != 1) return true;
     const auto& [m, sg] = g.adj[l][0];
     const int q = label_point[m] >= 0 ? label_point[m] : searched ? search.best_point(m) : -1;
     if (q < 0 || !segs[sg].valid) return true;
-    return std::abs((pts[p] - pts[q]).norm() - Expected(segs[sg])) <= 0.5 * LengthTolerance(segs[sg]);
+    return std::abs((pts[p] - pts[q]).norm() - Expected(segs[sg])) <=
+           0.5 * LengthTolerance(segs[sg]);
   }
 
   // Which of last frame's unlabelled points each point continues: the nearest to where it was
@@ -1377,7 +1388,7 @@ struct MarkerTracker::Impl {
       bool anchored = false;
       for (const auto& [m, sg] : g.adj[l]) anchored = anchored || label_point[m] >= 0;
       const double by_lengths = o.missing_cost - o.ambiguity_margin;  // must fit them well
-      double best_predicted = 9;  // the gate's edge
+      double best_predicted = 9;                                      // the gate's edge
       for (int p = 0; p < n; ++p) {
         if (!valid[p] || point_label[p] >= 0) continue;
         double c = by_lengths;
@@ -1680,9 +1691,10 @@ struct MarkerTracker::Impl {
       const Track& t = tracks[l];
       if (held[l] && label_point[l] >= 0) {
         out->point_labels[label_point[l]] = kUnlabeled;
-        m.frames_missing = backup[l].alive
-                               ? static_cast<int>(std::min<int64_t>(now - backup[l].last_frame, 1 << 30))
-                               : -1;
+        m.frames_missing =
+            backup[l].alive
+                ? static_cast<int>(std::min<int64_t>(now - backup[l].last_frame, 1 << 30))
+                : -1;
         continue;
       }
       if (label_point[l] >= 0) {
@@ -1693,7 +1705,8 @@ struct MarkerTracker::Impl {
         out->tracking = true;
         continue;
       }
-      m.frames_missing = t.alive ? static_cast<int>(std::min<int64_t>(now - t.last_frame, 1 << 30)) : -1;
+      m.frames_missing =
+          t.alive ? static_cast<int>(std::min<int64_t>(now - t.last_frame, 1 << 30)) : -1;
       if (o.fill_gaps && initialised && t.alive && now - t.last_frame <= o.fill_max_frames) {
         Eigen::Vector3d p;
         if (Predict(l, &p)) {
@@ -1845,8 +1858,10 @@ MarkerSet CalibrateSubject(const std::vector<std::vector<Point3D>>& frames,
     den += nominal.segments[s].nominal_mm * nominal.segments[s].nominal_mm;
   }
   if (den == 0)
-    throw InputError("subject calibration: the hand could not be labelled with confidence in any "
-                     "of the " + std::to_string(frames.size()) + " frames");
+    throw InputError(
+        "subject calibration: the hand could not be labelled with confidence in any "
+        "of the " +
+        std::to_string(frames.size()) + " frames");
   const double scale = num / den;
   MarkerSet out_set = nominal;
   out_set.scale_min = 1 - options.scale_tolerance;
@@ -1891,7 +1906,8 @@ MarkerSet CalibrateSubject(const std::vector<std::vector<Point3D>>& frames,
     }
   }
   std::string error;
-  if (!out_set.IsValid(&error)) throw InputError("subject calibration produced a bad set: " + error);
+  if (!out_set.IsValid(&error))
+    throw InputError("subject calibration produced a bad set: " + error);
   return out_set;
 }
 

@@ -116,7 +116,7 @@ struct MarkerTrackerOptions {
   // While a labelled point is this close to another labelled point, the tracked lengths of its
   // segments are not updated (the two may have swapped unnoticed).
   double close_mm = 8.0;
-  double angle_margin_deg = 3.0; // slack on the marker set's angle ranges
+  double angle_margin_deg = 3.0;  // slack on the marker set's angle ranges
   // Search costs: a length off by one sd (or half its tolerance) costs 1, a point at the edge of a
   // prediction gate 9. missing_cost: leaving a label out in the first labelling (at most
   // init_max_missing of them); ambiguity_margin: how much worse a rival assignment may be and
@@ -184,9 +184,9 @@ class MarkerTracker {
 
   struct Stats {
     int64_t frames = 0;
-    int64_t initialisations = 0;  // times the whole hand was labelled from scratch
-    int64_t repairs = 0;          // labels taken back because their segment lengths did not fit
-    int64_t reacquisitions = 0;   // labels found again after being missing
+    int64_t initialisations = 0;     // times the whole hand was labelled from scratch
+    int64_t repairs = 0;             // labels taken back because their segment lengths did not fit
+    int64_t reacquisitions = 0;      // labels found again after being missing
     int64_t exhausted_searches = 0;  // searches stopped by search_budget
     int64_t rigid_decisions = 0;     // searches whose rivals were decided by kept distances
     int64_t length_checks = 0;       // work done by the searches (distance checks)
@@ -204,8 +204,7 @@ class MarkerTracker {
 // The frame's points with their labels (names, or "unlabeled"), followed by the filled positions,
 // as EvaluateMarkers and the markers CSV take them.
 std::vector<TrackedPoint> ToTrackedPoints(const LabelledFrame& frame,
-                                          const std::vector<Point3D>& points,
-                                          const MarkerSet& set);
+                                          const std::vector<Point3D>& points, const MarkerSet& set);
 void ToMarkerPoints(const LabelledFrame& frame, const std::vector<Point3D>& points,
                     const MarkerSet& set, std::vector<MarkerPoint>* out);
 
@@ -221,11 +220,11 @@ void ToMarkerPoints(const LabelledFrame& frame, const std::vector<Point3D>& poin
 struct SubjectCalibrationOptions {
   MarkerTrackerOptions tracker;
   int min_run_frames = 10;
-  int min_samples = 30;             // per segment; fewer keeps the scaled nominal values
+  int min_samples = 30;  // per segment; fewer keeps the scaled nominal values
   double margin_mm = 2.0;
   double sd_floor_fraction = 1.0;
   double scale_tolerance = 0.03;
-  std::string subject_name;         // written into the set's subject section
+  std::string subject_name;  // written into the set's subject section
 };
 
 struct SubjectCalibrationReport {
@@ -246,8 +245,7 @@ struct SubjectCalibrationReport {
 // frames[i] are the reconstructed points of frame i of the capture (in order). Throws InputError
 // when no segment could be learnt (the hand was never labelled with confidence).
 MarkerSet CalibrateSubject(const std::vector<std::vector<Point3D>>& frames,
-                           const MarkerSet& nominal,
-                           const SubjectCalibrationOptions& options = {},
+                           const MarkerSet& nominal, const SubjectCalibrationOptions& options = {},
                            SubjectCalibrationReport* report = nullptr);
 
 }  // namespace yubi

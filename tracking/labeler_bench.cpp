@@ -29,7 +29,8 @@ std::vector<std::vector<Point3D>> MakeFrames(MotionKind kind, int extra) {
     for (size_t m = 0; m < t.scene.markers.size(); ++m) {
       if (t.VisibleCameras(m, rig).size() < 2) continue;
       Point3D p;
-      p.position = t.scene.markers[m].position + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      p.position =
+          t.scene.markers[m].position + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
       pts.push_back(p);
     }
     const int near = u01(rng) < 0.03 ? 1 + (u01(rng) < 0.5) : 0;

@@ -14,8 +14,8 @@
 
 #include "sim/world.h"
 #include "tracking/blob_detector.h"
-#include "tracking/reconstruction.h"
 #include "tracking/evaluation.h"
+#include "tracking/reconstruction.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -115,12 +115,13 @@ MarkerEvaluation Track(const Sequence& s, const MarkerSet& set,
 }
 
 void Report(const std::string& name, const MarkerEvaluation& e) {
-  std::printf("%-28s accuracy %.4f %%  wrong %lld  unlabelled %lld  swaps %lld  longest wrong %lld"
-              "  recovery max %.0f (%zu)  strays labelled %lld\n",
-              name.c_str(), 100 * e.label_accuracy(), static_cast<long long>(e.labelled_wrong),
-              static_cast<long long>(e.unlabelled), static_cast<long long>(e.swaps),
-              static_cast<long long>(e.longest_wrong_run), e.recovery_max,
-              e.recovery_frames.size(), static_cast<long long>(e.strays_labelled));
+  std::printf(
+      "%-28s accuracy %.4f %%  wrong %lld  unlabelled %lld  swaps %lld  longest wrong %lld"
+      "  recovery max %.0f (%zu)  strays labelled %lld\n",
+      name.c_str(), 100 * e.label_accuracy(), static_cast<long long>(e.labelled_wrong),
+      static_cast<long long>(e.unlabelled), static_cast<long long>(e.swaps),
+      static_cast<long long>(e.longest_wrong_run), e.recovery_max, e.recovery_frames.size(),
+      static_cast<long long>(e.strays_labelled));
 }
 
 // The acceptance figures.
@@ -173,8 +174,8 @@ TEST_P(MotionTest, LabelsTheDefaultSubject) {
 }
 
 // The whole pipeline: rendered images of the demo rig (default noise, occlusion, two static
-// reflections per camera and a moving stray), detection, reconstruction, then labelling. 20 s of each
-// motion by default; YUBI_PIPELINE_FRAMES=7200 gives 60 s of motion.
+// reflections per camera and a moving stray), detection, reconstruction, then labelling. 20 s of
+// each motion by default; YUBI_PIPELINE_FRAMES=7200 gives 60 s of motion.
 TEST_P(MotionTest, LabelsThroughTheWholePipeline) {
   const char* env = std::getenv("YUBI_PIPELINE_FRAMES");
   const int frames = env ? std::atoi(env) : 2400;
@@ -371,9 +372,10 @@ TEST(MarkerTracker, AReflectionGivesBackAHiddenFingertip) {
     TruthRow& t = row(f, label);
     auto& pts = s.points[f];
     const size_t before = pts.size();
-    pts.erase(std::remove_if(pts.begin(), pts.end(),
-                             [&](const Point3D& p) { return (p.position - t.position).norm() < 0.5; }),
-              pts.end());
+    pts.erase(
+        std::remove_if(pts.begin(), pts.end(),
+                       [&](const Point3D& p) { return (p.position - t.position).norm() < 0.5; }),
+        pts.end());
     ASSERT_EQ(pts.size() + 1, before) << label << " frame " << f;
     t.visible_cameras.clear();
   };
@@ -525,8 +527,8 @@ TEST(MarkerTracker, KeptDistancesWithAReflection) {
     SCOPED_TRACE("trial " + std::to_string(trial));
     int wrong = 0;
     MarkerTracker::Stats stats;
-    const int clean = FirstLabelled(HiddenIndexTip(motion, 60, false, 300 + trial, 0.03), TwoFinger(),
-                                    {}, "J9", &wrong, &stats);
+    const int clean = FirstLabelled(HiddenIndexTip(motion, 60, false, 300 + trial, 0.03),
+                                    TwoFinger(), {}, "J9", &wrong, &stats);
     ASSERT_EQ(wrong, 0);
     // Riding with the finger, it is no rival to anything: the decision is as quick.
     EXPECT_EQ(WithReflection(motion, 300 + trial, true, {}, &wrong, &stats), clean);
@@ -541,8 +543,10 @@ TEST(MarkerTracker, KeptDistancesWithAReflection) {
     int wrong_no_drift = 0;
     WithReflection(motion, 300 + trial, false, no_drift, &wrong_no_drift, &stats);
     EXPECT_GE(wrong_no_drift, 10);
-    std::printf("still reflection: thumb tip at frame %d (%d without it), wrong labels %d (%d "
-                "without the drift test)\n", still, clean, wrong, wrong_no_drift);
+    std::printf(
+        "still reflection: thumb tip at frame %d (%d without it), wrong labels %d (%d "
+        "without the drift test)\n",
+        still, clean, wrong, wrong_no_drift);
   }
 }
 
@@ -595,9 +599,12 @@ TEST(MarkerTracker, FramesWithNoPoints) {
   }
   // Straight after the short blackout every marker seen is labelled again.
   int visible = 0;
-  for (const TruthRow& t : s.truth[203]) visible += t.label[0] == 'J' && t.visible_cameras.size() >= 2;
-  EXPECT_EQ(static_cast<int>(tracked[203].size()) - std::count_if(tracked[203].begin(), tracked[203].end(),
-            [](const TrackedPoint& p) { return p.label == "unlabeled"; }), visible);
+  for (const TruthRow& t : s.truth[203])
+    visible += t.label[0] == 'J' && t.visible_cameras.size() >= 2;
+  EXPECT_EQ(static_cast<int>(tracked[203].size()) -
+                std::count_if(tracked[203].begin(), tracked[203].end(),
+                              [](const TrackedPoint& p) { return p.label == "unlabeled"; }),
+            visible);
   const MarkerEvaluation e = EvaluateMarkers(tracked, truth);
   Report("grasp with blackouts", e);
   EXPECT_EQ(e.labelled_wrong, 0);
@@ -816,7 +823,8 @@ segments:
         (Eigen::AngleAxisd(0.9 * std::sin(0.7 * t), Eigen::Vector3d::UnitY()) *
          Eigen::AngleAxisd(0.6 * std::sin(0.4 * t + 1), Eigen::Vector3d::UnitX()))
             .toRotationMatrix();
-    const Eigen::Vector3d c(120 * std::sin(0.3 * t), 150 + 60 * std::sin(0.5 * t), 80 * std::cos(0.2 * t));
+    const Eigen::Vector3d c(120 * std::sin(0.3 * t), 150 + 60 * std::sin(0.5 * t),
+                            80 * std::cos(0.2 * t));
     std::vector<Point3D> pts;
     truth.emplace_back();
     for (size_t i = 0; i < shape.size(); ++i) {
@@ -847,7 +855,8 @@ segments:
     for (TruthRow& t : truth[f]) {
       if (t.label[0] != 'J') continue;
       bool present = false;
-      for (const TrackedPoint& p : tracked[f]) present = present || (p.position - t.position).norm() < 1;
+      for (const TrackedPoint& p : tracked[f])
+        present = present || (p.position - t.position).norm() < 1;
       if (!present) t.visible_cameras.clear();
     }
   const MarkerEvaluation e = EvaluateMarkers(tracked, truth);

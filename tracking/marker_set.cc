@@ -18,16 +18,16 @@ constexpr const char* kFormat = "yubi.markerset/1";
 // What a structural problem is about, so that FromYaml can point at the right node and IsValid
 // can name it in words.
 enum class Part {
-  kMarkerLabel,      // index: marker
-  kChain,            // index: chain
-  kChainLabel,       // index: chain, sub: position in the chain
-  kSegment,          // index: segment
-  kSegmentNominal,   // index: segment
-  kSegmentMin,       // index: segment
-  kSegmentMax,       // index: segment
-  kSegmentSd,        // index: segment
-  kAngle,            // index: angle
-  kAngleRange,       // index: angle
+  kMarkerLabel,     // index: marker
+  kChain,           // index: chain
+  kChainLabel,      // index: chain, sub: position in the chain
+  kSegment,         // index: segment
+  kSegmentNominal,  // index: segment
+  kSegmentMin,      // index: segment
+  kSegmentMax,      // index: segment
+  kSegmentSd,       // index: segment
+  kAngle,           // index: angle
+  kAngleRange,      // index: angle
   kScale,
   kDiameter,
 };
@@ -165,8 +165,8 @@ bool CheckStructure(const MarkerSet& s, const FailFn& fail) {
       const int ra = Root(parent, a), rb = Root(parent, b);
       if (ra == rb) {
         fail(Part::kChainLabel, ci, static_cast<int>(j),
-             "chain '" + ch.name + "' closes a cycle through " + s.label(a) + " and " +
-                 s.label(b) + " with the other chains");
+             "chain '" + ch.name + "' closes a cycle through " + s.label(a) + " and " + s.label(b) +
+                 " with the other chains");
         return false;
       }
       parent[ra] = rb;
@@ -191,8 +191,7 @@ bool CheckStructure(const MarkerSet& s, const FailFn& fail) {
     }
     if (!(an.min_deg >= 0 && an.max_deg <= 180 && an.min_deg <= an.max_deg)) {
       std::ostringstream os;
-      os << "need 0 <= min_deg <= max_deg <= 180, got [" << an.min_deg << ", " << an.max_deg
-         << "]";
+      os << "need 0 <= min_deg <= max_deg <= 180, got [" << an.min_deg << ", " << an.max_deg << "]";
       fail(Part::kAngleRange, ai, 0, os.str());
       return false;
     }
@@ -253,17 +252,29 @@ bool MarkerSet::IsValid(std::string* error) const {
       case Part::kMarkerLabel:
         if (index >= 0) os << "markers[" << index << "]: ";
         break;
-      case Part::kChain: os << "chains[" << index << "]: "; break;
-      case Part::kChainLabel: os << "chains[" << index << "].labels[" << sub << "]: "; break;
+      case Part::kChain:
+        os << "chains[" << index << "]: ";
+        break;
+      case Part::kChainLabel:
+        os << "chains[" << index << "].labels[" << sub << "]: ";
+        break;
       case Part::kSegment:
       case Part::kSegmentNominal:
       case Part::kSegmentMin:
       case Part::kSegmentMax:
-      case Part::kSegmentSd: os << "segments[" << index << "]: "; break;
+      case Part::kSegmentSd:
+        os << "segments[" << index << "]: ";
+        break;
       case Part::kAngle:
-      case Part::kAngleRange: os << "angles[" << index << "]: "; break;
-      case Part::kScale: os << "scale_range: "; break;
-      case Part::kDiameter: os << "marker_diameter_mm: "; break;
+      case Part::kAngleRange:
+        os << "angles[" << index << "]: ";
+        break;
+      case Part::kScale:
+        os << "scale_range: ";
+        break;
+      case Part::kDiameter:
+        os << "marker_diameter_mm: ";
+        break;
     }
     msg = os.str() + problem;
   });
@@ -367,10 +378,14 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
       case Part::kMarkerLabel:
         if (index < 0 || index >= static_cast<int>(markers.size())) markers.Fail(problem);
         markers[index]["label"].Fail(problem);
-      case Part::kChain: chain_nodes[index].Fail(problem);
-      case Part::kChainLabel: chain_nodes[index]["labels"][sub].Fail(problem);
-      case Part::kSegment: segment_nodes[index].Fail(problem);
-      case Part::kSegmentNominal: segment_nodes[index]["nominal_mm"].Fail(problem);
+      case Part::kChain:
+        chain_nodes[index].Fail(problem);
+      case Part::kChainLabel:
+        chain_nodes[index]["labels"][sub].Fail(problem);
+      case Part::kSegment:
+        segment_nodes[index].Fail(problem);
+      case Part::kSegmentNominal:
+        segment_nodes[index]["nominal_mm"].Fail(problem);
       case Part::kSegmentMin:
       case Part::kSegmentMax: {
         const YamlNode& g = segment_nodes[index];
@@ -382,7 +397,8 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
       case Part::kSegmentSd:
         if (segment_nodes[index].Has("sd_mm")) segment_nodes[index]["sd_mm"].Fail(problem);
         segment_nodes[index].Fail(problem);
-      case Part::kAngle: angle_nodes[index].Fail(problem);
+      case Part::kAngle:
+        angle_nodes[index].Fail(problem);
       case Part::kAngleRange: {
         const YamlNode& an = angle_nodes[index];
         if (an.Has("min_deg")) an["min_deg"].Fail(problem);
@@ -453,8 +469,7 @@ std::string MarkerSet::ToYamlString() const {
   for (const Segment& g : segments) {
     os << "  - {from: " << quote(markers[g.from].label) << ", to: " << quote(markers[g.to].label)
        << ", nominal_mm: " << Round(g.nominal_mm) << ", min_mm: " << Round(g.min_mm)
-       << ", max_mm: " << Round(g.max_mm) << ", sd_mm: " << Round(std::max(g.sd_mm, 0.01))
-       << "}\n";
+       << ", max_mm: " << Round(g.max_mm) << ", sd_mm: " << Round(std::max(g.sd_mm, 0.01)) << "}\n";
   }
   if (!angles.empty()) {
     os << "angles:\n";

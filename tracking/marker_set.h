@@ -46,19 +46,20 @@ class MarkerSet {
     double sd_mm = 0;
   };
   struct Angle {
-    int at = -1;          // the marker where the two segments meet
-    int a = -1, b = -1;   // their other ends
+    int at = -1;         // the marker where the two segments meet
+    int a = -1, b = -1;  // their other ends
     double min_deg = 0, max_deg = 180;
   };
-  struct SubjectInfo {  // set when the lengths were learnt from one person
-    std::string name;     // free text, e.g. the subject's id
-    int64_t frames = 0;   // frames of the capture that were used
-    double scale = 1;     // overall size relative to the nominal set it was learnt from
+  struct SubjectInfo {   // set when the lengths were learnt from one person
+    std::string name;    // free text, e.g. the subject's id
+    int64_t frames = 0;  // frames of the capture that were used
+    double scale = 1;    // overall size relative to the nominal set it was learnt from
   };
 
   std::string name;
   double marker_diameter_mm = 5;
-  // Overall sizes (relative to the lengths below) the labeller tries when it first names the markers.
+  // Overall sizes (relative to the lengths below) the labeller tries when it first names the
+  // markers.
   double scale_min = 1, scale_max = 1;
   std::vector<Marker> markers;
   std::vector<Chain> chains;

@@ -93,7 +93,8 @@ TEST(MarkerSet, SavesAndLoadsBack) {
   s.has_subject = true;
   s.subject = {"subject 7", 1200, 0.9123};
   s.segments[0].nominal_mm = 19.876;  // written to 0.01 mm
-  const std::string path = (std::filesystem::temp_directory_path() / "yubi_marker_set_test.yaml").string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "yubi_marker_set_test.yaml").string();
   s.Save(path);
   const MarkerSet r = MarkerSet::Load(path);
   std::filesystem::remove(path);

@@ -53,7 +53,8 @@ Eigen::Vector3d Reconstructor::Linear(const std::vector<Point3D::View>& views) c
   for (const auto& v : views) {
     const PinholeCamera& cam = rig_.cameras[v.camera];
     const Ray2D& ray = rays_[v.camera][v.blob];
-    const Eigen::Vector3d d = (cam.rotation.transpose() * Eigen::Vector3d(ray.xy.x(), ray.xy.y(), 1)).normalized();
+    const Eigen::Vector3d d =
+        (cam.rotation.transpose() * Eigen::Vector3d(ray.xy.x(), ray.xy.y(), 1)).normalized();
     const Eigen::Matrix3d p = ray.weight * (Eigen::Matrix3d::Identity() - d * d.transpose());
     a += p;
     b += p * centres_[v.camera];
@@ -283,7 +284,8 @@ void Reconstructor::Reconstruct(const std::vector<const std::vector<Observation>
   const int n = static_cast<int>(rig_.cameras.size());
   for (int c = 0; c < n; ++c) {
     rays_[c].clear();
-    const std::vector<Observation>* obs = c < static_cast<int>(observations.size()) ? observations[c] : nullptr;
+    const std::vector<Observation>* obs =
+        c < static_cast<int>(observations.size()) ? observations[c] : nullptr;
     if (obs != nullptr) {
       for (const Observation& o : *obs) {
         const Eigen::Vector2d uv(o.x, o.y);
@@ -365,7 +367,8 @@ void Reconstructor::Reconstruct(const std::vector<const std::vector<Observation>
       continue;
     }
     bool duplicate = false;
-    for (const Point3D& q : *out) duplicate = duplicate || (q.position - c.X).norm() < o_.min_separation_mm;
+    for (const Point3D& q : *out)
+      duplicate = duplicate || (q.position - c.X).norm() < o_.min_separation_mm;
     if (duplicate) continue;
     if (c.views.size() == 2 && multi_view_seen) {
       bool near = false;
@@ -383,7 +386,8 @@ void Reconstructor::Reconstruct(const std::vector<const std::vector<Observation>
       p.camera_mask |= 1u << v.camera;
       const PinholeCamera& cam = rig_.cameras[v.camera];
       const Eigen::Vector2d& xy = rays_[v.camera][v.blob].xy;
-      const Eigen::Vector3d d = (cam.rotation.transpose() * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+      const Eigen::Vector3d d =
+          (cam.rotation.transpose() * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
       const Eigen::Vector3d w = c.X - centres_[v.camera];
       sq_mm += (w - w.dot(d) * d).squaredNorm();
     }

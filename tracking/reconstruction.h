@@ -12,9 +12,9 @@ namespace yubi {
 // A reconstructed 3-D point and the blobs that made it.
 struct Point3D {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // world, mm
-  double residual_px = 0;   // RMS reprojection error over its views
-  double residual_mm = 0;   // RMS distance of the point from its views' rays
-  uint32_t camera_mask = 0; // bit c: camera c contributed
+  double residual_px = 0;                              // RMS reprojection error over its views
+  double residual_mm = 0;    // RMS distance of the point from its views' rays
+  uint32_t camera_mask = 0;  // bit c: camera c contributed
   struct View {
     int camera;
     int blob;  // index into that camera's observations
@@ -24,7 +24,7 @@ struct Point3D {
 };
 
 struct ReconstructionOptions {
-  double epipolar_px = 1.5;   // a pair's blobs: distance from each other's epipolar line
+  double epipolar_px = 1.5;  // a pair's blobs: distance from each other's epipolar line
   // A view belongs to a point when it reprojects within this. It assumes a good calibration (a wand
   // calibration reaches ~0.1 px); loosen it for a rig calibrated less well.
   double reproj_px = 0.6;
@@ -38,7 +38,7 @@ struct ReconstructionOptions {
   // there are the hand and its markers: it must lie this close to a point seen by three or more
   // cameras (when the frame has any). Unrelated blobs that happen to match make points elsewhere.
   double two_view_near_mm = 80;
-  double min_angle_deg = 3;   // smallest angle between two rays that triangulates well
+  double min_angle_deg = 3;  // smallest angle between two rays that triangulates well
   // A clean blob this close to where an accepted point projects belongs to that point: it makes
   // no two-view point of its own behind it.
   double explained_px = 1.5;
@@ -82,10 +82,10 @@ class Reconstructor {
 
  private:
   struct Ray2D {
-    Eigen::Vector2d xy;   // undistorted normalised coordinates
-    Eigen::Vector2d uv;   // observed (distorted) pixel
-    bool merged;          // the blob looks like two touching markers (and was not split)
-    double weight;        // in triangulation: split halves of merged blobs count less
+    Eigen::Vector2d xy;  // undistorted normalised coordinates
+    Eigen::Vector2d uv;  // observed (distorted) pixel
+    bool merged;         // the blob looks like two touching markers (and was not split)
+    double weight;       // in triangulation: split halves of merged blobs count less
   };
   struct Candidate {
     std::vector<Point3D::View> views;
@@ -106,7 +106,7 @@ class Reconstructor {
   std::vector<Eigen::Matrix<double, 3, 4>> proj_;  // normalised projection [R | t]
   std::vector<Eigen::Matrix3d> essential_;         // [i * n + j]: x_j^T E x_i = 0
   std::vector<Eigen::Vector3d> centres_;
-  std::vector<std::vector<Ray2D>> rays_;           // [camera][blob]
+  std::vector<std::vector<Ray2D>> rays_;  // [camera][blob]
   std::vector<std::vector<uint8_t>> used_;
   std::vector<Candidate> candidates_;
   std::vector<std::vector<std::vector<int>>> in_;  // [camera][blob] → candidates holding it

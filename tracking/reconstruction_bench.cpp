@@ -18,7 +18,8 @@ void BM_ReconstructSixCameraFrameSet(benchmark::State& state) {
   const SyntheticWorld world(rig, o, 120);
   BlobDetector det;
   std::vector<uint8_t> img(1280 * 1024);
-  std::vector<std::vector<std::vector<Observation>>> sets(64, std::vector<std::vector<Observation>>(6));
+  std::vector<std::vector<std::vector<Observation>>> sets(64,
+                                                          std::vector<std::vector<Observation>>(6));
   for (int f = 0; f < 64; ++f) {
     const FrameTruth t = world.Truth(f * 11);
     for (int c = 0; c < 6; ++c) {

@@ -48,7 +48,8 @@ TEST(Reconstruction, ExactObservationsTriangulateExactly) {
 // The synthetic demo end to end: render, detect, reconstruct, score against ground truth.
 struct Run {
   MarkerEvaluation eval;
-  // The baseline given the right blob of every camera (nearest to the true projection, within 2 px).
+  // The baseline given the right blob of every camera (nearest to the true projection, within 2
+  // px).
   double baseline_rms_mm = 0, yubi_rms_same_views_mm = 0;
   // The baseline on yubi's own correspondences.
   double same_views_baseline_rms_mm = 0, same_views_yubi_rms_mm = 0;
@@ -146,8 +147,9 @@ Run Reconstruct(MotionKind kind, int frames, uint64_t seed) {
 
 void ExpectAccuracy(const Run& r, const char* what) {
   const MarkerEvaluation& e = r.eval;
-  std::cout << what << ":\n" << e.ToText() << "  OpenCV baseline (told the right blobs) rms "
-            << r.baseline_rms_mm << " mm, yubi " << r.yubi_rms_same_views_mm << " mm\n"
+  std::cout << what << ":\n"
+            << e.ToText() << "  OpenCV baseline (told the right blobs) rms " << r.baseline_rms_mm
+            << " mm, yubi " << r.yubi_rms_same_views_mm << " mm\n"
             << "  OpenCV baseline on yubi's correspondences rms " << r.same_views_baseline_rms_mm
             << " mm, yubi " << r.same_views_yubi_rms_mm << " mm\n";
   EXPECT_LE(e.rms_all_views_mm, 0.1) << what;
@@ -163,15 +165,19 @@ int Frames() {
   const char* env = std::getenv("YUBI_RECON_FRAMES");
   return env ? std::atoi(env) : 1200;
 }
-TEST(Reconstruction, GraspAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kGrasp, Frames(), 1), "grasp"); }
-TEST(Reconstruction, FreeAgainstGroundTruth) { ExpectAccuracy(Reconstruct(MotionKind::kFree, Frames(), 2), "free"); }
+TEST(Reconstruction, GraspAgainstGroundTruth) {
+  ExpectAccuracy(Reconstruct(MotionKind::kGrasp, Frames(), 1), "grasp");
+}
+TEST(Reconstruction, FreeAgainstGroundTruth) {
+  ExpectAccuracy(Reconstruct(MotionKind::kFree, Frames(), 2), "free");
+}
 TEST(Reconstruction, IndexRotationAgainstGroundTruth) {
   ExpectAccuracy(Reconstruct(MotionKind::kIndexRotation, Frames(), 3), "index-rotation");
 }
 
-// Two markers in contact (centres 5–6 mm apart, 5 mm markers) in random places and directions. Their
-// discs touch in every camera, so every view is a merged blob: both markers come from the split
-// halves, less precisely than from clean views, and no point lies anywhere else.
+// Two markers in contact (centres 5–6 mm apart, 5 mm markers) in random places and directions.
+// Their discs touch in every camera, so every view is a merged blob: both markers come from the
+// split halves, less precisely than from clean views, and no point lies anywhere else.
 TEST(Reconstruction, TouchingMarkers) {
   const Rig rig = DemoRig();
   SimOptions o;
@@ -219,16 +225,19 @@ TEST(Reconstruction, TouchingMarkers) {
     both += found[0] && found[1];
   }
   const double rms = std::sqrt(sq / std::max(1, n));
-  std::printf("touching markers: both reconstructed in %d of %d frames, rms %.3f mm, max %.3f mm, "
-              "%d points elsewhere\n", both, kTrials, rms, worst, elsewhere);
+  std::printf(
+      "touching markers: both reconstructed in %d of %d frames, rms %.3f mm, max %.3f mm, "
+      "%d points elsewhere\n",
+      both, kTrials, rms, worst, elsewhere);
   EXPECT_GE(both, 0.99 * kTrials);
   EXPECT_EQ(elsewhere, 0);
   EXPECT_LT(rms, 1.0);
 }
 
-// A marker's blob in one camera shifted by a reflection touching it (so that the marker's point does
-// without it) and a stray blob in another camera on that blob's epipolar line: the two would make a
-// two-view point behind the marker. The shifted blob belongs to the marker; no such point is made.
+// A marker's blob in one camera shifted by a reflection touching it (so that the marker's point
+// does without it) and a stray blob in another camera on that blob's epipolar line: the two would
+// make a two-view point behind the marker. The shifted blob belongs to the marker; no such point is
+// made.
 TEST(Reconstruction, ABlobNextToAPointMakesNoTwoViewPointBehindIt) {
   const Rig rig = DemoRig();
   const Eigen::Vector3d marker(10, 160, -20);
@@ -280,7 +289,8 @@ TEST(Reconstruction, MissingCameraAndEmptySets) {
     obs[c].push_back({static_cast<float>(uv.x()), static_cast<float>(uv.y())});
   }
   // Cameras 1 and 4 missing from the set.
-  std::vector<const std::vector<Observation>*> ptrs = {&obs[0], nullptr, &obs[2], &obs[3], nullptr, &obs[5]};
+  std::vector<const std::vector<Observation>*> ptrs = {&obs[0], nullptr, &obs[2],
+                                                       &obs[3], nullptr, &obs[5]};
   rec.Reconstruct(ptrs, &points);
   ASSERT_EQ(points.size(), 1u);
   EXPECT_EQ(points[0].cameras(), 4);

@@ -175,9 +175,9 @@ TEST_F(RecordingObservations, CamerasByNameDroppedAndMissingRowsAbsentSetTimeEar
   }
 }
 
-// The same frames from the video (detected again), from the marker regions (detected again) and from
-// blobs.csv (detected live) give the same observations, camera for camera, dropped frames absent in
-// all three.
+// The same frames from the video (detected again), from the marker regions (detected again) and
+// from blobs.csv (detected live) give the same observations, camera for camera, dropped frames
+// absent in all three.
 TEST_F(RecordingObservations, VideoAndBlobsGiveTheSameObservations) {
   const int w = 48, h = 32;
   Rig rig;

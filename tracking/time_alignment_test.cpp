@@ -10,9 +10,9 @@
 
 #include <unistd.h>
 
-#include "sim/testing/calibration_testing.h"
 #include "capture/frame_sync.h"
 #include "sim/synth.h"
+#include "sim/testing/calibration_testing.h"
 #include "tracking/calibration_input.h"
 #include "tracking/reconstruction.h"
 

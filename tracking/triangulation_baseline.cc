@@ -11,7 +11,8 @@ Eigen::Vector3d TriangulateOpenCvBaseline(const Rig& rig, const std::vector<int>
   for (size_t i = 0; i < cameras.size(); ++i) {
     const PinholeCamera& c = rig.cameras[cameras[i]];
     const cv::Mat k = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-    const cv::Mat d = (cv::Mat_<double>(1, 5) << c.dist[0], c.dist[1], c.dist[2], c.dist[3], c.dist[4]);
+    const cv::Mat d =
+        (cv::Mat_<double>(1, 5) << c.dist[0], c.dist[1], c.dist[2], c.dist[3], c.dist[4]);
     std::vector<cv::Point2d> in{{pixels[i].x(), pixels[i].y()}}, out;
     cv::undistortPoints(in, out, k, d);
     cv::Matx34d p;

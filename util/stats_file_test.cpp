@@ -31,8 +31,9 @@ std::string Read(const std::string& path) {
 }
 
 TEST(File, WritesAtomicallyAndNamesAPathItCannotWrite) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("yubi_file_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  const auto dir =
+      std::filesystem::temp_directory_path() /
+      ("yubi_file_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "a.yaml").string();
   WriteFileAtomically(path, "first\n");

@@ -9,8 +9,8 @@
 namespace yubi {
 
 // A small pool of persistent worker threads for offline batch work (rendering, encoding).
-// ParallelFor runs fn(0..n-1) across the workers and the calling thread and returns when all are done.
-// Not for the real-time path, which has its own threads per camera.
+// ParallelFor runs fn(0..n-1) across the workers and the calling thread and returns when all are
+// done. Not for the real-time path, which has its own threads per camera.
 class ThreadPool {
  public:
   explicit ThreadPool(int threads);

@@ -37,8 +37,8 @@ YamlNode YamlNode::LoadString(const std::string& text, const std::string& source
     return YamlNode(root, file, "", mark);
   } catch (const YAML::Exception& e) {
     std::ostringstream os;
-    os << source << ":" << e.mark.line + 1 << ":" << e.mark.column + 1 << ": not valid YAML: "
-       << e.msg;
+    os << source << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
+       << ": not valid YAML: " << e.msg;
     throw InputError(os.str());
   }
 }
@@ -123,7 +123,8 @@ std::string YamlNode::AsString() const {
 bool YamlNode::AsBool() const {
   if (!node_.IsScalar()) Fail("expected true or false, got " + Describe(node_));
   bool v = false;
-  if (!YAML::convert<bool>::decode(node_, v)) Fail("expected true or false, got " + Describe(node_));
+  if (!YAML::convert<bool>::decode(node_, v))
+    Fail("expected true or false, got " + Describe(node_));
   return v;
 }
 
@@ -189,9 +190,7 @@ bool YamlNode::GetBool(std::string_view key, bool fallback) const {
   return Has(key) ? (*this)[key].AsBool() : fallback;
 }
 
-std::string YamlNode::Dir() const {
-  return std::filesystem::path(*file_).parent_path().string();
-}
+std::string YamlNode::Dir() const { return std::filesystem::path(*file_).parent_path().string(); }
 
 std::string YamlNode::ResolvePath(const std::string& p) const {
   std::filesystem::path path(p);

@@ -14,7 +14,8 @@ bool OnlyLoopback() {
   struct if_nameindex* list = if_nameindex();
   if (list == nullptr) return false;
   bool only = true;
-  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i) only = only && std::strcmp(i->if_name, "lo") == 0;
+  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i)
+    only = only && std::strcmp(i->if_name, "lo") == 0;
   if_freenameindex(list);
   return only;
 }

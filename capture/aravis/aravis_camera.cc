@@ -165,7 +165,7 @@ struct AravisCamera::Impl {
   uint64_t id_offset = 0;
   std::atomic<uint64_t> incomplete{0};
 
-  FakeFill fake_fill;                // SetFakeFill's drawing, called on the fake stream thread
+  FakeFill fake_fill;                 // SetFakeFill's drawing, called on the fake stream thread
   std::vector<uint8_t> fill_scratch;  // Mono8 drawing for a Mono16 fake (that thread only)
 };
 
@@ -217,11 +217,10 @@ Status AravisCamera::Impl::OpenDevice(const std::string& id) {
     in_addr local{};
     std::string why;
     if (!RouteSourceAddress(ip, &local, &why)) return Error("no route to the camera: " + why);
-    GInetAddress* host =
-        g_inet_address_new_from_bytes(reinterpret_cast<const guint8*>(&local.s_addr),
-                                      G_SOCKET_FAMILY_IPV4);
-    GInetAddress* cam = g_inet_address_new_from_bytes(
-        reinterpret_cast<const guint8*>(&ip.s_addr), G_SOCKET_FAMILY_IPV4);
+    GInetAddress* host = g_inet_address_new_from_bytes(
+        reinterpret_cast<const guint8*>(&local.s_addr), G_SOCKET_FAMILY_IPV4);
+    GInetAddress* cam = g_inet_address_new_from_bytes(reinterpret_cast<const guint8*>(&ip.s_addr),
+                                                      G_SOCKET_FAMILY_IPV4);
     dev = arv_gv_device_new(host, cam, &e);
     g_object_unref(host);
     g_object_unref(cam);
@@ -303,8 +302,12 @@ Status AravisCamera::Impl::Apply(const CameraSettings& s, CameraSettings* actual
   GError* e = nullptr;
   ArvPixelFormat want;
   switch (s.format) {
-    case PixelFormat::kMono8: want = ARV_PIXEL_FORMAT_MONO_8; break;
-    case PixelFormat::kMono16: want = ARV_PIXEL_FORMAT_MONO_16; break;
+    case PixelFormat::kMono8:
+      want = ARV_PIXEL_FORMAT_MONO_8;
+      break;
+    case PixelFormat::kMono16:
+      want = ARV_PIXEL_FORMAT_MONO_16;
+      break;
     default:
       return Error(std::string("pixel format ") + PixelFormatName(s.format) +
                    " is not offered by the Aravis backend (Mono8, Mono16)");

@@ -94,8 +94,7 @@ class AravisCamera : public Camera {
   // Fake device only, while not streaming: draws each frame as Mono8 (pixels: width×height,
   // stride width; a Mono16 frame gets the values in its high byte) on Aravis' stream thread, given
   // the device's raw frame id; nullptr restores Aravis' diagonal ramp. For tests and demos.
-  using FakeFill =
-      std::function<void(uint64_t frame_id, int width, int height, uint8_t* pixels)>;
+  using FakeFill = std::function<void(uint64_t frame_id, int width, int height, uint8_t* pixels)>;
   Status SetFakeFill(FakeFill fill);
 
  protected:

@@ -65,14 +65,14 @@ bool LoopbackUp() {
   return up;
 }
 
-#define REQUIRE_PRIVATE_NETWORK()                                                           \
-  do {                                                                                      \
-    std::string why_;                                                                       \
-    if (!OnlyLoopback(&why_)) {                                                             \
-      GTEST_SKIP() << "GigE test skipped outside a private network namespace (" << why_     \
-                   << "); run as: unshare -n sh -c 'ip link set lo up; exec TEST'";         \
-    }                                                                                       \
-    ASSERT_TRUE(LoopbackUp()) << "lo is down in this namespace: ip link set lo up";         \
+#define REQUIRE_PRIVATE_NETWORK()                                                       \
+  do {                                                                                  \
+    std::string why_;                                                                   \
+    if (!OnlyLoopback(&why_)) {                                                         \
+      GTEST_SKIP() << "GigE test skipped outside a private network namespace (" << why_ \
+                   << "); run as: unshare -n sh -c 'ip link set lo up; exec TEST'";     \
+    }                                                                                   \
+    ASSERT_TRUE(LoopbackUp()) << "lo is down in this namespace: ip link set lo up";     \
   } while (0)
 
 // ---- Known marker images -----------------------------------------------------------------------
@@ -133,9 +133,9 @@ void FillMarkers(ArvBuffer* buffer, void*, guint32, guint32, ArvPixelFormat form
     }
   }
   if (bad == 0) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << bad << " pixels differ in frame " << f.frame_id
-                                       << " (first at " << first % f.width << ","
-                                       << first / f.width << ")";
+  return ::testing::AssertionFailure()
+         << bad << " pixels differ in frame " << f.frame_id << " (first at " << first % f.width
+         << "," << first / f.width << ")";
 }
 
 // ---- The in-process GigE Vision simulator on 127.0.0.1 ----------------------------------------
@@ -201,9 +201,15 @@ GrabTally GrabMany(AravisCamera& cam, int attempts, int timeout_ms = 1000) {
         t.ids.push_back(f.frame_id);
         t.timestamps.push_back(f.device_timestamp_ns);
         break;
-      case GrabStatus::kIncomplete: ++t.incomplete; break;
-      case GrabStatus::kTimeout: ++t.timeouts; break;
-      default: ++t.other; break;
+      case GrabStatus::kIncomplete:
+        ++t.incomplete;
+        break;
+      case GrabStatus::kTimeout:
+        ++t.timeouts;
+        break;
+      default:
+        ++t.other;
+        break;
     }
   }
   return t;
@@ -455,9 +461,8 @@ TEST(AravisCamera, WrongStateCallsReturnErrors) {
 
 TEST(AravisCamera, FakeDeviceStreamsCustomImages) {
   AravisCamera cam("fake0", "Fake:F1");
-  ASSERT_TRUE(cam.SetFakeFill([](uint64_t id, int w, int h, uint8_t* px) {
-    RenderMarkers(id, w, h, px);
-  }));
+  ASSERT_TRUE(
+      cam.SetFakeFill([](uint64_t id, int w, int h, uint8_t* px) { RenderMarkers(id, w, h, px); }));
   ASSERT_TRUE(cam.Open());
   Status st = cam.Configure(SmallMono8(200));
   ASSERT_TRUE(st) << st.message;
@@ -472,9 +477,8 @@ TEST(AravisCamera, FakeDeviceStreamsCustomImages) {
 
 TEST(AravisCamera, FakeDeviceMono16CustomImages) {
   AravisCamera cam("fake0", "Fake:F2");
-  ASSERT_TRUE(cam.SetFakeFill([](uint64_t id, int w, int h, uint8_t* px) {
-    RenderMarkers(id, w, h, px);
-  }));
+  ASSERT_TRUE(
+      cam.SetFakeFill([](uint64_t id, int w, int h, uint8_t* px) { RenderMarkers(id, w, h, px); }));
   ASSERT_TRUE(cam.Open());
   CameraSettings s = SmallMono8(100);
   s.format = PixelFormat::kMono16;

@@ -35,7 +35,8 @@ Status PlaybackCamera::DoOpen() {
   }
   if (options_.from_blobs) {
     if (!rec_->has_blobs())
-      return Status::Error(name_ + ": the recording " + rec_->dir() + " has no blobs.csv to replay");
+      return Status::Error(name_ + ": the recording " + rec_->dir() +
+                           " has no blobs.csv to replay");
     try {
       blobs_ = rec_->ReadBlobsShared();
     } catch (const std::exception& e) {
@@ -146,9 +147,8 @@ GrabStatus PlaybackCamera::DoGrab(int timeout_ms, Frame* frame) {
   if (options_.from_blobs) {
     frame->stride = 0;
     frame->pixels = nullptr;
-    frame->observations = static_cast<size_t>(row.frame) < blobs_->size()
-                              ? &(*blobs_)[row.frame][cam_]
-                              : &empty_;
+    frame->observations =
+        static_cast<size_t>(row.frame) < blobs_->size() ? &(*blobs_)[row.frame][cam_] : &empty_;
   } else {
     frame->stride = c.width;
     frame->pixels = image_.data();
@@ -183,8 +183,6 @@ bool PlaybackCamera::RegionsFor(const FrameRow& row) {
 
 Status PlaybackCamera::DoStop() { return Status::Ok(); }
 
-void PlaybackCamera::DoClose() {
-  stream_.reset();
-}
+void PlaybackCamera::DoClose() { stream_.reset(); }
 
 }  // namespace yubi

@@ -9,8 +9,8 @@
 namespace yubi {
 
 struct PlaybackOptions {
-  bool paced = true;   // at the recording's pace (by its timestamps); false: as fast as possible
-  bool loop = false;   // start again at the end (frame ids keep counting up)
+  bool paced = true;  // at the recording's pace (by its timestamps); false: as fast as possible
+  bool loop = false;  // start again at the end (frame ids keep counting up)
   // Deliver the recorded 2-D observations (blobs.csv) instead of decoding images: frames without
   // pixels, as fast as reading allows.
   bool from_blobs = false;
@@ -42,13 +42,13 @@ class PlaybackCamera : public Camera {
   int cam_;
   PlaybackOptions options_;
   std::unique_ptr<RecordingReader::CameraStream> stream_;
-  RecordingReader::SharedBlobs blobs_;  // from_blobs
+  RecordingReader::SharedBlobs blobs_;     // from_blobs
   std::unique_ptr<RegionReader> regions_;  // from_regions
   RegionFrame region_, next_region_;       // the frame painted into image_; the next one read
   bool have_next_region_ = false;
   // The next recorded regions of this row's frame; false when the file has none for it.
   bool RegionsFor(const FrameRow& row);
-  std::vector<FrameRow> rows_;          // from_blobs, from_regions: this camera's rows
+  std::vector<FrameRow> rows_;  // from_blobs, from_regions: this camera's rows
   size_t next_row_ = 0;
   std::vector<uint8_t> image_;
   std::vector<Observation> empty_;

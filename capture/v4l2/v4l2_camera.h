@@ -84,7 +84,8 @@ class V4l2Camera : public Camera {
 
   // "name (path): what: strerror".
   std::string Describe(const std::string& what, int err) const;
-  // Builds the error for a failed call and marks the camera lost when `err` says the device is gone.
+  // Builds the error for a failed call and marks the camera lost when `err` says the device is
+  // gone.
   Status Fail(const std::string& what, int err);
   // Same, for Grab: records last_error_ and returns GrabStatus::kLost (the camera is then lost).
   GrabStatus LoseStream(const std::string& what, int err);

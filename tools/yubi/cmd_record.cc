@@ -30,7 +30,8 @@ void RunRecord(const RecordArgs& a) {
   bool any_synthetic = false;
   for (const auto& c : config.cameras) any_synthetic = any_synthetic || c.backend == "synthetic";
   if (any_synthetic) {
-    sources.world = std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
+    sources.world =
+        std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
     sources.synthetic_paced = config.synthetic_paced;
   }
   const bool video = a.video != "none";
@@ -54,7 +55,8 @@ void RunRecord(const RecordArgs& a) {
   LiveRecorder recorder(a.out, pipeline.rig(), config.fps, config.marker_set_name, ro);
 
   const auto failures = pipeline.Start();
-  for (const auto& f : failures) std::fprintf(stderr, "yubi record: camera failed: %s\n", f.c_str());
+  for (const auto& f : failures)
+    std::fprintf(stderr, "yubi record: camera failed: %s\n", f.c_str());
   if (static_cast<int>(failures.size()) == pipeline.cameras())
     throw InputError("no camera could be started");
   std::signal(SIGINT, OnSignal);

@@ -55,9 +55,7 @@ struct ClientArgs {
   std::vector<std::string> command;
 };
 
-client::CurveKeys Keys(const ClientArgs& a) {
-  return {a.server_key, a.public_key, a.secret_key};
-}
+client::CurveKeys Keys(const ClientArgs& a) { return {a.server_key, a.public_key, a.secret_key}; }
 
 void RunSub(const ClientArgs& a) {
   client::Subscriber sub(a.endpoint, a.topic == "all" ? "" : a.topic, Keys(a));
@@ -81,7 +79,8 @@ void RunSub(const ClientArgs& a) {
 }
 
 void RunCtl(const ClientArgs& a) {
-  if (a.command.empty()) throw InputError("ctl: give a command: status, record-start DIR, record-stop, shutdown");
+  if (a.command.empty())
+    throw InputError("ctl: give a command: status, record-start DIR, record-stop, shutdown");
   const std::string& cmd = a.command[0];
   std::string request;
   if (cmd == "record-start") {
@@ -93,16 +92,20 @@ void RunCtl(const ClientArgs& a) {
       dir += c;
     }
     const bool video = a.command.size() > 2 && a.command[2] == "video";
-    request = "{\"cmd\":\"record-start\",\"dir\":\"" + dir + "\"" + (video ? ",\"video\":true" : "") + "}";
+    request = "{\"cmd\":\"record-start\",\"dir\":\"" + dir + "\"" +
+              (video ? ",\"video\":true" : "") + "}";
   } else if (cmd == "status" || cmd == "record-stop" || cmd == "shutdown") {
     request = "{\"cmd\":\"" + cmd + "\"}";
   } else {
-    throw InputError("ctl: unknown command '" + cmd + "' (expected status, record-start DIR, record-stop, shutdown)");
+    throw InputError("ctl: unknown command '" + cmd +
+                     "' (expected status, record-start DIR, record-stop, shutdown)");
   }
   client::Controller ctl(a.endpoint, Keys(a));
-  const std::string reply = ctl.Request(request, a.timeout_s > 0 ? static_cast<int>(a.timeout_s * 1000) : 3000);
+  const std::string reply =
+      ctl.Request(request, a.timeout_s > 0 ? static_cast<int>(a.timeout_s * 1000) : 3000);
   std::printf("%s\n", reply.c_str());
-  if (reply.find("\"ok\":false") != std::string::npos) throw std::runtime_error("the service refused: " + reply);
+  if (reply.find("\"ok\":false") != std::string::npos)
+    throw std::runtime_error("the service refused: " + reply);
 }
 
 void AddKeys(CLI::App* cmd, ClientArgs* a) {
@@ -115,17 +118,20 @@ void AddKeys(CLI::App* cmd, ClientArgs* a) {
 
 void AddServeCommand(CLI::App& app) {
   auto args = std::make_shared<ServeArgs>();
-  CLI::App* cmd = app.add_subcommand("serve", "The live service: cameras to labelled markers and joints over ZeroMQ");
+  CLI::App* cmd = app.add_subcommand(
+      "serve", "The live service: cameras to labelled markers and joints over ZeroMQ");
   cmd->add_option("--config", args->config, "Session config")
       ->check(CLI::ExistingFile)
       ->default_val(std::string(YUBI_DEFAULT_CONFIG));
   cmd->add_option("--source", args->source, "Replay this recording instead of the cameras");
-  cmd->add_option("--frames", args->frames, "Stop after this many frame sets")->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
+  cmd->add_option("--frames", args->frames, "Stop after this many frame sets")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
   cmd->add_option("--pub", args->pub, "Stream endpoint (default tcp://127.0.0.1:7720)");
   cmd->add_option("--ctl", args->ctl, "Control endpoint (default tcp://127.0.0.1:7721)");
   cmd->add_flag("--fast", args->fast, "Replay as fast as possible, not at the recording's pace");
   cmd->add_option("--record", args->record, "Start recording into this folder at once");
-  cmd->add_flag("--record-video", args->record_video, "Keep images so recordings can include video");
+  cmd->add_flag("--record-video", args->record_video,
+                "Keep images so recordings can include video");
   cmd->add_flag("--record-raw", args->record_raw, "Recorded video is raw grey (.avi), not FFV1");
   cmd->add_option("--record-video-every", args->record_video_every,
                   "Keep every k-th frame in recorded video (default: what a measured encode "
@@ -149,9 +155,12 @@ void AddSubCommand(CLI::App& app) {
   args->endpoint = "tcp://127.0.0.1:7720";
   CLI::App* cmd = app.add_subcommand("sub", "Print the stream, one JSON object a line");
   cmd->add_option("--endpoint", args->endpoint, "Stream endpoint")->capture_default_str();
-  cmd->add_option("--topic", args->topic, "frame, status or all")->check(CLI::IsMember({"frame", "status", "all"}));
-  cmd->add_option("--count", args->count, "Stop after this many messages")->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
-  cmd->add_option("--timeout", args->timeout_s, "Give up after this many seconds")->check(CLI::Range(0.0, 1e6));
+  cmd->add_option("--topic", args->topic, "frame, status or all")
+      ->check(CLI::IsMember({"frame", "status", "all"}));
+  cmd->add_option("--count", args->count, "Stop after this many messages")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 40));
+  cmd->add_option("--timeout", args->timeout_s, "Give up after this many seconds")
+      ->check(CLI::Range(0.0, 1e6));
   AddKeys(cmd, args.get());
   cmd->callback([args] { RunSub(*args); });
 }
@@ -159,9 +168,12 @@ void AddSubCommand(CLI::App& app) {
 void AddCtlCommand(CLI::App& app) {
   auto args = std::make_shared<ClientArgs>();
   args->endpoint = "tcp://127.0.0.1:7721";
-  CLI::App* cmd = app.add_subcommand("ctl", "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown");
+  CLI::App* cmd = app.add_subcommand(
+      "ctl",
+      "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown");
   cmd->add_option("--endpoint", args->endpoint, "Control endpoint")->capture_default_str();
-  cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for the reply")->check(CLI::Range(0.0, 1e6));
+  cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for the reply")
+      ->check(CLI::Range(0.0, 1e6));
   AddKeys(cmd, args.get());
   cmd->add_option("command", args->command, "The command and its argument");
   cmd->callback([args] { RunCtl(*args); });

@@ -42,7 +42,8 @@ std::string DefaultModelPath(const std::string& subject_path) {
 void RequireFullSet(const MarkerSet& set, const std::string& path) {
   std::string missing;
   for (int j = 0; j < kNumJoints; ++j)
-    if (set.Find(JointLabel(j)) < 0) missing += (missing.empty() ? "" : ", ") + std::string(JointLabel(j));
+    if (set.Find(JointLabel(j)) < 0)
+      missing += (missing.empty() ? "" : ", ") + std::string(JointLabel(j));
   if (!missing.empty())
     throw InputError(path + ": marker set '" + set.name + "' has no " + missing +
                      ": a subject is calibrated with the full nine-marker set (J1 to J9)");
@@ -50,9 +51,10 @@ void RequireFullSet(const MarkerSet& set, const std::string& path) {
 
 void PrintTable2(const SubjectModelResult& r) {
   const Evaluation& ho = r.fit.held_out.frames > 0 ? r.fit.held_out : r.fit.fitted;
-  std::printf("\n# table 2: held-out frames (%lld), %s frame: R, R2, RMSE (mm), SD of the "
-              "measured coordinate (mm)\n",
-              static_cast<long long>(ho.frames), ModelFrameName(r.fit.model.frame));
+  std::printf(
+      "\n# table 2: held-out frames (%lld), %s frame: R, R2, RMSE (mm), SD of the "
+      "measured coordinate (mm)\n",
+      static_cast<long long>(ho.frames), ModelFrameName(r.fit.model.frame));
   std::printf("joint,name,coord,R,R2,rmse_mm,sd_mm,note\n");
   for (const SubjectCoordinate& c : r.coords) {
     const int slot = OutputSlot(c.joint);
@@ -71,13 +73,14 @@ void RunSubject(const SubjectArgs& a) {
     throw InputError("calibrate subject: give the capture as --recording DIR or --markers F.csv");
   SubjectModelOptions so;
   if (!ParseModelFrame(a.frame, &so.frame))
-    throw InputError("--frame: unknown model frame '" + a.frame + "' (expected one of: " +
-                     ModelFrameNames() + ")");
+    throw InputError("--frame: unknown model frame '" + a.frame +
+                     "' (expected one of: " + ModelFrameNames() + ")");
   if (!ParseAngleConvention(a.angles, &so.angles))
-    throw InputError("--angles: unknown angle convention '" + a.angles + "' (expected one of: " +
-                     AngleConventionNames() + ")");
+    throw InputError("--angles: unknown angle convention '" + a.angles +
+                     "' (expected one of: " + AngleConventionNames() + ")");
   if (!(a.holdout > 0.0 && a.holdout <= 0.9))
-    throw InputError("--holdout: expected a fraction in (0, 0.9], got " + ShortestDouble(a.holdout));
+    throw InputError("--holdout: expected a fraction in (0, 0.9], got " +
+                     ShortestDouble(a.holdout));
   so.holdout = a.holdout;
   so.fallback = !a.no_fallback;
 
@@ -197,14 +200,15 @@ void RunSubject(const SubjectArgs& a) {
     std::printf("%s-%s,%lld,%s,%.2f,%.2f,%.2f,%.2f\n", s.from.c_str(), s.to.c_str(),
                 static_cast<long long>(s.samples), s.learnt ? "yes" : "no (nominal kept)",
                 s.median_mm, s.sd_mm, s.min_seen_mm, s.max_seen_mm);
-  std::printf("\n# model: %s frame, %s inputs, %lld usable frames (%.1f s), %zu fitted, %zu held "
-              "out%s\n",
-              ModelFrameName(model.frame), AngleConventionName(model.angle_convention),
-              static_cast<long long>(r.fit.frames_usable), r.seconds, r.fit.fit_frames.size(),
-              r.fit.holdout_frames.size(),
-              model.fallback ? "; a fallback for frames without J2 or J8 (and the reduced set): "
-                               "fingertip positions and directions from the hand"
-                             : "");
+  std::printf(
+      "\n# model: %s frame, %s inputs, %lld usable frames (%.1f s), %zu fitted, %zu held "
+      "out%s\n",
+      ModelFrameName(model.frame), AngleConventionName(model.angle_convention),
+      static_cast<long long>(r.fit.frames_usable), r.seconds, r.fit.fit_frames.size(),
+      r.fit.holdout_frames.size(),
+      model.fallback ? "; a fallback for frames without J2 or J8 (and the reduced set): "
+                       "fingertip positions and directions from the hand"
+                     : "");
   PrintTable2(r);
   for (const std::string& w : r.warnings)
     std::fprintf(stderr, "yubi calibrate subject: warning: %s\n", w.c_str());
@@ -230,13 +234,15 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
       ->required();
   cmd->add_option("--model-out", args->model_out,
                   "Model file to write (default: beside --out, NAME.model.yaml)");
-  cmd->add_option("--config", args->config, "Session config (detection, reconstruction, marker set)")
+  cmd->add_option("--config", args->config,
+                  "Session config (detection, reconstruction, marker set)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--marker-set", args->marker_set, "Nominal marker set (default: the config's)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--name", args->name, "The subject's name or id, kept in the files");
   cmd->add_option("--rig", args->rig, "Rig (default: the recording's)")->check(CLI::ExistingFile);
-  cmd->add_option("--frame", args->frame, "Model frame: hand | wrist | world")->capture_default_str();
+  cmd->add_option("--frame", args->frame, "Model frame: hand | wrist | world")
+      ->capture_default_str();
   cmd->add_option("--angles", args->angles,
                   "Fingertip direction inputs: unit_vector | atan2 | atan2_swapped | none")
       ->capture_default_str();
@@ -246,7 +252,8 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
   cmd->add_flag("--no-fallback", args->no_fallback,
                 "Do not fit the fallback (fingertip positions and directions from the hand, used "
                 "while J2 or J8 is hidden and for the reduced marker set)");
-  cmd->add_flag("--from-blobs", args->from_blobs, "Use the recorded 2-D observations, not the video");
+  cmd->add_flag("--from-blobs", args->from_blobs,
+                "Use the recorded 2-D observations, not the video");
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->callback([args] { RunSubject(*args); });

@@ -39,10 +39,12 @@ void RunSynth(const SynthArgs& a) {
   opt.threads = a.threads;
   if (!config.marker_set_name.empty()) opt.marker_set = config.marker_set_name;
   const SynthSummary s = WriteSyntheticRecording(world, a.out, opt);
-  std::printf("wrote %s: %lld frame sets of %zu cameras at %g Hz (%s, seed %llu), %lld dropped camera frames\n",
-              a.out.c_str(), static_cast<long long>(s.frames), world.rig().cameras.size(), fps,
-              MotionName(sim.motion.kind).c_str(), static_cast<unsigned long long>(sim.motion.seed),
-              static_cast<long long>(s.dropped));
+  std::printf(
+      "wrote %s: %lld frame sets of %zu cameras at %g Hz (%s, seed %llu), %lld dropped camera "
+      "frames\n",
+      a.out.c_str(), static_cast<long long>(s.frames), world.rig().cameras.size(), fps,
+      MotionName(sim.motion.kind).c_str(), static_cast<unsigned long long>(sim.motion.seed),
+      static_cast<long long>(s.dropped));
 }
 
 }  // namespace

@@ -123,11 +123,14 @@ void RunEval(const EvalArgs& a) {
 
 void AddTrackCommand(CLI::App& app) {
   auto args = std::make_shared<TrackArgs>();
-  CLI::App* cmd = app.add_subcommand("track", "Run detection, reconstruction and labelling over a recording");
+  CLI::App* cmd =
+      app.add_subcommand("track", "Run detection, reconstruction and labelling over a recording");
   cmd->add_option("--recording", args->recording, "Recording folder")->required();
   cmd->add_option("--out", args->out, "Markers CSV (.csv) or C3D (.c3d) to write")->required();
-  cmd->add_option("--rig", args->rig, "Rig file (default: the recording's)")->check(CLI::ExistingFile);
-  cmd->add_option("--config", args->config, "Session config for detection, reconstruction and marker set")
+  cmd->add_option("--rig", args->rig, "Rig file (default: the recording's)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--config", args->config,
+                  "Session config for detection, reconstruction and marker set")
       ->check(CLI::ExistingFile)
       ->default_val(std::string(YUBI_DEFAULT_CONFIG));
   auto* blobs = cmd->add_flag("--from-blobs", args->from_blobs,
@@ -135,7 +138,8 @@ void AddTrackCommand(CLI::App& app) {
   cmd->add_flag("--from-regions", args->from_regions,
                 "Detect on the recorded marker regions (the config's detection), not the video")
       ->excludes(blobs);
-  cmd->add_option("--threads", args->threads, "Decoding and detection threads")->check(CLI::Range(1, 64));
+  cmd->add_option("--threads", args->threads, "Decoding and detection threads")
+      ->check(CLI::Range(1, 64));
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->callback([args] { RunTrack(*args); });
@@ -144,12 +148,15 @@ void AddTrackCommand(CLI::App& app) {
 void AddEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand("eval", "Score markers against a recording's ground truth");
-  cmd->add_option("--recording", args->recording, "Recording folder with ground_truth.csv")->required();
-  cmd->add_option("--markers", args->markers, "Markers file (yubi track's .csv or .c3d; .trc, .tsv)")
+  cmd->add_option("--recording", args->recording, "Recording folder with ground_truth.csv")
+      ->required();
+  cmd->add_option("--markers", args->markers,
+                  "Markers file (yubi track's .csv or .c3d; .trc, .tsv)")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_flag("--json", args->json, "Print JSON");
-  cmd->add_option("--match-mm", args->match_mm, "A point this close to a true marker is that marker")
+  cmd->add_option("--match-mm", args->match_mm,
+                  "A point this close to a true marker is that marker")
       ->check(CLI::Range(0.01, 1000.0));
   cmd->callback([args] { RunEval(*args); });
 }
