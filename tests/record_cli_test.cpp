@@ -156,8 +156,10 @@ TEST_F(RecordCli, TheSummaryMatchesTheFilesAndTheDecimationIsInSessionYaml) {
   for (size_t i = 0; i < 6; ++i) {
     const std::string name = reader.info().cameras[i].name;
     const auto& n = counts.cameras.at(name);
+    // Every ok frame has its marker regions.
     const std::string expect = name + " " + std::to_string(n[0]) + " ok, " + std::to_string(n[1]) +
-                               " dropped, " + std::to_string(n[2]) + " in video";
+                               " dropped, " + std::to_string(n[0]) + " with regions, " +
+                               std::to_string(n[2]) + " in video";
     EXPECT_NE(r.output.find(expect), std::string::npos) << expect << "\n" << r.output;
     EXPECT_EQ(CountVideoFrames((rec / reader.info().cameras[i].video).string()), n[2]) << name;
     // Every third frame, never more; those the encoder could not take are counted as skipped.
