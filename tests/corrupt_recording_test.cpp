@@ -23,17 +23,8 @@ using testing::RunCommand;
 using testing::TestConfig;
 using testing::Yubi;
 
-class CorruptRecording : public ::testing::Test {
+class CorruptRecording : public testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("yubi_corrupt_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   std::string Track(const std::string& rec, const std::string& extra, int* code) {
     const auto r = RunCommand(Yubi() + " track " + extra + " --recording " + rec + " --out " +
                               (dir_ / "m.csv").string());
@@ -47,7 +38,6 @@ class CorruptRecording : public ::testing::Test {
     *code = r.exit_code;
     return r.output;
   }
-  fs::path dir_;
 };
 
 std::string Contents(const fs::path& p) {

@@ -22,14 +22,10 @@ using testing::RunCommand;
 using testing::TestConfig;
 using testing::Yubi;
 
-class RegionsCli : public ::testing::Test {
+class RegionsCli : public testing::TempDirTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("yubi_regions_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    testing::TempDirTest::SetUp();
     // The automatic threshold (the background and noise measured on the whole image), on blobs
     // like a real camera's: saturated cores, halos, a sloped background; stray reflections.
     config_ = TestConfig(dir_,
@@ -44,7 +40,6 @@ class RegionsCli : public ::testing::Test {
                                                 "detection: {min_area: 1}");
     std::ofstream(config_) << text;
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string Record(const std::string& name) {
     const std::string out = (dir_ / name).string();
@@ -53,7 +48,6 @@ class RegionsCli : public ::testing::Test {
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return out;
   }
-  fs::path dir_;
   std::string config_;
 };
 
