@@ -1,6 +1,8 @@
 yubi_add_library(NAME yubi_tracking
   SRCS markers_csv.cc c3d_writer.cc c3d_reader.cc trc.cc qtm_tsv.cc marker_files.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
-       marker_set.cc marker_set_learn.cc labeler.cc offline_labelling.cc recording_observations.cc calibration_input.cc
+       marker_set.cc marker_set_learn.cc assignment.cc marker_graph.cc label_search.cc
+       segment_lengths.cc track_prediction.cc loose_points.cc labeler.cc subject_calibration.cc
+       offline_labelling.cc recording_observations.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
 target_compile_definitions(yubi_tracking PRIVATE YUBI_VERSION="${PROJECT_VERSION}")
@@ -22,6 +24,8 @@ yubi_add_test(NAME tracking/reconstruction_test SRCS reconstruction_test.cpp
 yubi_add_bench(SRCS reconstruction_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/marker_set_test SRCS marker_set_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/labeler_test SRCS labeler_test.cpp LINK_LIBS yubi_tracking yubi_sim)
+# The labeller's parts (assignment, marker graph, label search, lengths, prediction, loose points).
+yubi_add_test(NAME tracking/labeler_parts_test SRCS labeler_parts_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_bench(SRCS labeler_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 # Marker sets learnt from labelled captures, and whole captures labelled (the real glove capture
 # skips when absent).

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <set>
@@ -16,6 +17,7 @@
 #include "tracking/blob_detector.h"
 #include "tracking/evaluation.h"
 #include "tracking/reconstruction.h"
+#include "tracking/subject_calibration.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -175,14 +177,16 @@ TEST_P(MotionTest, LabelsTheDefaultSubject) {
 
 // The whole pipeline: rendered images of the demo rig (default noise, occlusion, two static
 // reflections per camera and a moving stray), detection, reconstruction, then labelling. 20 s of
-// each motion by default; YUBI_PIPELINE_FRAMES=7200 gives 60 s of motion.
+// each motion by default; YUBI_PIPELINE_FRAMES=7200 gives 60 s of motion, YUBI_PIPELINE_SEED=N
+// the motion of seed N (1 by default).
 TEST_P(MotionTest, LabelsThroughTheWholePipeline) {
   const char* env = std::getenv("YUBI_PIPELINE_FRAMES");
   const int frames = env ? std::atoi(env) : 2400;
+  const char* seed_env = std::getenv("YUBI_PIPELINE_SEED");
   const Rig rig = DemoRig();
   SimOptions o;
   o.motion.kind = GetParam();
-  o.motion.seed = 1;
+  o.motion.seed = seed_env ? std::strtoull(seed_env, nullptr, 10) : 1;
   o.motion.moving_strays = 1;
   o.render.static_strays_per_camera = 2;
   const SyntheticWorld world(rig, o, kFps);

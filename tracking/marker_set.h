@@ -21,8 +21,8 @@ namespace yubi {
 // that a finger is never labelled bent backwards or folded onto itself.
 //
 // A set is either nominal (any adult of roughly this size: `scale_range` says how much a person's
-// hand may be larger or smaller overall) or a subject's, learnt by CalibrateSubject (labeler.h)
-// from that person's range-of-motion capture.
+// hand may be larger or smaller overall) or a subject's, learnt by CalibrateSubject
+// (subject_calibration.h) from that person's range-of-motion capture.
 //
 // Plain data; FromYaml and Load validate, Check validates a set built in code.
 class MarkerSet {

@@ -11,6 +11,7 @@
 #include "tracking/labeler.h"
 #include "tracking/marker_set.h"
 #include "tracking/reconstruction.h"
+#include "tracking/subject_calibration.h"
 
 namespace yubi::tools {
 namespace {
