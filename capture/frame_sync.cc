@@ -247,4 +247,12 @@ void FrameSync::Flush(std::vector<FrameSet>* out) {
   while (!pending_.empty()) Emit(pending_.begin(), out);
 }
 
+void FrameSync::EmitThrough(int64_t last, std::vector<FrameSet>* out) {
+  while (!pending_.empty() && pending_.begin()->first <= last) {
+    // Every camera is expected: a replayed set short of one is short in the recording.
+    pending_.begin()->second.set.expected = n_;
+    Emit(pending_.begin(), out);
+  }
+}
+
 }  // namespace yubi

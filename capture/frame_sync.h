@@ -66,6 +66,9 @@ class FrameSync {
   void Collect(int64_t now_ns, std::vector<FrameSet>* out);
   // Emits everything still pending (at the end of a finite source).
   void Flush(std::vector<FrameSet>* out);
+  // Id mode, a finite source: emits, in order, every pending set up to frame `last` (every camera
+  // has delivered past it or ended, so no member is still to come), whatever its deadline.
+  void EmitThrough(int64_t last, std::vector<FrameSet>* out);
 
   uint64_t late(int camera) const { return late_[camera]; }
   uint64_t late_total() const;

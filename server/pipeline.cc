@@ -15,19 +15,20 @@ FrameSyncOptions SyncOptionsFor(const Config& c) {
   o.tolerance_ns = static_cast<int64_t>(0.4e9 / c.fps);
   // Wait for a late camera a few frame periods at most.
   o.deadline_ns = std::max<int64_t>(static_cast<int64_t>(3e9 / c.fps), 5000000);
-  if (c.AllBackends("playback")) {
-    // A replay is not live: a camera whose video decodes more slowly is waited for (however far
-    // the machine's load puts it behind the others), so that every recorded frame set comes out
-    // whole and a replay gives the same sets on any machine. Only a camera silent for half a
-    // minute (its playback failed) is given up.
-    o.deadline_ns = 30000000000LL;
-    o.absent_after_ns = 30000000000LL;
-    o.max_pending = size_t{1} << 16;  // sets of 2-D blobs: a few kB each
-  }
+  // A replay's frame ids are the recording's frame numbers; its sets are handed out by what every
+  // camera has delivered, not by deadlines (CapturePipeline, a finite source).
+  if (c.AllBackends("playback")) o.frame_id_bits = 64;
   return o;
 }
 
 namespace {
+
+// A recording replayed is a finite source: its cameras wait for the consumer (their lanes block
+// when full) instead of dropping, and move in step (none more than kReplayWindow frames ahead of
+// the slowest), so every recorded set comes out whole however slow a camera's decoding or the
+// consumer is, with bounded memory.
+bool Finite(const Config& c) { return c.AllBackends("playback"); }
+constexpr int64_t kReplayWindow = 32;
 
 // A live session sheds load; a replay or unpaced synthetic cameras are never dropped from.
 bool Sheds(const Config& c, const CameraSources& s, const CapturePipelineOptions& o) {
@@ -38,8 +39,6 @@ bool Sheds(const Config& c, const CameraSources& s, const CapturePipelineOptions
 // A shedding session's lanes hold more than max_lag_ns of frames, so that whole sets are dropped
 // (by their age, or the gate) before a lane overflows and drops a single camera's result.
 size_t QueueCapacity(const Config& c, const CameraSources& s, const CapturePipelineOptions& o) {
-  // A replay's lanes hold seconds of results, so that a frame loop the machine holds up loses none.
-  if (c.AllBackends("playback")) return std::max(o.queue_capacity, size_t{4096});
   if (!Sheds(c, s, o)) return o.queue_capacity;
   const size_t lag = static_cast<size_t>(std::ceil(o.max_lag_ns * 1e-9 * c.fps));
   return std::max(o.queue_capacity, lag + 16);
@@ -98,8 +97,11 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
       sources_(sources),
       rig_(config.CameraRig()),
       options_(options),
-      queue_(static_cast<int>(config.cameras.size()), QueueCapacity(config, sources, options)),
-      sync_(static_cast<int>(config.cameras.size()), SyncOptionsFor(config)) {
+      queue_(static_cast<int>(config.cameras.size()), QueueCapacity(config, sources, options),
+             Finite(config)),
+      sync_(static_cast<int>(config.cameras.size()), SyncOptionsFor(config)),
+      finite_(Finite(config)),
+      last_popped_(config.cameras.size(), -1) {
   if (Sheds(config, sources, options_)) {
     max_lag_ns_ = options_.max_lag_ns;
     const FrameSyncOptions so = SyncOptionsFor(config);
@@ -197,11 +199,50 @@ std::vector<std::string> CapturePipeline::Start() {
 }
 
 void CapturePipeline::Stop() {
+  queue_.Close();  // a replay's camera waiting for room in its lane stops waiting
   for (auto& t : threads_) t->Stop();
   queue_.Wake();
 }
 
+void CapturePipeline::PollFinite(int64_t timeout_ns, std::vector<FrameSet>* out) {
+  const size_t n = threads_.size();
+  // A camera is done when its thread has ended (after its last Push) and its lane is empty.
+  std::vector<bool> ended(n);
+  for (size_t c = 0; c < n; ++c) ended[c] = !started_[c] || !threads_[c]->running();
+  // What each camera is known to have delivered everything up to: the frame before its oldest
+  // queued result (its frame ids only increase), else the last one taken.
+  auto known = [&](const std::vector<int64_t>& front, bool* all_done) {
+    int64_t least = INT64_MAX;
+    *all_done = true;
+    for (size_t c = 0; c < n; ++c) {
+      if (ended[c] && front[c] < 0) continue;
+      *all_done = false;
+      least = std::min(least, front[c] >= 0 ? front[c] - 1 : last_popped_[c]);
+    }
+    return least;
+  };
+  bool all_done = false;
+  const int64_t slowest = known(queue_.FrontIds(), &all_done);
+  const uint64_t through = all_done ? UINT64_MAX : static_cast<uint64_t>(slowest + kReplayWindow);
+  scratch_.clear();
+  queue_.PopThrough(all_done ? 0 : timeout_ns, through, &scratch_);
+  const int64_t now = MonotonicNs();
+  for (auto& r : scratch_) {
+    last_popped_[r.camera] = std::max(last_popped_[r.camera], static_cast<int64_t>(r.frame_id));
+    sync_.Add(std::move(r), now);
+  }
+  // Every set up to what the slowest camera has delivered has all its members.
+  const int64_t last = known(queue_.FrontIds(), &all_done);
+  sync_.EmitThrough(all_done ? INT64_MAX : last, out);
+  peak_pending_ = std::max(peak_pending_, sync_.pending());
+  if (all_done) flushed_ = true;
+}
+
 void CapturePipeline::Poll(int64_t timeout_ns, std::vector<FrameSet>* out) {
+  if (finite_) {
+    PollFinite(timeout_ns, out);
+    return;
+  }
   // The consumer has dealt with what the last Poll handed out.
   if (gate_ && handed_out_) gate_->Done(static_cast<uint64_t>(last_handed_));
   handed_out_ = false;

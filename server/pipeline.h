@@ -106,6 +106,10 @@ class CapturePipeline {
   std::deque<FrameSet> ready_;  // sets out of the sync, waiting to be handed out
   std::atomic<uint64_t> stale_dropped_{0};
   size_t peak_pending_ = 0;
+  // A finite source (a recording replayed): lanes that block, sets handed out in step.
+  bool finite_ = false;
+  std::vector<int64_t> last_popped_;  // [camera] the last frame id taken from its lane
+  void PollFinite(int64_t timeout_ns, std::vector<FrameSet>* out);
 };
 
 // The sync options a config implies: as configured, or by frame id for synthetic and playback

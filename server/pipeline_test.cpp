@@ -7,6 +7,10 @@
 #include <fstream>
 #include <thread>
 
+#include "server/frame_source.h"
+#include "sim/synth.h"
+#include "tracking/recording_observations.h"
+
 namespace yubi {
 namespace {
 
@@ -93,6 +97,122 @@ TEST(PipelineOverload, WithoutDroppingTheSameConsumerFallsBehindByTheQueuesDepth
   EXPECT_EQ(r.dropped_sets, 0u);
   EXPECT_GT(P99(r), 200000);
   EXPECT_GE(r.peak_results, 3u * 60);
+}
+
+// A recording replayed as fast as it goes, to a consumer slower than its decoding, on a machine
+// whose cores are all busy: every recorded set comes out, whole and in order, with the observations
+// an offline reading of the same recording gives, and the replay waits for the consumer (its
+// cameras' lanes stay bounded) instead of dropping.
+TEST(PipelineReplay, EveryRecordedSetComesOutWholeBehindASlowConsumerOnALoadedMachine) {
+  const fs::path dir = fs::temp_directory_path() / "yubi_pipeline_replay";
+  fs::remove_all(dir);
+  const Config config = SmallConfig(dir.string(), 100);
+  SyntheticWorld world(config.CameraRig(), config.synthetic, config.fps);
+  SynthOptions so;
+  so.seconds = 1;
+  so.overwrite = true;
+  WriteSyntheticRecording(world, (dir / "rec").string(), so);
+  const RecordingReader rec = RecordingReader::Open((dir / "rec").string());
+  ASSERT_EQ(rec.frame_count(), 100);
+  // The known answer: the recording's observations, detected again offline.
+  std::vector<std::vector<std::vector<Observation>>> want;
+  RecordingObservationOptions oo;
+  oo.source = ObservationSource::kVideo;
+  oo.detector = config.detection;
+  ForEachRecordingFrameSet(
+      rec, RigForRecording(rec, ""), oo,
+      [&](int64_t, int64_t, const std::vector<const std::vector<Observation>*>& obs) {
+        want.emplace_back();
+        for (const auto* o : obs) want.back().push_back(o ? *o : std::vector<Observation>{});
+      });
+  ASSERT_EQ(want.size(), 100u);
+
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> load;
+  for (unsigned i = 0; i < std::max(2u, std::thread::hardware_concurrency()); ++i)
+    load.emplace_back([&] {
+      volatile uint64_t x = 0;
+      while (!stop.load(std::memory_order_relaxed)) x = x + 1;
+    });
+  FrameSetSourceOptions fo;
+  fo.recording = (dir / "rec").string();
+  fo.paced = false;
+  auto source = OpenFrameSetSource(config, fo);
+  ASSERT_TRUE(source->Start().empty());
+  std::vector<FrameSet> sets, got;
+  const int64_t give_up = MonotonicNs() + 60000000000LL;
+  while (!source->finished() && MonotonicNs() < give_up) {
+    sets.clear();
+    source->Poll(20000000, &sets);
+    for (FrameSet& s : sets) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      got.push_back(std::move(s));
+    }
+  }
+  stop = true;
+  for (auto& t : load) t.join();
+  const SourceStatus st = source->status();
+  source->Stop();
+  ASSERT_EQ(got.size(), 100u);
+  EXPECT_EQ(st.incomplete_sets, 0u);
+  EXPECT_EQ(st.late, 0u);
+  EXPECT_EQ(st.dropped_sets, 0u);
+  for (const CameraStats& c : st.cameras) EXPECT_EQ(c.dropped, 0u) << c.name;
+  for (size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(got[i].frame, static_cast<int64_t>(i));
+    ASSERT_TRUE(got[i].complete()) << "set " << i;
+    for (size_t c = 0; c < 3; ++c) {
+      const auto& blobs = got[i].cameras[c]->blobs;
+      ASSERT_EQ(blobs.size(), want[i][c].size()) << "set " << i << " camera " << c;
+      for (size_t b = 0; b < blobs.size(); ++b) {
+        EXPECT_EQ(blobs[b].x, want[i][c][b].x);
+        EXPECT_EQ(blobs[b].y, want[i][c][b].y);
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(PipelineReplay, ReplayWaitsForTheConsumerWithBoundedQueues) {
+  // A replay straight through the pipeline: its cameras decode small images far faster than the
+  // consumer's 2 ms a set, yet no more than a lane's 64 results a camera and the step's sets ever
+  // wait.
+  const fs::path dir = fs::temp_directory_path() / "yubi_pipeline_replay_bounded";
+  fs::remove_all(dir);
+  Config config = SmallConfig(dir.string(), 100);
+  SyntheticWorld world(config.CameraRig(), config.synthetic, config.fps);
+  SynthOptions so;
+  so.seconds = 1;
+  so.overwrite = true;
+  WriteSyntheticRecording(world, (dir / "rec").string(), so);
+  auto rec = std::make_shared<const RecordingReader>(RecordingReader::Open((dir / "rec").string()));
+  ASSERT_EQ(rec->frame_count(), 100);
+  for (auto& c : config.cameras) c.backend = "playback";
+  CameraSources sources;
+  sources.recording = rec;
+  sources.playback_paced = false;
+  CapturePipeline pipeline(config, sources, CapturePipelineOptions{});
+  ASSERT_TRUE(pipeline.Start().empty());
+  std::vector<FrameSet> sets;
+  int64_t delivered = 0, complete = 0, next = 0;
+  const int64_t give_up = MonotonicNs() + 60000000000LL;
+  while (!pipeline.finished() && MonotonicNs() < give_up) {
+    sets.clear();
+    pipeline.Poll(20000000, &sets);
+    for (const FrameSet& s : sets) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      EXPECT_EQ(s.frame, next++);
+      ++delivered;
+      complete += s.complete();
+    }
+  }
+  pipeline.Stop();
+  EXPECT_EQ(delivered, 100);
+  EXPECT_EQ(complete, 100);
+  EXPECT_LE(pipeline.peak_queued_results(), 3u * 64);
+  EXPECT_LE(pipeline.peak_pending_sets(), 64u);
+  for (const CameraStats& c : pipeline.stats()) EXPECT_EQ(c.dropped, 0u) << c.name;
+  fs::remove_all(dir);
 }
 
 }  // namespace
