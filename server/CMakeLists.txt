@@ -13,3 +13,8 @@ yubi_add_test(NAME server/control_test SRCS control_test.cpp
 yubi_add_test(NAME server/pipeline_test SRCS pipeline_test.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS overload_bench.cpp LINK_LIBS yubi_server)
+
+# Camera nodes: their wire schema (MessagePack, msgpack-c), the node and the session's node source.
+target_sources(yubi_server PRIVATE node_wire.cc node.cc)
+target_link_libraries(yubi_server PRIVATE PkgConfig::MSGPACK)
+yubi_add_test(NAME server/node_test SRCS node_test.cpp LINK_LIBS yubi_server PkgConfig::ZMQ)

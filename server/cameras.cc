@@ -16,6 +16,7 @@ std::unique_ptr<Camera> MakeCamera(const CameraConfig& c, const CameraSources& s
     SyntheticCameraOptions o;
     o.faults = c.faults;
     o.epoch = s.synthetic_epoch;
+    o.world_frames = s.synthetic_world_frames;
     o.paced = s.synthetic_paced;
     o.prerender = s.synthetic_prerender;
     return std::make_unique<SyntheticCamera>(s.world, index, o);

@@ -20,6 +20,10 @@ struct CameraSources {
   // Frame 0 of every synthetic camera (see SyntheticCameraOptions), set once all are configured.
   std::shared_ptr<std::atomic<int64_t>> synthetic_epoch =
       std::make_shared<std::atomic<int64_t>>(-1);
+  // A fixed CLOCK_MONOTONIC time of frame 0 (camera nodes: from the shared wall clock); <0: a
+  // moment after Start.
+  int64_t synthetic_epoch_ns = -1;
+  int64_t synthetic_world_frames = 0;  // >0: the world's frames cycle (SyntheticCameraOptions)
   bool synthetic_paced = true;
   int synthetic_prerender = 0;
 };

@@ -85,7 +85,6 @@ void ReadReconstruction(const YamlNode& n, ReconstructionOptions* r) {
   r->static_frames = static_cast<int>(n.GetInt("static_frames", r->static_frames, 0, 1000000));
   r->min_separation_mm = n.Get("min_separation_mm", r->min_separation_mm, 0, 1000);
   r->explained_px = n.Get("explained_px", r->explained_px, 0, 100);
-  if (const std::string p = r->Check(); !p.empty()) n.Fail(p);
 }
 
 void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
@@ -119,7 +118,6 @@ void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
   s->absent_after_ns =
       static_cast<int64_t>(n.Get("absent_after_ms", s->absent_after_ns / 1e6, 0, 1e6) * 1e6);
   s->use_device_timestamps = n.GetBool("device_timestamps", s->use_device_timestamps);
-  if (const std::string p = s->Check(); !p.empty()) n.Fail(p);
 }
 
 bool IsLoopback(const std::string& endpoint) {
@@ -148,13 +146,41 @@ void ReadServer(const YamlNode& n, ServerConfig* s) {
   s->status_interval_s = n.Get("status_interval_s", s->status_interval_s, 0.05, 3600);
 }
 
+void ReadNodes(const YamlNode& nodes, Config* c) {
+  nodes.RequireSequence();
+  if (nodes.size() == 0) nodes.Fail("at least one node is needed (or leave nodes out)");
+  std::set<std::string> names, endpoints;
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    const YamlNode n = nodes[i];
+    n.CheckKeys({"name", "endpoint", "curve_server_key"});
+    NodeConfig nc;
+    nc.name = n["name"].AsString();
+    if (nc.name.empty()) n["name"].Fail("a node needs a name");
+    if (!names.insert(nc.name).second) n["name"].Fail("node '" + nc.name + "' is listed twice");
+    nc.endpoint = n["endpoint"].AsString();
+    if (nc.endpoint.rfind("tcp://", 0) != 0 && nc.endpoint.rfind("ipc://", 0) != 0)
+      n["endpoint"].Fail("a node endpoint is tcp://HOST:PORT or ipc://PATH");
+    if (!endpoints.insert(nc.endpoint).second)
+      n["endpoint"].Fail("endpoint '" + nc.endpoint + "' is listed for two nodes");
+    nc.curve_server_key = n.Get("curve_server_key", std::string());
+    if (!nc.curve_server_key.empty() && nc.curve_server_key.size() != 40)
+      n["curve_server_key"].Fail("a CURVE key is 40 Z85 characters");
+    if (!IsLoopback(nc.endpoint) && nc.curve_server_key.empty())
+      n["endpoint"].Fail("node '" + nc.name + "' is beyond loopback: give its curve_server_key " +
+                         "(the node's public key) and server.curve_secret_key");
+    c->nodes.push_back(nc);
+  }
+}
+
 }  // namespace
+
+bool IsLoopbackEndpoint(const std::string& endpoint) { return IsLoopback(endpoint); }
 
 bool NeedsCurve(const ServerConfig& s) { return !IsLoopback(s.pub) || !IsLoopback(s.ctl); }
 
 Config Config::Load(const std::string& path) {
   const YamlNode root = YamlNode::LoadFile(path);
-  root.CheckKeys({"format", "rig", "marker_set", "model", "fps", "cameras", "synthetic",
+  root.CheckKeys({"format", "rig", "marker_set", "model", "fps", "cameras", "nodes", "synthetic",
                   "detection", "reconstruction", "sync", "server"});
   if (root.Has("format") && root["format"].AsString() != "yubi.config/1")
     root["format"].Fail("unsupported config format '" + root["format"].AsString() +
@@ -231,7 +257,7 @@ Config Config::Load(const std::string& path) {
       }
       c.cameras.push_back(cc);
     }
-  } else {
+  } else if (!root.Has("nodes")) {
     for (const PinholeCamera& cam : c.rig.cameras) {
       CameraConfig cc;
       cc.name = cam.name;
@@ -239,6 +265,7 @@ Config Config::Load(const std::string& path) {
       c.cameras.push_back(cc);
     }
   }
+  if (root.Has("nodes")) ReadNodes(root["nodes"], &c);
   if (root.Has("synthetic")) {
     const YamlNode s = root["synthetic"];
     // How the synthetic cameras deliver is read here; the world itself by SimOptions.
@@ -254,6 +281,10 @@ Config Config::Load(const std::string& path) {
     c.sync_set = true;
   }
   if (root.Has("server")) ReadServer(root["server"], &c.server);
+  for (size_t i = 0; i < c.nodes.size(); ++i)
+    if (!c.nodes[i].curve_server_key.empty() && c.server.curve_secret_key.empty())
+      root["nodes"][i]["curve_server_key"].Fail(
+          "a CURVE node needs the session's own key too (server.curve_secret_key)");
   return c;
 }
 

@@ -34,6 +34,13 @@ struct ServerConfig {
   double status_interval_s = 1.0;
 };
 
+// A camera node (`yubi node`, docs/nodes.md) whose cameras' 2-D observations a session reads.
+struct NodeConfig {
+  std::string name;
+  std::string endpoint;          // the node's PUB (its `yubi node --pub`)
+  std::string curve_server_key;  // the node's CURVE public key (Z85); needed beyond loopback
+};
+
 // A session config (configs/demo.yaml):
 //   format: yubi.config/1
 //   rig: demo_rig.yaml                      # relative to this file
@@ -41,6 +48,7 @@ struct ServerConfig {
 //   model: models/noda-table1.yaml
 //   fps: 120
 //   cameras: [{name: cam0, backend: synthetic}, ...]
+//   nodes: [{name: left, endpoint: tcp://10.0.0.2:7730, curve_server_key: ...}, ...]
 //   synthetic: {motion: free, seed: 1, ...}  # see SimOptions
 //   detection: {...}  reconstruction: {...}  sync: {...}  server: {...}
 struct Config {
@@ -51,7 +59,8 @@ struct Config {
   std::string marker_set_name;
   std::string model_path;
   double fps = 120;
-  std::vector<CameraConfig> cameras;
+  std::vector<CameraConfig> cameras;  // this computer's (none when only nodes are listed)
+  std::vector<NodeConfig> nodes;      // camera nodes whose cameras are the rig's others
   SimOptions synthetic;
   bool synthetic_paced = true;
   int synthetic_prerender = 0;
@@ -71,5 +80,6 @@ struct Config {
 // True when an endpoint is reachable from other machines (not loopback, ipc or inproc): such a
 // bind needs CURVE keys.
 bool NeedsCurve(const ServerConfig& s);
+bool IsLoopbackEndpoint(const std::string& endpoint);
 
 }  // namespace yubi

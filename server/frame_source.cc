@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "server/node.h"
 #include "tracking/recording_observations.h"
 #include "util/error.h"
 
@@ -42,6 +43,7 @@ class PipelineSource : public FrameSetSource {
 
 std::unique_ptr<FrameSetSource> OpenFrameSetSource(const Config& session,
                                                    const FrameSetSourceOptions& options) {
+  if (!session.nodes.empty() && options.recording.empty()) return OpenNodeSource(session, options);
   Config config = session;
   CameraSources sources;
   if (!options.recording.empty()) {
@@ -76,6 +78,8 @@ std::unique_ptr<FrameSetSource> OpenFrameSetSource(const Config& session,
         std::make_shared<SyntheticWorld>(config.CameraRig(), config.synthetic, config.fps);
     sources.synthetic_paced = config.synthetic_paced;
     sources.synthetic_prerender = config.synthetic_prerender;
+    sources.synthetic_epoch_ns = options.synthetic_epoch_ns;
+    sources.synthetic_world_frames = options.synthetic_world_frames;
   }
   return std::make_unique<PipelineSource>(config, std::move(sources), options.pipeline);
 }

@@ -24,6 +24,24 @@ struct SourceStatus {
   uint64_t incomplete_sets = 0;            // handed out with a camera missing
   uint64_t late = 0;                       // camera results that came after their set had gone
   uint64_t dropped_sets = 0;               // whole sets dropped because the consumer was behind
+  // Camera nodes (server/node.h): one per configured node; cameras[c].node names c's node.
+  struct Node {
+    std::string name, endpoint;
+    bool live = false;  // heard from within the sync's absent_after
+    double silent_s = 0;
+    uint64_t messages = 0, bytes = 0, lost_messages = 0, errors = 0, rejoins = 0;
+    uint64_t clock_rejected = 0;  // camera results left out for the node's clock
+    std::string last_error;
+    std::vector<std::string> cameras;
+    double fps = 0;                 // frame messages a second, lately
+    double node_latency_us = 0;     // on the node: last grab to send (median, lately)
+    double clock_offset_us = 0;     // receive minus send clock (min over a second): offset + delay
+    double clock_drift_ppm = 0;     // how fast that offset changes
+    uint64_t clock_jumps = 0;
+    bool clock_ok = true;
+  };
+  std::vector<Node> nodes;
+  std::vector<std::string> camera_node;  // [camera]: its node's name, "" for this computer's
 };
 
 // Where a session's frame sets come from: its cameras (live, synthetic, or a recording's cameras
@@ -56,10 +74,15 @@ struct FrameSetSourceOptions {
   bool from_blobs = false;        // replay its 2-D observations (also when its video lacks frames)
   bool from_regions = false;      // detect on its marker regions (also when its video lacks frames)
   CapturePipelineOptions pipeline;  // detection and sync of the cameras
+  // Synthetic cameras' frame 0 (CLOCK_MONOTONIC), shared with other processes (camera nodes);
+  // <0: a moment after Start.
+  int64_t synthetic_epoch_ns = -1;
+  int64_t synthetic_world_frames = 0;  // >0: synthetic frame k shows the world's k mod this
 };
 
 // The source a session runs on: the config's cameras, or the recording of options.recording
-// replayed through the same detection and sync. Throws InputError for what cannot be made (a
+// replayed through the same detection and sync; with `nodes`, the nodes' cameras and the config's
+// own (server/node.h). Throws InputError for what cannot be made (a
 // recording without a rig, a camera the config cannot make).
 std::unique_ptr<FrameSetSource> OpenFrameSetSource(const Config& config,
                                                    const FrameSetSourceOptions& options);

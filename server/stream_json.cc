@@ -158,6 +158,8 @@ std::string StatusJson(const ServiceStatus& st) {
                         {"mask", d.rejected_mask},
                         {"over_max", d.dropped_over_max}}},
                       {"run_limit_frames", d.run_limit_frames}}}};
+    if (index < st.source.camera_node.size() && !st.source.camera_node[index].empty())
+      cams[s.name]["node"] = st.source.camera_node[index];
   }
   const auto& p = st.latency_us;
   json j = {{"schema", "yubi.status/1"},
@@ -171,6 +173,29 @@ std::string StatusJson(const ServiceStatus& st) {
               {"late", st.source.late},
               {"latency_us", {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}}}}},
             {"endpoints", {{"pub", st.pub}, {"ctl", st.ctl}}}};
+  if (!st.source.nodes.empty()) {
+    json nodes = json::object();
+    for (const SourceStatus::Node& n : st.source.nodes)
+      nodes[n.name] = {{"endpoint", n.endpoint},
+                       {"live", n.live},
+                       {"silent_s", std::round(n.silent_s * 1000) / 1000},
+                       {"cameras", n.cameras},
+                       {"fps", std::round(n.fps * 10) / 10},
+                       {"messages", n.messages},
+                       {"bytes", n.bytes},
+                       {"lost_messages", n.lost_messages},
+                       {"errors", n.errors},
+                       {"last_error", n.last_error},
+                       {"rejoins", n.rejoins},
+                       {"node_latency_us", std::round(n.node_latency_us)},
+                       {"clock",
+                        {{"ok", n.clock_ok},
+                         {"offset_us", std::round(n.clock_offset_us * 10) / 10},
+                         {"drift_ppm", std::round(n.clock_drift_ppm * 100) / 100},
+                         {"jumps", n.clock_jumps},
+                         {"rejected", n.clock_rejected}}}};
+    j["nodes"] = nodes;
+  }
   if (st.recording) {
     const RecordingSummary& rs = st.recording->summary;
     int64_t video = 0, skipped = 0, regions = 0;

@@ -85,13 +85,13 @@ GrabStatus SyntheticCamera::DoGrab(int timeout_ms, Frame* frame) {
   while (true) {
     if (options_.prerender > 0) {
       if (world_->options().render.drop_probability > 0 &&
-          world_->Truth(next_frame_, cam_).dropped[cam_]) {
+          world_->Truth(WorldFrame(next_frame_), cam_).dropped[cam_]) {
         ++next_frame_;
         continue;
       }
       break;
     }
-    truth = world_->Truth(next_frame_, cam_);
+    truth = world_->Truth(WorldFrame(next_frame_), cam_);
     if (truth.dropped[cam_]) {
       ++next_frame_;
       continue;

@@ -31,6 +31,9 @@ struct SyntheticCameraOptions {
   // Unset or <0: the first Start().
   std::shared_ptr<const std::atomic<int64_t>> epoch;
   int64_t epoch_ns = -1;  // a fixed epoch, when `epoch` is not given
+  // >0: frame k shows the world's frame k mod this (its id and time stay k's): cameras whose frame
+  // ids count from a shared clock (camera nodes) show a motion that starts again every so often.
+  int64_t world_frames = 0;
 };
 
 // A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed
@@ -56,6 +59,9 @@ class SyntheticCamera : public Camera {
 
  private:
   double Elapsed() const;  // seconds since the first Start (the fault clock)
+  int64_t WorldFrame(int64_t frame) const {
+    return options_.world_frames > 0 ? frame % options_.world_frames : frame;
+  }
 
   std::shared_ptr<const SyntheticWorld> world_;
   int cam_;

@@ -31,3 +31,17 @@ set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_tes
 yubi_add_test(NAME tests/reduced_serve_test SRCS reduced_serve_test.cpp
   LINK_LIBS yubi_client yubi_capture)
 set_tests_properties(tests/reduced_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
+# Camera nodes, each in a network namespace of its own joined by a veth link: as root, and only
+# inside a private network namespace of the test's own.
+if(YUBI_BUILD_TESTS)
+  add_executable(test_tests_node_serve_test node_serve_test.cpp)
+  target_link_libraries(test_tests_node_serve_test PRIVATE yubi_server yubi_client yubi_sim yubi_calibration
+    yubi_util PkgConfig::ZMQ nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  yubi_include_root(test_tests_node_serve_test PRIVATE tests)
+  target_compile_definitions(test_tests_node_serve_test PRIVATE
+    YUBI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" YUBI_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set_target_properties(test_tests_node_serve_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME tests/node_serve_test COMMAND unshare -n sh -c
+    "ip link set lo up && exec $<TARGET_FILE:test_tests_node_serve_test>")
+  set_tests_properties(tests/node_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
+endif()

@@ -6,3 +6,5 @@ target_link_libraries(yubi PRIVATE yubi_server yubi_sim yubi_model yubi_client
 yubi_include_root(yubi PRIVATE tools)
 # `yubi serve` without --config runs the demo: the config installed beside the sources.
 target_compile_definitions(yubi PRIVATE YUBI_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/configs/demo.yaml")
+# `yubi node`: a camera node (docs/nodes.md).
+target_sources(yubi PRIVATE yubi/cmd_node.cc)

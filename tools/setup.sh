@@ -14,6 +14,7 @@ PACKAGES=(
   libcli11-dev
   libspdlog-dev
   libzmq3-dev cppzmq-dev
+  libmsgpack-dev
   libaravis-dev aravis-tools libusb-1.0-0-dev libglib2.0-dev
   libv4l-dev
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg

@@ -32,5 +32,6 @@ void AddEvalCommand(CLI::App& app);
 void AddServeCommand(CLI::App& app);
 void AddSubCommand(CLI::App& app);
 void AddCtlCommand(CLI::App& app);
+void AddNodeCommand(CLI::App& app);
 
 }  // namespace yubi::tools

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   yubi::tools::AddServeCommand(app);
   yubi::tools::AddSubCommand(app);
   yubi::tools::AddCtlCommand(app);
+  yubi::tools::AddNodeCommand(app);
   yubi::tools::AddSynthCommand(app);
   yubi::tools::AddCalibrateCommand(app);
   yubi::tools::AddDetectCommand(app);

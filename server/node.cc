@@ -1,0 +1,577 @@
+#include "server/node.h"
+
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <zmq.hpp>
+
+#include "server/control.h"
+#include "server/node_wire.h"
+#include "server/pipeline.h"
+#include "util/error.h"
+
+namespace yubi {
+namespace {
+
+int64_t RealtimeNs() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+constexpr int64_t kSecondNs = 1000000000LL;
+// A node's clock offset that moves by more than this from one second to the next has jumped.
+constexpr int64_t kClockJumpNs = 1000000;
+// Frame-id sync: a node's clock further than this from the session's is reported (not used).
+constexpr int64_t kClockReportNs = 10000000;
+constexpr int kNodeHighWaterMark = 1024;       // messages a slow session may have waiting per node
+constexpr int64_t kMaxMessageBytes = 1 << 22;  // a node message larger than this is refused
+
+CameraState StateFromName(const std::string& s) {
+  for (CameraState st : {CameraState::kClosed, CameraState::kOpen, CameraState::kConfigured,
+                         CameraState::kStreaming, CameraState::kStopped, CameraState::kLost})
+    if (s == CameraStateName(st)) return st;
+  return CameraState::kLost;
+}
+
+}  // namespace
+
+int64_t SharedSyntheticEpochNs() {
+  const int64_t rt = RealtimeNs();
+  const int64_t day = rt - rt % (86400 * kSecondNs);
+  return MonotonicNs() - (rt - day);
+}
+
+int64_t SharedSyntheticWorldFrames(double fps) {
+  return std::max<int64_t>(1, std::llround(60 * fps));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The node.
+
+CameraNode::CameraNode(Config config, CameraNodeOptions options)
+    : config_(std::move(config)), options_(std::move(options)) {}
+
+CameraNode::~CameraNode() = default;
+
+int CameraNode::Run() {
+  if (!options_.pub.empty()) config_.server.pub = options_.pub;
+  if (options_.name.empty()) options_.name = std::filesystem::path(config_.path).stem().string();
+  if (!config_.nodes.empty())
+    throw InputError(config_.path + ": nodes: a node's config lists its own cameras, not nodes");
+  if (config_.cameras.empty()) throw InputError(config_.path + ": cameras: the node has none");
+  const ServerConfig& server = config_.server;
+  const bool curve = !server.curve_secret_key.empty();
+  if (!IsLoopbackEndpoint(server.pub) && !curve)
+    throw InputError(config_.path + ": server: publishing on " + server.pub +
+                     " beyond loopback needs CURVE keys (server.curve_secret_key, and the "
+                     "session's public key in server.curve_client_keys)");
+  if (curve && server.curve_client_keys.empty())
+    throw InputError(config_.path +
+                     ": server: curve_client_keys is empty: no session could connect");
+
+  zmq::context_t ctx(1);
+  std::unique_ptr<ZapHandler> zap;
+  if (curve) zap = std::make_unique<ZapHandler>(&ctx, server.curve_client_keys);
+  zmq::socket_t pub(ctx, zmq::socket_type::pub);
+  pub.set(zmq::sockopt::sndhwm, kNodeHighWaterMark);
+  pub.set(zmq::sockopt::linger, 0);
+  BindServerSocket(&pub, server, server.pub);
+
+  FrameSetSourceOptions so;
+  so.synthetic_epoch_ns = SharedSyntheticEpochNs();
+  so.synthetic_world_frames = SharedSyntheticWorldFrames(config_.fps);
+  std::unique_ptr<FrameSetSource> source = OpenFrameSetSource(config_, so);
+  const auto failures = source->Start();
+  for (const auto& f : failures) std::fprintf(stderr, "yubi node: camera failed: %s\n", f.c_str());
+  if (static_cast<int>(failures.size()) == source->cameras()) {
+    source->Stop();
+    throw InputError("no camera could be started");
+  }
+  const Rig& rig = source->rig();
+  const bool tty = !options_.quiet && isatty(STDERR_FILENO);
+  std::vector<FrameSet> sets;
+  NodeFrame msg;
+  msg.node = options_.name;
+  uint64_t sent = 0, bytes = 0;
+  int64_t frames = 0;
+  // The first status once the cameras run: a node is live from its first frames.
+  int64_t next_status = MonotonicNs() + static_cast<int64_t>(server.status_interval_s * 1e9);
+  const auto send = [&pub](const std::string& payload) {
+    try {
+      return pub.send(zmq::buffer(payload), zmq::send_flags::dontwait).has_value();
+    } catch (const zmq::error_t&) {
+      return false;  // interrupted (a signal): counted as not sent
+    }
+  };
+  while (!stop_) {
+    sets.clear();
+    source->Poll(20000000, &sets);
+    for (FrameSet& set : sets) {
+      // The node's monotonic clock to its (PTP-disciplined) wall clock.
+      const int64_t to_clock = RealtimeNs() - MonotonicNs();
+      msg.cameras.clear();
+      for (size_t c = 0; c < set.cameras.size(); ++c) {
+        if (!set.cameras[c]) continue;
+        CameraResult& r = *set.cameras[c];
+        NodeCameraFrame cf;
+        cf.name = rig.cameras[c].name;
+        cf.frame_id = r.frame_id;
+        cf.device_timestamp_ns = r.device_timestamp_ns;
+        cf.grab_clock_ns = r.arrival_ns + to_clock;
+        cf.blobs = std::move(r.blobs);
+        msg.cameras.push_back(std::move(cf));
+      }
+      msg.seq = sent;
+      msg.frame = set.frame;
+      msg.node_latency_ns = MonotonicNs() - set.last_arrival_ns;
+      msg.sent_clock_ns = RealtimeNs();
+      const std::string payload = EncodeNodeFrame(msg);
+      ++sent;  // a message the socket turns away is a gap the session sees
+      if (send(payload)) bytes += payload.size();
+      if (options_.frames > 0 && ++frames >= options_.frames) stop_ = true;
+    }
+    const int64_t now = MonotonicNs();
+    if (now >= next_status) {
+      next_status = now + static_cast<int64_t>(server.status_interval_s * 1e9);
+      NodeStatus st;
+      st.node = options_.name;
+      st.frames_sent = sent;
+      st.sent_clock_ns = RealtimeNs();
+      int streaming = 0;
+      for (const CameraStats& s : source->status().cameras) {
+        st.cameras.push_back({s.name, CameraStateName(s.state), s.frames, s.dropped, s.incomplete,
+                              s.timeouts, s.lost, s.fps, s.error});
+        streaming += s.state == CameraState::kStreaming;
+      }
+      (void)send(EncodeNodeStatus(st));
+      if (tty) {
+        std::fprintf(stderr, "\rnode %s | cameras %d/%d | sets %llu | %.0f bytes/set | %s  ",
+                     options_.name.c_str(), streaming, source->cameras(),
+                     static_cast<unsigned long long>(sent),
+                     sent ? static_cast<double>(bytes) / static_cast<double>(sent) : 0.0,
+                     server.pub.c_str());
+        std::fflush(stderr);
+      }
+    }
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  source->Stop();
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The session's side.
+
+namespace {
+
+class NodeSource : public FrameSetSource {
+ public:
+  NodeSource(const Config& config, const FrameSetSourceOptions& options);
+  std::vector<std::string> Start() override;
+  void Stop() override;
+  void Poll(int64_t timeout_ns, std::vector<FrameSet>* out) override;
+  bool finished() const override { return false; }
+  const Rig& rig() const override { return rig_; }
+  double fps() const override { return fps_; }
+  int cameras() const override { return static_cast<int>(rig_.cameras.size()); }
+  SourceStatus status() const override;
+
+ private:
+  struct Link {
+    NodeConfig config;
+    std::unique_ptr<zmq::socket_t> socket;
+    SourceStatus::Node status;  // the counters status() shows (under mu_)
+    int64_t last_message_ns = -1;
+    bool have_seq = false;
+    uint64_t next_seq = 0;
+    // Clock: receive minus send, its minimum over each second.
+    int64_t window_start_ns = -1;
+    int64_t window_min_ns = INT64_MAX;
+    bool have_offset = false;
+    int64_t offset_ns = 0;
+    std::vector<int64_t> latencies_ns;  // node latency, the last ones
+    size_t latency_next = 0;
+    int64_t fps_window_start_ns = -1;
+    uint64_t fps_window_messages = 0;
+    NodeStatus last;                 // the node's last status message
+    std::set<std::string> reported;  // errors already written to stderr
+  };
+  void Receive(Link* link, const zmq::message_t& m, int64_t now);
+  void OnFrame(Link* link, NodeFrame& f, int64_t now);
+  void Error(Link* link, const std::string& what);
+  void UpdateLiveness(int64_t now);
+
+  Config config_;
+  double fps_;
+  Rig rig_;
+  std::unique_ptr<FrameSetSource> local_;  // this computer's cameras, or null
+  std::vector<int> local_to_rig_;          // [local camera] → rig camera
+  std::map<std::string, int> camera_index_;
+  std::vector<int> owner_;  // [rig camera] → link index, -1: none yet, -2: this computer's
+  FrameSyncOptions sync_options_;
+  FrameSync sync_;
+  zmq::context_t ctx_{1};
+  std::vector<Link> links_;
+  std::vector<FrameSet> local_sets_;
+  mutable std::mutex mu_;  // status counters of links_ and owner_, read by status()
+};
+
+Config LocalOnly(const Config& c) {
+  Config local = c;
+  local.nodes.clear();
+  return local;
+}
+
+FrameSyncOptions NodeSyncOptions(const Config& c) {
+  FrameSyncOptions o = c.sync_set ? c.sync : SyncOptionsFor(c);
+  // Results from nodes carry the node's synchronised wall-clock time (or the camera's IEEE 1588
+  // time) in device_timestamp_ns: the session's arrival time says nothing across computers.
+  if (o.mode == FrameSyncOptions::Mode::kTimestamp) o.use_device_timestamps = true;
+  return o;
+}
+
+NodeSource::NodeSource(const Config& config, const FrameSetSourceOptions& options)
+    : config_(config),
+      fps_(config.fps),
+      sync_options_(NodeSyncOptions(config)),
+      sync_(static_cast<int>(config.rig.cameras.size()), sync_options_) {
+  // The config's cameras first, then the rig's others (the nodes').
+  rig_.quality = config.rig.quality;
+  for (const CameraConfig& cc : config.cameras) rig_.cameras.push_back(*config.rig.Get(cc.name));
+  for (const PinholeCamera& cam : config.rig.cameras)
+    if (std::none_of(config.cameras.begin(), config.cameras.end(),
+                     [&](const CameraConfig& cc) { return cc.name == cam.name; }))
+      rig_.cameras.push_back(cam);
+  for (size_t i = 0; i < rig_.cameras.size(); ++i)
+    camera_index_[rig_.cameras[i].name] = static_cast<int>(i);
+  owner_.assign(rig_.cameras.size(), -1);
+  if (!config.cameras.empty()) {
+    FrameSetSourceOptions lo = options;
+    lo.synthetic_epoch_ns = SharedSyntheticEpochNs();
+    lo.synthetic_world_frames = SharedSyntheticWorldFrames(config.fps);
+    local_ = OpenFrameSetSource(LocalOnly(config), lo);
+    for (const PinholeCamera& cam : local_->rig().cameras) {
+      local_to_rig_.push_back(camera_index_.at(cam.name));
+      owner_[local_to_rig_.back()] = -2;
+    }
+  }
+  const bool curve = !config.server.curve_secret_key.empty();
+  std::string public_key;
+  if (curve) {
+    char pk[41];
+    if (zmq_curve_public(pk, config.server.curve_secret_key.c_str()) != 0)
+      throw InputError(config.path + ": server: curve_secret_key is not a Z85 CURVE key");
+    public_key = pk;
+  }
+  links_.resize(config.nodes.size());
+  for (size_t i = 0; i < config.nodes.size(); ++i) {
+    Link& l = links_[i];
+    l.config = config.nodes[i];
+    l.status.name = l.config.name;
+    l.status.endpoint = l.config.endpoint;
+    l.socket = std::make_unique<zmq::socket_t>(ctx_, zmq::socket_type::sub);
+    l.socket->set(zmq::sockopt::rcvhwm, kNodeHighWaterMark);
+    l.socket->set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);
+    l.socket->set(zmq::sockopt::linger, 0);
+    l.socket->set(zmq::sockopt::reconnect_ivl, 100);
+    l.socket->set(zmq::sockopt::reconnect_ivl_max, 1000);
+    if (!l.config.curve_server_key.empty()) {
+      l.socket->set(zmq::sockopt::curve_serverkey, l.config.curve_server_key);
+      l.socket->set(zmq::sockopt::curve_publickey, public_key);
+      l.socket->set(zmq::sockopt::curve_secretkey, config.server.curve_secret_key);
+    }
+    l.socket->set(zmq::sockopt::subscribe, "");
+    try {
+      l.socket->connect(l.config.endpoint);
+    } catch (const zmq::error_t& e) {
+      throw InputError(config.path + ": nodes: node '" + l.config.name + "': cannot connect to " +
+                       l.config.endpoint + ": " + e.what());
+    }
+  }
+}
+
+std::vector<std::string> NodeSource::Start() {
+  std::vector<std::string> failures;
+  if (local_) {
+    failures = local_->Start();
+    // Only a session with no node and no camera left has nothing to run on.
+    if (!links_.empty() && static_cast<int>(failures.size()) == local_->cameras())
+      failures.pop_back();
+  }
+  return failures;
+}
+
+void NodeSource::Stop() {
+  if (local_) local_->Stop();
+}
+
+void NodeSource::Error(Link* link, const std::string& what) {
+  const std::string msg =
+      "node '" + link->config.name + "' (" + link->config.endpoint + "): " + what;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++link->status.errors;
+    link->status.last_error = msg;
+  }
+  // Each kind of fault is written once; the counts go on in status.
+  if (link->reported.size() < 64 && link->reported.insert(what.substr(0, 40)).second)
+    std::fprintf(stderr, "yubi serve: %s\n", msg.c_str());
+}
+
+void NodeSource::Receive(Link* link, const zmq::message_t& m, int64_t now) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++link->status.messages;
+    link->status.bytes += m.size();
+    if (!link->status.live && link->last_message_ns >= 0) {
+      ++link->status.rejoins;
+      std::fprintf(stderr, "yubi serve: node '%s' is back\n", link->config.name.c_str());
+    }
+    link->status.live = true;
+  }
+  link->last_message_ns = now;
+  if (m.more()) {
+    Error(link, "a message in several frames (not yubi.node)");
+    return;
+  }
+  NodeMessage msg;
+  std::string error;
+  if (!DecodeNodeMessage(m.data(), m.size(), &msg, &error)) {
+    Error(link, "message refused: " + error);
+    return;
+  }
+  if (msg.kind == NodeMessage::Kind::kStatus) {
+    std::lock_guard<std::mutex> lock(mu_);
+    link->last = std::move(msg.status);
+    return;
+  }
+  OnFrame(link, msg.frame, now);
+}
+
+void NodeSource::OnFrame(Link* link, NodeFrame& f, int64_t now) {
+  const int self = static_cast<int>(link - links_.data());
+  // Gaps in the sequence: messages the link or a full queue lost (a restarted node starts again).
+  if (link->have_seq && f.seq > link->next_seq) {
+    std::lock_guard<std::mutex> lock(mu_);
+    link->status.lost_messages += f.seq - link->next_seq;
+  }
+  link->have_seq = true;
+  link->next_seq = f.seq + 1;
+  // Clock: receive minus send is the offset between the clocks plus the link's delay; its minimum
+  // over a second is the offset plus the shortest delay.
+  const int64_t offset = RealtimeNs() - f.sent_clock_ns;
+  if (link->window_start_ns < 0) link->window_start_ns = now;
+  link->window_min_ns = std::min(link->window_min_ns, offset);
+  const int64_t limit = sync_options_.mode == FrameSyncOptions::Mode::kTimestamp
+                            ? std::max<int64_t>(sync_options_.tolerance_ns, 1000000)
+                            : kClockReportNs;
+  if (now - link->window_start_ns >= kSecondNs) {
+    std::lock_guard<std::mutex> lock(mu_);
+    const double span_s = (now - link->window_start_ns) * 1e-9;
+    if (link->have_offset) {
+      const int64_t step = link->window_min_ns - link->offset_ns;
+      if (std::llabs(step) > kClockJumpNs) {
+        ++link->status.clock_jumps;
+        std::fprintf(stderr, "yubi serve: node '%s': its clock jumped by %.3f ms\n",
+                     link->config.name.c_str(), step * 1e-6);
+      } else {
+        const double ppm = step * 1e-3 / span_s;  // µs per second
+        link->status.clock_drift_ppm = 0.8 * link->status.clock_drift_ppm + 0.2 * ppm;
+      }
+    }
+    link->have_offset = true;
+    link->offset_ns = link->window_min_ns;
+    link->status.clock_offset_us = link->offset_ns * 1e-3;
+    const bool ok = std::llabs(link->offset_ns) <= limit;
+    if (link->status.clock_ok && !ok)
+      std::fprintf(stderr,
+                   "yubi serve: node '%s': its clock is %.3f ms from this one's (more than %.3f "
+                   "ms)%s\n",
+                   link->config.name.c_str(), link->offset_ns * 1e-6, limit * 1e-6,
+                   sync_options_.mode == FrameSyncOptions::Mode::kTimestamp
+                       ? ": its cameras are left out until it agrees"
+                       : "");
+    link->status.clock_ok = ok;
+    link->window_start_ns = now;
+    link->window_min_ns = INT64_MAX;
+  }
+  // Latency on the node and message rate.
+  if (link->latencies_ns.size() < 256) {
+    link->latencies_ns.push_back(f.node_latency_ns);
+  } else {
+    link->latencies_ns[link->latency_next++ % 256] = f.node_latency_ns;
+  }
+  if (link->fps_window_start_ns < 0) link->fps_window_start_ns = now;
+  ++link->fps_window_messages;
+  if (now - link->fps_window_start_ns >= kSecondNs) {
+    std::vector<int64_t> v = link->latencies_ns;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    std::lock_guard<std::mutex> lock(mu_);
+    link->status.fps = link->fps_window_messages * 1e9 / (now - link->fps_window_start_ns);
+    link->status.node_latency_us = v[v.size() / 2] * 1e-3;
+    link->fps_window_start_ns = now;
+    link->fps_window_messages = 0;
+  }
+  const bool timestamps = sync_options_.mode == FrameSyncOptions::Mode::kTimestamp;
+  for (NodeCameraFrame& c : f.cameras) {
+    const auto it = camera_index_.find(c.name);
+    if (it == camera_index_.end()) {
+      Error(link, "camera '" + c.name + "' is not in the rig (" + config_.rig_path + ")");
+      continue;
+    }
+    const int cam = it->second;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (owner_[cam] == -1) {
+        owner_[cam] = self;
+        link->status.cameras.push_back(c.name);
+      }
+    }
+    if (owner_[cam] != self) {
+      Error(link, "camera '" + c.name + "' is " +
+                      (owner_[cam] == -2 ? std::string("this computer's")
+                                         : "node '" + links_[owner_[cam]].config.name + "''s") +
+                      ": its frames from this node are left out");
+      continue;
+    }
+    if (timestamps && !link->status.clock_ok) {
+      std::lock_guard<std::mutex> lock(mu_);
+      ++link->status.clock_rejected;
+      continue;
+    }
+    CameraResult r;
+    r.camera = cam;
+    r.frame_id = c.frame_id;
+    r.device_timestamp_ns =
+        timestamps && !(config_.sync.use_device_timestamps && c.device_timestamp_ns >= 0)
+            ? c.grab_clock_ns
+            : c.device_timestamp_ns;
+    r.arrival_ns = now;  // latency is measured from the node message's arrival
+    r.processed_ns = now;
+    r.blobs = std::move(c.blobs);
+    sync_.Add(std::move(r), now);
+  }
+}
+
+void NodeSource::UpdateLiveness(int64_t now) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (Link& l : links_) {
+    const bool live =
+        l.last_message_ns >= 0 && now - l.last_message_ns <= sync_options_.absent_after_ns;
+    if (l.status.live && !live)
+      std::fprintf(stderr, "yubi serve: node '%s' (%s) is silent: the others go on\n",
+                   l.config.name.c_str(), l.config.endpoint.c_str());
+    l.status.live = live;
+    l.status.silent_s = l.last_message_ns < 0 ? -1 : (now - l.last_message_ns) * 1e-9;
+  }
+}
+
+void NodeSource::Poll(int64_t timeout_ns, std::vector<FrameSet>* out) {
+  const int64_t deadline = MonotonicNs() + timeout_ns;
+  std::vector<zmq::pollitem_t> items;
+  for (Link& l : links_) items.push_back({l.socket->handle(), 0, ZMQ_POLLIN, 0});
+  while (true) {
+    int64_t now = MonotonicNs();
+    // Short waits: the sync's deadlines are met within a couple of milliseconds.
+    const int64_t wait_ms = local_ ? 0 : std::clamp<int64_t>((deadline - now) / 1000000, 0, 2);
+    try {
+      if (!items.empty()) zmq::poll(items.data(), items.size(), std::chrono::milliseconds(wait_ms));
+      now = MonotonicNs();
+      for (size_t i = 0; i < links_.size(); ++i) {
+        if (!(items[i].revents & ZMQ_POLLIN)) continue;
+        zmq::message_t m;
+        // Everything waiting, but not without end (a flood): the sync gets its turn.
+        for (int k = 0; k < 256 && links_[i].socket->recv(m, zmq::recv_flags::dontwait); ++k) {
+          Receive(&links_[i], m, now);
+          while (m.more() && links_[i].socket->recv(m, zmq::recv_flags::dontwait)) {
+          }
+        }
+      }
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+      return;  // a signal: the service is asked to stop
+    }
+    if (local_) {
+      local_sets_.clear();
+      local_->Poll(1000000, &local_sets_);
+      now = MonotonicNs();
+      for (FrameSet& s : local_sets_)
+        for (size_t c = 0; c < s.cameras.size(); ++c) {
+          if (!s.cameras[c]) continue;
+          CameraResult r = std::move(*s.cameras[c]);
+          r.camera = local_to_rig_[c];
+          if (sync_options_.mode == FrameSyncOptions::Mode::kTimestamp &&
+              !(config_.sync.use_device_timestamps && r.device_timestamp_ns >= 0))
+            r.device_timestamp_ns = r.arrival_ns + (RealtimeNs() - MonotonicNs());
+          sync_.Add(std::move(r), now);
+        }
+    }
+    UpdateLiveness(now);
+    sync_.Collect(now, out);
+    if (!out->empty() || now >= deadline) return;
+  }
+}
+
+SourceStatus NodeSource::status() const {
+  SourceStatus s;
+  s.cameras.resize(rig_.cameras.size());
+  s.detection.resize(rig_.cameras.size());
+  s.camera_node.resize(rig_.cameras.size());
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    s.cameras[c].name = rig_.cameras[c].name;
+    s.cameras[c].error = "no node has sent it";
+  }
+  if (local_) {
+    const SourceStatus ls = local_->status();
+    for (size_t i = 0; i < local_to_rig_.size() && i < ls.cameras.size(); ++i) {
+      s.cameras[local_to_rig_[i]] = ls.cameras[i];
+      if (i < ls.detection.size()) s.detection[local_to_rig_[i]] = ls.detection[i];
+    }
+    s.dropped_sets = ls.dropped_sets;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    if (owner_[c] < 0) continue;
+    const Link& l = links_[owner_[c]];
+    s.camera_node[c] = l.config.name;
+    CameraStats& cs = s.cameras[c];
+    cs.error.clear();
+    for (const NodeCameraStatus& n : l.last.cameras) {
+      if (n.name != cs.name) continue;
+      cs.state = StateFromName(n.state);
+      cs.frames = n.frames;
+      cs.dropped = n.dropped;
+      cs.incomplete = n.incomplete;
+      cs.timeouts = n.timeouts;
+      cs.lost = n.lost;
+      cs.fps = n.fps;
+      cs.error = n.error;
+    }
+    if (!l.status.live) {
+      cs.state = CameraState::kLost;
+      cs.fps = 0;
+      cs.error = "node '" + l.config.name + "' is silent";
+    }
+  }
+  for (const Link& l : links_) s.nodes.push_back(l.status);
+  s.incomplete_sets = sync_.incomplete_sets();
+  s.late = sync_.late_total();
+  return s;
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSetSource> OpenNodeSource(const Config& config,
+                                               const FrameSetSourceOptions& options) {
+  return std::make_unique<NodeSource>(config, options);
+}
+
+}  // namespace yubi
