@@ -1,5 +1,5 @@
 # libFuzzer targets of every parser of outside input (fuzz/README.md). Built with clang when
-# YUBI_FUZZ is on (the preset fuzz, with the sanitizers): the targets land in build-fuzz/fuzz/.
+# YUBI_FUZZ is on (the preset asan, with the sanitizers): the targets land in build-asan/fuzz/.
 
 # Coverage feedback from the parsers themselves (and the harnesses): the rest of the libraries
 # stays uninstrumented, so that unit tests built in the same tree do not pay for it.

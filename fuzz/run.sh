@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Replays every target's seeds and past crash inputs (regressions/), then fuzzes every target for a
 # fixed time from its seeds, two targets at a time (one a core).
-#   fuzz/run.sh [BUILD_DIR] [SECONDS]     (defaults: build-fuzz, 20)
+#   fuzz/run.sh [BUILD_DIR] [SECONDS]     (defaults: build-asan, 20)
 # New inputs go to a scratch copy, so the repository's corpus stays as it is. A crash prints its
 # log and keeps its input in BUILD_DIR/fuzz/artifacts/<target>/; the exit status is then 1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=${1:-build-fuzz}
+build=${1:-build-asan}
 seconds=${2:-20}
 targets=(rig marker_set subject model config recording markers_csv c3d trc qtm_tsv control)
 work=$(mktemp -d)
