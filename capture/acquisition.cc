@@ -2,7 +2,19 @@
 
 #include <chrono>
 
+#include "util/check.h"
+#include "util/error.h"
+
 namespace yubi {
+
+std::string AcquisitionOptions::Check() const {
+  std::string p = settings.Check();
+  if (!p.empty()) return "settings: " + p;
+  return check::First({check::Range("grab_timeout_ms", grab_timeout_ms, 1, 60000),
+                       check::Range("reopen_interval_ms", reopen_interval_ms, 0, 3600000),
+                       check::Range("expected_width", expected_width, 0, 65535),
+                       check::Range("expected_height", expected_height, 0, 65535)});
+}
 
 AcquisitionThread::AcquisitionThread(std::unique_ptr<Camera> camera, FrameProcessor processor,
                                      ResultQueue* queue, AcquisitionOptions options)
@@ -10,7 +22,10 @@ AcquisitionThread::AcquisitionThread(std::unique_ptr<Camera> camera, FrameProces
       name_(camera_->name()),
       processor_(std::move(processor)),
       queue_(queue),
-      options_(std::move(options)) {}
+      options_(std::move(options)) {
+  if (const std::string p = options_.Check(); !p.empty())
+    throw InputError(name_ + ": acquisition: " + p);
+}
 
 AcquisitionThread::~AcquisitionThread() { Stop(); }
 

@@ -29,6 +29,8 @@ struct AcquisitionOptions {
   // the frame's id before the processor; a frame it turns away is not processed nor handed on, and
   // is counted as `shed`. Unset: every frame is processed.
   std::function<bool(uint64_t frame_id)> admit;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // Counters of one camera thread (a snapshot).

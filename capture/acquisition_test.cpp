@@ -91,6 +91,31 @@ struct Rig {
   std::map<size_t, size_t> released;
 };
 
+TEST(Acquisition, SettingsAndOptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(AcquisitionOptions().Check(), "");
+  AcquisitionOptions o;
+  o.settings.buffer_count = 0;
+  EXPECT_EQ(o.Check(), "settings: buffer_count must be in [2, 256] (is 0)");
+  o = {};
+  o.grab_timeout_ms = 0;
+  EXPECT_EQ(o.Check(), "grab_timeout_ms must be in [1, 60000] (is 0)");
+  CameraSettings s;
+  s.mono16_shift = 16;
+  EXPECT_EQ(s.Check(), "mono16_shift must be in [0, 15] (is 16)");
+  s = {};
+  s.gain_db = 200;
+  EXPECT_NE(s.Check().find("gain_db must be at most 100"), std::string::npos);
+  // The camera's own Configure refuses settings out of range, naming the camera, and stays open.
+  ScriptedCamera cam("cam0", {});
+  ASSERT_TRUE(cam.Open());
+  s = {};
+  s.fps = -5;
+  const Status st = cam.Configure(s);
+  EXPECT_FALSE(st);
+  EXPECT_EQ(st.message, "cam0: camera settings: fps must be in [0, 100000] (is -5)");
+  EXPECT_EQ(cam.state(), CameraState::kOpen);
+}
+
 TEST(Acquisition, ScriptedFramesBecomeFrameSetsWithGapsAndFaultsAccounted) {
   // Three cameras at 100 Hz on the test's clock. Camera 1 drops frame 2 (its ids jump); camera 2
   // delivers a damaged frame before frame 3 and a frame of the wrong size as frame 4.

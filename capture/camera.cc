@@ -5,7 +5,21 @@
 #include <algorithm>
 #include <cctype>
 
+#include "util/check.h"
+
 namespace yubi {
+
+std::string CameraSettings::Check() const {
+  return check::First(
+      {check::Range("width", width, 0, 65535), check::Range("height", height, 0, 65535),
+       check::Range("offset_x", offset_x, 0, 65535), check::Range("offset_y", offset_y, 0, 65535),
+       check::Range("fps", fps, 0, 100000), check::Range("exposure_us", exposure_us, 0, 1e8),
+       check::That(gain_db < 0 || gain_db <= 100,
+                   "gain_db must be at most 100 (or negative: leave as it is)"),
+       check::Range("packet_size", packet_size, 0, 65535),
+       check::Range("buffer_count", buffer_count, 2, 256),
+       check::Range("mono16_shift", mono16_shift, 0, 15)});
+}
 
 const char* PixelFormatName(PixelFormat f) {
   switch (f) {
@@ -93,6 +107,8 @@ Status Camera::Configure(const CameraSettings& settings) {
       !s) {
     return s;
   }
+  if (const std::string p = settings.Check(); !p.empty())
+    return Status::Error(name() + ": camera settings: " + p);
   Status s = DoConfigure(settings);
   // A Configure the device's loss cut short is the one Reopen completes.
   if (s || lost_marked()) {

@@ -62,6 +62,8 @@ struct CameraSettings {
   int packet_size = 0;   // GigE Vision stream packet size, bytes (0: negotiated/default)
   int buffer_count = 8;  // buffers in the pool, allocated at Configure
   int mono16_shift = 8;  // Mono16 → Mono8: value >> shift
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // The outcome of waiting for a frame.

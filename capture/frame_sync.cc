@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "util/check.h"
+#include "util/error.h"
+
 namespace yubi {
 namespace {
 
@@ -57,6 +60,17 @@ void InterpolateObservations(const std::vector<Observation>& a, int64_t t_a,
   }
 }
 
+std::string FrameSyncOptions::Check() const {
+  return check::First(
+      {check::Range("frame_id_bits", frame_id_bits, 8, 64),
+       check::Range("tolerance_ns", static_cast<double>(tolerance_ns), 0, 1e10),
+       check::Range("interpolate_match_px", interpolate_match_px, 0.5, 1000),
+       check::Range("interpolate_max_gap_ns", static_cast<double>(interpolate_max_gap_ns), 0, 1e12),
+       check::Range("deadline_ns", static_cast<double>(deadline_ns), 0, 1e12),
+       check::Range("absent_after_ns", static_cast<double>(absent_after_ns), 0, 1e13),
+       check::That(max_pending >= 1, "max_pending must be at least 1")});
+}
+
 FrameSync::FrameSync(int cameras, FrameSyncOptions options)
     : n_(cameras),
       o_(options),
@@ -65,7 +79,9 @@ FrameSync::FrameSync(int cameras, FrameSyncOptions options)
       have_raw_(cameras, false),
       last_raw_(cameras, 0),
       last_ext_(cameras, 0),
-      last_frame_(cameras) {}
+      last_frame_(cameras) {
+  if (const std::string p = o_.Check(); !p.empty()) throw InputError("frame sync: " + p);
+}
 
 uint64_t FrameSync::late_total() const {
   uint64_t s = 0;

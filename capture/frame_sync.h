@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "capture/observation.h"
@@ -40,6 +41,8 @@ struct FrameSyncOptions {
   int64_t deadline_ns = 20000000;       // a set waits at most this long after its first member
   int64_t absent_after_ns = 250000000;  // a camera silent this long is not waited for
   size_t max_pending = 64;              // bound on sets waiting (oldest emitted when exceeded)
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // Camera blobs at time t, from the same camera's blobs at t_a (`a`) and t_b (`b`), t_a < t_b:

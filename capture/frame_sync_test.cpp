@@ -21,6 +21,25 @@ CameraResult R(int cam, uint64_t id, int64_t arrival, int64_t device = -1) {
   return r;
 }
 
+TEST(FrameSync, OptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(FrameSyncOptions().Check(), "");
+  FrameSyncOptions o;
+  o.frame_id_bits = 4;
+  EXPECT_EQ(o.Check(), "frame_id_bits must be in [8, 64] (is 4)");
+  o = {};
+  o.max_pending = 0;
+  EXPECT_EQ(o.Check(), "max_pending must be at least 1");
+  o = {};
+  o.deadline_ns = -1;
+  try {
+    FrameSync sync(2, o);
+    ADD_FAILURE() << "a negative deadline was taken";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("frame sync: deadline_ns must be in"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(FrameSync, GroupsByFrameIdAndEmitsInOrder) {
   FrameSync sync(3, FrameSyncOptions());
   std::vector<FrameSet> out;

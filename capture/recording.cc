@@ -17,6 +17,7 @@
 
 #include "capture/frame.h"
 
+#include "util/check.h"
 #include "util/csv.h"
 #include "util/file.h"
 #include "util/thread_pool.h"
@@ -163,9 +164,17 @@ void AppendFloat(std::string* s, double v) {
 
 }  // namespace
 
+std::string RecordingWriterOptions::Check() const {
+  return check::First({check::Range("region_margin", region_margin, 0, 64),
+                       check::Range("encoder_threads", encoder_threads, 1, 64),
+                       check::Range("slice_threads", slice_threads, 1, 64)});
+}
+
 RecordingWriter::RecordingWriter(const std::string& dir, SessionInfo info,
                                  const RecordingWriterOptions& options)
     : dir_(dir), info_(std::move(info)), options_(options) {
+  if (const std::string p = options.Check(); !p.empty())
+    throw InputError(dir + ": recording options: " + p);
   std::error_code ec;
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) throw InputError(dir + ": exists and is not a folder");

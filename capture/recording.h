@@ -80,6 +80,8 @@ struct RecordingWriterOptions {
   // The video encoders (and their slice threads) run below every other thread of the process, so
   // that encoding only takes time the live capture leaves.
   bool idle_priority = false;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // Lowers the calling thread below every normal one (SCHED_BATCH at nice 19): it gets the CPU the

@@ -99,6 +99,16 @@ void RoundTrip(VideoCodec codec) {
   fs::remove_all(dir);
 }
 
+TEST(Recording, WriterOptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(RecordingWriterOptions().Check(), "");
+  RecordingWriterOptions o;
+  o.slice_threads = 0;
+  EXPECT_EQ(o.Check(), "slice_threads must be in [1, 64] (is 0)");
+  o = {};
+  o.region_margin = 100;
+  EXPECT_EQ(o.Check(), "region_margin must be in [0, 64] (is 100)");
+}
+
 TEST(Recording, Ffv1RoundTripIsFrameExact) { RoundTrip(VideoCodec::kFfv1); }
 TEST(Recording, RawRoundTripIsFrameExact) { RoundTrip(VideoCodec::kRaw); }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "util/check.h"
 #include "util/error.h"
 #include "util/stats.h"
 
@@ -358,12 +359,17 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
   return out;
 }
 
+std::string FitOptions::Check() const {
+  std::string p = check::First(
+      {check::Range("holdout", holdout, 0, 0.9),
+       check::Range("min_frames_per_coefficient", min_frames_per_coefficient, 1, 1000000)});
+  if (p.empty() && !std::is_sorted(segment_starts.begin(), segment_starts.end()))
+    p = "segment_starts must be ascending";
+  return p;
+}
+
 FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& options) {
-  if (!(options.holdout >= 0.0 && options.holdout <= 0.9))
-    throw InputError("holdout must be a fraction in [0, 0.9], got " +
-                     ShortestDouble(options.holdout));
-  if (options.min_frames_per_coefficient < 1)
-    throw InputError("min_frames_per_coefficient must be at least 1");
+  if (const std::string p = options.Check(); !p.empty()) throw InputError("fit: " + p);
   if (frames.empty()) throw InputError("no frames to fit");
   for (size_t i = 0; i < options.segment_starts.size(); ++i) {
     const size_t start = options.segment_starts[i];

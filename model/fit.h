@@ -77,6 +77,8 @@ struct FitOptions {
   std::vector<size_t> segment_starts;
   // The fit needs at least this many frames per coefficient (13 coefficients per coordinate).
   int min_frames_per_coefficient = 3;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // One segment of the input and how its usable frames were split.

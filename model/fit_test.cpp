@@ -344,7 +344,11 @@ TEST(Fit, TooFewFramesGiveAClearError) {
   EXPECT_NE(err.find("25 after holding out 50 %"), std::string::npos) << err;
   EXPECT_NE(ErrorOf([] { Fit({}, FitOptions()); }).find("no frames"), std::string::npos);
   options.holdout = 1.5;
-  EXPECT_NE(ErrorOf([&] { Fit(more, options); }).find("holdout must be"), std::string::npos);
+  EXPECT_EQ(ErrorOf([&] { Fit(more, options); }), "fit: holdout must be in [0, 0.9] (is 1.5)");
+  options.holdout = 0;
+  options.segment_starts = {30, 10};
+  EXPECT_EQ(options.Check(), "segment_starts must be ascending");
+  EXPECT_EQ(FitOptions().Check(), "");
 }
 
 TEST(Fit, SomeFramesMissingAreSkippedWithAWarning) {
@@ -624,7 +628,7 @@ TEST(Fit, HoldsOutTheEndOfEachSegment) {
   ASSERT_EQ(one.segments.size(), 1u);
   EXPECT_EQ(one.holdout_frames.front(), 120u);
   options.segment_starts = {100, 50};
-  EXPECT_THROW(Fit(frames, options), std::invalid_argument);
+  EXPECT_EQ(ErrorOf([&] { Fit(frames, options); }), "fit: segment_starts must be ascending");
 }
 
 // For the wrist frame the world-frame R is dominated by the wrist's own travel; the model-frame R

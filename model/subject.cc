@@ -1,9 +1,11 @@
 #include "model/subject.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "util/check.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -17,8 +19,20 @@ std::string Fixed(double v, int digits) {
 
 }  // namespace
 
+std::string SubjectModelOptions::Check() const {
+  std::string p = check::First(
+      {check::Range("holdout", holdout, 0, 0.9), check::Range("min_seconds", min_seconds, 0, 86400),
+       check::Range("min_tip_motion_mm", min_tip_motion_mm, 0, 1000),
+       check::Range("exercised_mm", exercised_mm, 0, 1000),
+       check::Range("good_rmse_mm", good_rmse_mm, 0, 1000), check::Range("good_r", good_r, 0, 1)});
+  if (p.empty() && !std::is_sorted(segment_starts.begin(), segment_starts.end()))
+    p = "segment_starts must be ascending";
+  return p;
+}
+
 SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
                                    const SubjectModelOptions& options) {
+  if (const std::string p = options.Check(); !p.empty()) throw InputError("subject model: " + p);
   if (frames.empty()) throw InputError("the capture has no frames");
   std::vector<LabelledMarkers> labelled;
   labelled.reserve(frames.size());

@@ -38,6 +38,8 @@ struct SubjectModelOptions {
   // on the hand (J4→J1, J5→J9), which a frame without J2 or J8 still has, as has the reduced
   // marker set; kNone: positions only.
   AngleConvention fallback_angles = AngleConvention::kBaseUnitVector;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 struct SubjectCoordinate {

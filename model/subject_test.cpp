@@ -103,6 +103,14 @@ TEST(SubjectModel, ACaptureTooShortOrTooStillIsRefused) {
             std::string::npos);
 }
 
+TEST(SubjectModel, OptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(SubjectModelOptions().Check(), "");
+  SubjectModelOptions o;
+  o.good_r = 1.2;
+  EXPECT_EQ(ErrorOf([&] { FitSubjectModel(RangeOfMotion(600, 3), o); }),
+            "subject model: good_r must be in [0, 1] (is 1.2)");
+}
+
 TEST(SubjectModel, ACaptureOfAnotherMarkerSetNamesTheMissingMarkers) {
   std::vector<MarkerFrame> frames = RangeOfMotion(600, 4);
   for (MarkerFrame& f : frames) f.points.erase(f.points.begin() + 2);  // no J3

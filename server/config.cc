@@ -85,6 +85,7 @@ void ReadReconstruction(const YamlNode& n, ReconstructionOptions* r) {
   r->static_frames = static_cast<int>(n.GetInt("static_frames", r->static_frames, 0, 1000000));
   r->min_separation_mm = n.Get("min_separation_mm", r->min_separation_mm, 0, 1000);
   r->explained_px = n.Get("explained_px", r->explained_px, 0, 100);
+  if (const std::string p = r->Check(); !p.empty()) n.Fail(p);
 }
 
 void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
@@ -118,6 +119,7 @@ void ReadSync(const YamlNode& n, double fps, FrameSyncOptions* s) {
   s->absent_after_ns =
       static_cast<int64_t>(n.Get("absent_after_ms", s->absent_after_ns / 1e6, 0, 1e6) * 1e6);
   s->use_device_timestamps = n.GetBool("device_timestamps", s->use_device_timestamps);
+  if (const std::string p = s->Check(); !p.empty()) n.Fail(p);
 }
 
 bool IsLoopback(const std::string& endpoint) {

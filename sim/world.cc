@@ -5,6 +5,7 @@
 #include <cstring>
 #include <random>
 
+#include "util/check.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -103,6 +104,19 @@ std::vector<std::string> FrameTruth::VisibleCameras(size_t m, const Rig& rig) co
 bool SimOptions::Worn(const std::string& label) const {
   if (markers_worn.empty() || label.empty() || label[0] != 'J') return true;
   return std::find(markers_worn.begin(), markers_worn.end(), label) != markers_worn.end();
+}
+
+std::string RenderOptions::Check() const {
+  return check::First(
+      {check::Range("background", background, 0, 200),
+       check::Range("noise_sigma", noise_sigma, 0, 50),
+       check::Range("marker_peak", marker_peak, 1, 255), check::Range("blur_px", blur_px, 0.05, 5),
+       check::Range("static_strays_per_camera", static_strays_per_camera, 0, 50),
+       check::Range("drop_probability", drop_probability, 0, 0.5),
+       check::Range("real.gain", real.gain, 0.1, 20), check::Range("real.halo", real.halo, 0, 1),
+       check::Range("real.halo_sigma_px", real.halo_sigma_px, 0.1, 50),
+       check::Range("real.slope", real.slope, -1, 1),
+       check::Range("real.max_aspect", real.max_aspect, 1, 3)});
 }
 
 SimOptions SimOptions::FromYaml(const YamlNode& n) {
@@ -207,6 +221,9 @@ SimOptions SimOptions::FromYaml(const YamlNode& n) {
 
 SyntheticWorld::SyntheticWorld(Rig rig, SimOptions options, double fps)
     : rig_(std::move(rig)), options_(std::move(options)), fps_(fps) {
+  if (const std::string p = options_.render.Check(); !p.empty())
+    throw InputError("synthetic render: " + p);
+  if (!(fps_ > 0)) throw InputError("synthetic world: " + check::Positive("fps", fps_));
   motion_ = MakeMotion(options_.motion);
   int max_w = 0, max_h = 0;
   for (const auto& c : rig_.cameras) {

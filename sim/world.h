@@ -33,6 +33,8 @@ struct RenderOptions {
     double slope = 0.01;         // background grey levels per pixel, in a direction per camera
     double max_aspect = 1.3;     // major/minor axis of a marker's image, at most
   } real;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // The look of one real-camera blob (see RenderOptions::RealBlobs).

@@ -32,6 +32,21 @@ Eigen::Vector2d Centroid(const std::vector<uint8_t>& img, int w, const Eigen::Ve
   return {sx / s, sy / s};
 }
 
+TEST(Render, OptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(RenderOptions().Check(), "");
+  SimOptions o;
+  o.render.real.max_aspect = 0.5;
+  EXPECT_EQ(o.render.Check(), "real.max_aspect must be in [1, 3] (is 0.5)");
+  o.render = {};
+  o.render.blur_px = 0;
+  try {
+    SyntheticWorld world(DemoRig(), o, 120);
+    ADD_FAILURE() << "a blur of 0 px was taken";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "synthetic render: blur_px must be in [0.05, 5] (is 0)");
+  }
+}
+
 TEST(Render, MarkerCentroidIsItsProjectionAndItsSizeIsRight) {
   Rig rig = DemoRig();
   rig.cameras.resize(1);

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <queue>
 
+#include "util/check.h"
+#include "util/error.h"
+
 namespace yubi {
 namespace {
 
@@ -16,8 +19,28 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
 
 }  // namespace
 
+std::string ReconstructionOptions::Check() const {
+  return check::First({check::Range("epipolar_px", epipolar_px, 0.01, 100),
+                       check::Range("reproj_px", reproj_px, 0.01, 100),
+                       check::Range("split_reproj_px", split_reproj_px, 0.01, 100),
+                       check::Range("outlier_min_px", outlier_min_px, 0, 100),
+                       check::Range("outlier_ratio", outlier_ratio, 1, 1000),
+                       check::Range("two_view_epipolar_px", two_view_epipolar_px, 0.01, 100),
+                       check::Range("two_view_near_mm", two_view_near_mm, 0, 1e6),
+                       check::Range("min_angle_deg", min_angle_deg, 0, 90),
+                       check::Range("explained_px", explained_px, 0, 100),
+                       check::Range("refine_iterations", refine_iterations, 0, 100),
+                       check::That((volume_min.array() < volume_max.array()).all(),
+                                   "volume_min must be below volume_max on every axis"),
+                       check::Range("split_weight", split_weight, 0, 1),
+                       check::Range("min_separation_mm", min_separation_mm, 0, 1000),
+                       check::Range("static_frames", static_frames, 0, 1000000),
+                       check::Range("static_px", static_px, 0, 100)});
+}
+
 Reconstructor::Reconstructor(const Rig& rig, ReconstructionOptions options)
     : rig_(rig), o_(options) {
+  if (const std::string p = o_.Check(); !p.empty()) throw InputError("reconstruction: " + p);
   const int n = static_cast<int>(rig_.cameras.size());
   proj_.resize(n);
   centres_.resize(n);

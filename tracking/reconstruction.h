@@ -56,6 +56,8 @@ struct ReconstructionOptions {
   // point. 0 turns this off. Needs the frames in order (Reconstruct keeps this state).
   int static_frames = 60;
   double static_px = 0.3;
+
+  std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
 
 // Finds which blobs in different cameras are the same marker and triangulates them:

@@ -14,6 +14,25 @@ namespace {
 
 Rig DemoRig() { return Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml"); }
 
+TEST(Reconstruction, OptionsAreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(ReconstructionOptions().Check(), "");
+  ReconstructionOptions o;
+  o.min_angle_deg = 120;
+  EXPECT_EQ(o.Check(), "min_angle_deg must be in [0, 90] (is 120)");
+  o = {};
+  o.volume_max.y() = o.volume_min.y();
+  EXPECT_EQ(o.Check(), "volume_min must be below volume_max on every axis");
+  o = {};
+  o.reproj_px = 0;
+  const Rig rig = DemoRig();
+  try {
+    Reconstructor r(rig, o);
+    ADD_FAILURE() << "a reprojection limit of 0 px was taken";
+  } catch (const std::exception& e) {
+    EXPECT_STREQ(e.what(), "reconstruction: reproj_px must be in [0.01, 100] (is 0)");
+  }
+}
+
 TEST(Reconstruction, ExactObservationsTriangulateExactly) {
   const Rig rig = DemoRig();
   Reconstructor rec(rig);

@@ -18,6 +18,8 @@ PlaybackCamera::PlaybackCamera(std::shared_ptr<const RecordingReader> recording,
 PlaybackCamera::~PlaybackCamera() { Close(); }
 
 Status PlaybackCamera::DoOpen() {
+  if (const std::string p = options_.Check(); !p.empty())
+    return Status::Error(name() + ": playback: " + p);
   const auto& c = rec_->info().cameras[cam_];
   if (options_.from_regions) {
     try {

@@ -17,6 +17,11 @@ struct PlaybackOptions {
   // Deliver images painted with the recorded marker regions (cam<N>.regions), with the background
   // and noise the live detection measured: detection on them gives the live observations.
   bool from_regions = false;
+
+  // Names the first bad field, or "" (util/check.h).
+  std::string Check() const {
+    return from_blobs && from_regions ? "from_blobs and from_regions exclude each other" : "";
+  }
 };
 
 // One camera of a recording, replayed: frame ids are the recording's frame numbers, device
