@@ -13,6 +13,7 @@ yubi_add_test(NAME server/control_test SRCS control_test.cpp
 yubi_add_test(NAME server/pipeline_test SRCS pipeline_test.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS service_bench.cpp LINK_LIBS yubi_server)
 yubi_add_bench(SRCS overload_bench.cpp LINK_LIBS yubi_server)
+yubi_add_bench(SRCS replay_bench.cpp LINK_LIBS yubi_server)
 
 # Camera nodes: their wire schema (MessagePack, msgpack-c), the node and the session's node source.
 target_sources(yubi_server PRIVATE node_wire.cc node.cc)

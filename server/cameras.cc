@@ -31,6 +31,7 @@ std::unique_ptr<Camera> MakeCamera(const CameraConfig& c, const CameraSources& s
     o.loop = s.playback_loop;
     o.from_blobs = s.playback_from_blobs;
     o.from_regions = s.playback_from_regions && !s.playback_from_blobs;
+    o.decode_threads = s.playback_decode_threads;
     return std::make_unique<PlaybackCamera>(s.recording, index, o);
   }
   if (c.backend == "v4l2") return std::make_unique<V4l2Camera>(c.name, c.device);

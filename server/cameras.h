@@ -17,6 +17,7 @@ struct CameraSources {
   bool playback_loop = false;
   bool playback_from_blobs = false;    // replay the recorded 2-D observations, not the video
   bool playback_from_regions = false;  // detect on the recorded marker regions, not the video
+  int playback_decode_threads = 1;     // threads decoding each playback camera's images
   // Frame 0 of every synthetic camera (see SyntheticCameraOptions), set once all are configured.
   std::shared_ptr<std::atomic<int64_t>> synthetic_epoch =
       std::make_shared<std::atomic<int64_t>>(-1);

@@ -1,6 +1,7 @@
 #include "server/frame_source.h"
 
 #include <algorithm>
+#include <thread>
 
 #include "server/node.h"
 #include "tracking/recording_observations.h"
@@ -72,6 +73,12 @@ std::unique_ptr<FrameSetSource> OpenFrameSetSource(const Config& session,
     const ObservationSource replay = ReplaySource(*rec, options.from_blobs, options.from_regions);
     sources.playback_from_regions = replay == ObservationSource::kRegions;
     sources.playback_from_blobs = replay == ObservationSource::kBlobs;
+    // Every camera decodes on its own thread; the cores left over decode each image's slices.
+    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    sources.playback_decode_threads =
+        options.decode_threads > 0
+            ? options.decode_threads
+            : std::max(1, cores / std::max<int>(1, static_cast<int>(config.cameras.size())));
   } else if (std::any_of(config.cameras.begin(), config.cameras.end(),
                          [](const CameraConfig& c) { return c.backend == "synthetic"; })) {
     sources.world =

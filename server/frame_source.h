@@ -73,6 +73,9 @@ struct FrameSetSourceOptions {
   bool allow_incomplete = false;  // replay a recording whose writer did not finish
   bool from_blobs = false;        // replay its 2-D observations (also when its video lacks frames)
   bool from_regions = false;      // detect on its marker regions (also when its video lacks frames)
+  // Threads decoding each camera's images (FFV1 slices); 0: the cores left over when every camera
+  // decodes on its own thread.
+  int decode_threads = 0;
   CapturePipelineOptions pipeline;  // detection and sync of the cameras
   // Synthetic cameras' frame 0 (CLOCK_MONOTONIC), shared with other processes (camera nodes);
   // <0: a moment after Start.

@@ -53,7 +53,8 @@ Status PlaybackCamera::DoOpen() {
   if (c.video.empty())
     return Status::Error(name_ + ": the recording " + rec_->dir() + " has no video of this camera");
   try {
-    stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+    stream_ = std::make_unique<RecordingReader::CameraStream>(
+        rec_->OpenCamera(cam_, options_.decode_threads));
   } catch (const std::exception& e) {
     return Status::Error(name_ + ": " + e.what());
   }
@@ -120,7 +121,8 @@ GrabStatus PlaybackCamera::DoGrab(int timeout_ms, Frame* frame) {
         next_row_ = 0;
       } else {
         try {
-          stream_ = std::make_unique<RecordingReader::CameraStream>(rec_->OpenCamera(cam_));
+          stream_ = std::make_unique<RecordingReader::CameraStream>(
+              rec_->OpenCamera(cam_, options_.decode_threads));
         } catch (const std::exception&) {
           return GrabStatus::kEnd;  // the video went away between loops
         }

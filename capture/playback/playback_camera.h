@@ -17,6 +17,9 @@ struct PlaybackOptions {
   // Deliver images painted with the recorded marker regions (cam<N>.regions), with the background
   // and noise the live detection measured: detection on them gives the live observations.
   bool from_regions = false;
+  // Threads decoding each image of the video (FFV1 slices in parallel); every camera also decodes
+  // on its own thread.
+  int decode_threads = 1;
 
   // Names the first bad field, or "" (util/check.h).
   std::string Check() const {
