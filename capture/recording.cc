@@ -629,7 +629,8 @@ RegionReader RecordingReader::OpenRegions(int camera) const {
   const RecordingCamera& c = info_.cameras.at(camera);
   if (c.regions.empty())
     throw InputError(dir_ + "/session.yaml: camera '" + c.name + "' has no marker regions");
-  RegionReader r(dir_ + "/" + c.regions, !info_.complete);
+  // A crash cuts the last zstd frame; so may damage to a finished recording, read anyway.
+  RegionReader r(dir_ + "/" + c.regions, !info_.complete || options_.allow_incomplete);
   if (r.width() != c.width || r.height() != c.height)
     throw InputError(r.path() + ": marker regions of camera '" + c.name + "' are " +
                      std::to_string(r.width()) + "x" + std::to_string(r.height()) +

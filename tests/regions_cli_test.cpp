@@ -2,10 +2,13 @@
 // bit — read directly, through yubi track and through yubi serve --source.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include "capture/recording.h"
 #include "capture/regions.h"
@@ -139,6 +142,131 @@ TEST_F(RegionsCli, TrackAndServeReplayTheRegionsAsTheLiveObservations) {
   EXPECT_EQ(Slurp(again + "/blobs.csv"), Slurp(dir + "/blobs.csv"));
   const RecordingReader rec = RecordingReader::Open(again);
   EXPECT_TRUE(rec.has_regions());
+}
+
+// blobs.csv's rows: [camera name][frame] → the observations' fields as written.
+struct BlobRow {
+  double x, y, area;
+  int flags;
+};
+using BlobRows = std::map<std::string, std::map<int64_t, std::vector<BlobRow>>>;
+
+BlobRows RecordedBlobs(const RecordingReader& rec) {
+  BlobRows out;
+  const auto blobs = rec.ReadBlobs();
+  for (const FrameRow& row : rec.rows()) {
+    if (!row.ok) continue;
+    auto& v = out[rec.info().cameras[row.camera].name][row.frame];
+    if (static_cast<size_t>(row.frame) < blobs.size())
+      for (const Observation& o : blobs[row.frame][row.camera])
+        v.push_back({o.x, o.y, o.area, int(o.flags)});
+  }
+  return out;
+}
+
+// yubi detect's rows (image = camera:frame).
+BlobRows DetectedBlobs(const std::string& csv) {
+  BlobRows out;
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string image, f;
+    std::vector<std::string> fields;
+    while (std::getline(ss, f, ',')) fields.push_back(f);
+    const size_t colon = fields.at(0).rfind(':');
+    out[fields[0].substr(0, colon)][std::stoll(fields[0].substr(colon + 1))].push_back(
+        {std::stod(fields[1]), std::stod(fields[2]), std::stod(fields[3]), std::stoi(fields[6])});
+  }
+  return out;
+}
+
+TEST_F(RegionsCli, DetectOnARecordingsRegionsFindsTheLiveObservations) {
+  const std::string dir = Record("rec");
+  const RecordingReader rec = RecordingReader::Open(dir);
+  const BlobRows want = RecordedBlobs(rec);
+  const std::string out = (dir_ / "detect.csv").string();
+  const auto r = RunCommand(Yubi() + " detect --recording " + dir + " --from-regions --config " +
+                            config_ + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("marker regions"), std::string::npos) << r.output;
+  BlobRows got = DetectedBlobs(out);
+  int64_t frames = 0, blobs = 0;
+  for (const auto& [camera, by_frame] : want) {
+    for (const auto& [frame, rows] : by_frame) {
+      // A frame without blobs has no row in detect's output.
+      const auto& g = got[camera][frame];
+      ASSERT_EQ(g.size(), rows.size()) << camera << " frame " << frame;
+      for (size_t i = 0; i < rows.size(); ++i) {
+        EXPECT_NEAR(g[i].x, rows[i].x, 5.1e-5) << camera << " frame " << frame;  // %.4f
+        EXPECT_NEAR(g[i].y, rows[i].y, 5.1e-5);
+        EXPECT_NEAR(g[i].area, rows[i].area, 0.5);  // whole pixels (a split blob's halves)
+        EXPECT_EQ(g[i].flags, rows[i].flags);
+      }
+      blobs += static_cast<int64_t>(rows.size());
+      ++frames;
+    }
+  }
+  EXPECT_GE(frames, 60);
+  EXPECT_GT(blobs, frames * 5);
+  // Only the recorded frames: nothing more.
+  int64_t got_frames = 0;
+  for (const auto& [camera, by_frame] : got)
+    for (const auto& [frame, rows] : by_frame) got_frames += !rows.empty();
+  EXPECT_LE(got_frames, frames);
+
+  // A regions file cut by a crash inside its last zstd frame: refused with the file named, or read
+  // up to it with --allow-incomplete.
+  const std::string cut = (dir_ / "cut").string();
+  fs::copy(dir, cut, fs::copy_options::recursive);
+  const fs::path regions = fs::path(cut) / "cam0.regions";
+  ASSERT_TRUE(fs::exists(regions));
+  fs::resize_file(regions, fs::file_size(regions) - 50);
+  const auto refused = RunCommand(Yubi() + " detect --recording " + cut +
+                                  " --from-regions --config " + config_ + " --out " + out);
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_NE(refused.output.find("cam0.regions"), std::string::npos) << refused.output;
+  const auto anyway = RunCommand(Yubi() + " detect --recording " + cut +
+                                 " --from-regions --allow-incomplete --camera cam0 --config " +
+                                 config_ + " --out " + out);
+  ASSERT_EQ(anyway.exit_code, 0) << anyway.output;
+  got = DetectedBlobs(out);
+  EXPECT_EQ(got.size(), 1u);  // --camera: that camera only
+  ASSERT_FALSE(got["cam0"].empty());
+  EXPECT_LT(got["cam0"].rbegin()->first, want.at("cam0").rbegin()->first);
+  for (const auto& [frame, rows] : got["cam0"])
+    EXPECT_EQ(rows.size(), want.at("cam0").at(frame).size()) << "frame " << frame;
+}
+
+TEST_F(RegionsCli, FastReplayBehindALoadedMachineReplaysEveryRecordedSet) {
+  const std::string dir = Record("rec");
+  const RecordingReader rec = RecordingReader::Open(dir);
+  int64_t recorded_ok = 0;
+  for (const FrameRow& row : rec.rows()) recorded_ok += row.ok;
+  // Every core busy while the replay runs as fast as it can (its cameras then outrun the tracking
+  // thread, or one camera's thread is starved): a replay waits, it does not drop.
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> load;
+  for (unsigned i = 0; i < std::max(2u, std::thread::hardware_concurrency()); ++i)
+    load.emplace_back([&] {
+      volatile uint64_t x = 0;
+      while (!stop.load(std::memory_order_relaxed)) x = x + 1;
+    });
+  const std::string again = (dir_ / "again").string();
+  const auto s = RunCommand(Yubi() + " serve --config " + config_ + " --source " + dir +
+                            " --from-regions --fast --quiet --pub tcp://127.0.0.1:17797 --ctl "
+                            "tcp://127.0.0.1:17798 --record " +
+                            again);
+  stop = true;
+  for (auto& t : load) t.join();
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  const RecordingReader replayed = RecordingReader::Open(again);
+  EXPECT_EQ(replayed.frame_count(), rec.frame_count());
+  int64_t replayed_ok = 0;
+  for (const FrameRow& row : replayed.rows()) replayed_ok += row.ok;
+  EXPECT_EQ(replayed_ok, recorded_ok);
+  EXPECT_EQ(Slurp(again + "/blobs.csv"), Slurp(dir + "/blobs.csv"));
 }
 
 }  // namespace

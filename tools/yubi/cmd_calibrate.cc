@@ -48,6 +48,7 @@ ObservationSource ParseSource(const std::string& s) {
   if (s == "blobs") return ObservationSource::kBlobs;
   if (s == "video") return ObservationSource::kVideo;
   if (s == "truth") return ObservationSource::kTruth;
+  if (s == "regions") return ObservationSource::kRegions;
   return ObservationSource::kAuto;
 }
 
@@ -338,8 +339,10 @@ void AddCalibrateCommand(CLI::App& app) {
                   "Also refine focal lengths and k1, k2, k3 (needs the wand all over the images)");
     cmd->add_option("--wand-positions", a->wand,
                     "Marker positions along the wand, mm (default 0,120,300)");
-    cmd->add_option("--source", a->source, "2-D observations: auto | blobs | video | truth")
-        ->check(CLI::IsMember({"auto", "blobs", "video", "truth"}));
+    cmd->add_option("--source", a->source,
+                    "2-D observations: auto | blobs | video | regions (the marker regions, "
+                    "detected again) | truth")
+        ->check(CLI::IsMember({"auto", "blobs", "video", "regions", "truth"}));
     cmd->add_option("--config", a->config, "Session config for the blob detector's options")
         ->check(CLI::ExistingFile);
     cmd->add_option("--step", a->step, "Use every n-th frame set")->check(CLI::Range(1, 1000));
@@ -366,8 +369,10 @@ void AddCalibrateCommand(CLI::App& app) {
     cmd->add_option("--lframe", a->lframe,
                     "Marker positions in the world, mm, 'x,y,z;x,y,z;...' (default "
                     "0,0,0;150,0,0;400,0,0;0,0,250)");
-    cmd->add_option("--source", a->source, "2-D observations: auto | blobs | video | truth")
-        ->check(CLI::IsMember({"auto", "blobs", "video", "truth"}));
+    cmd->add_option("--source", a->source,
+                    "2-D observations: auto | blobs | video | regions (the marker regions, "
+                    "detected again) | truth")
+        ->check(CLI::IsMember({"auto", "blobs", "video", "regions", "truth"}));
     cmd->add_option("--config", a->config,
                     "Session config for detection and reconstruction options")
         ->check(CLI::ExistingFile);

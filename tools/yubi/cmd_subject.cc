@@ -29,6 +29,7 @@ struct SubjectArgs {
   std::string angles = "unit_vector";
   double holdout = 0.3;
   bool from_blobs = false;
+  bool from_regions = false;
   bool no_fallback = false;
   bool allow_incomplete = false;
 };
@@ -106,7 +107,7 @@ void RunSubject(const SubjectArgs& a) {
     Reconstructor reconstructor(rig, config.reconstruction);
     std::vector<Point3D> points;
     RecordingObservationOptions oo;
-    oo.source = ReplaySource(rec, a.from_blobs);
+    oo.source = ReplaySource(rec, a.from_blobs, a.from_regions);
     oo.detector = config.detection;
     oo.progress = "calibrate subject";
     ForEachRecordingFrameSet(
@@ -253,8 +254,11 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
   cmd->add_flag("--no-fallback", args->no_fallback,
                 "Do not fit the fallback (fingertip positions and directions from the hand, used "
                 "while J2 or J8 is hidden and for the reduced marker set)");
-  cmd->add_flag("--from-blobs", args->from_blobs,
-                "Use the recorded 2-D observations, not the video");
+  auto* blobs = cmd->add_flag("--from-blobs", args->from_blobs,
+                              "Use the recorded 2-D observations, not the video");
+  cmd->add_flag("--from-regions", args->from_regions,
+                "Detect on the recorded marker regions (the config's detection), not the video")
+      ->excludes(blobs);
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->callback([args] { RunSubject(*args); });

@@ -94,11 +94,13 @@ struct EvalArgs {
   std::string markers;
   bool json = false;
   double match_mm = 5;
+  bool allow_incomplete = false;
 };
 
 void RunEval(const EvalArgs& a) {
   RecordingReader::Options ro;
   ro.check_videos = false;
+  ro.allow_incomplete = a.allow_incomplete;
   const RecordingReader rec = RecordingReader::Open(a.recording, ro);
   if (!rec.has_truth())
     throw InputError(a.recording + ": the recording has no ground_truth.csv to score against");
@@ -155,6 +157,8 @@ void AddEvalCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_flag("--json", args->json, "Print JSON");
+  cmd->add_flag("--allow-incomplete", args->allow_incomplete,
+                "Read a recording whose writer did not finish (a crash): what it holds");
   cmd->add_option("--match-mm", args->match_mm,
                   "A point this close to a true marker is that marker")
       ->check(CLI::Range(0.01, 1000.0));
