@@ -219,11 +219,12 @@ void Service::Impl::LoadModel() {
     throw InputError(config.model_path + ": the model's inputs need " +
                      MarkerList(model->minimal_markers()) + ", but the session's marker set '" +
                      set.name + "' (" + config.marker_set_path + ") has no " + MarkerList(missing));
-  if ((model->input_markers() & ~labels).any())
+  if ((model->input_markers() & ~labels).any() && model->fallback)
     std::fprintf(stderr,
                  "yubi serve: marker set '%s' has no %s: the joints come from the model's "
-                 "positions-only fallback every frame\n",
-                 set.name.c_str(), MarkerList(model->input_markers() & ~labels).c_str());
+                 "fallback (angles: %s) every frame\n",
+                 set.name.c_str(), MarkerList(model->input_markers() & ~labels).c_str(),
+                 AngleConventionName(model->fallback->angle_convention));
 }
 
 void Service::Impl::MainLoop() {
