@@ -31,8 +31,9 @@ import zmq
 PUB, CTL = 17830, 17831
 
 
-def derived_config(src, fps, work, extra=""):
-    """The config with paths made absolute and the rate set."""
+def derived_config(src, fps, work, extra="", prerender=0):
+    """The config with paths made absolute and the rate set (and the synthetic cameras' frames
+    rendered before the start, so that the cameras' simulation is not what is measured)."""
     base = os.path.dirname(os.path.abspath(src))
     text = open(src).read()
 
@@ -45,6 +46,9 @@ def derived_config(src, fps, work, extra=""):
     text = re.sub(r"^(\s*(?:rig|marker_set|model|subject)): *([^#\n{]+)", absolute, text,
                   flags=re.M)
     text = re.sub(r"^fps: *[0-9.]+", "fps: %g" % fps, text, flags=re.M)
+    if prerender:
+        text = re.sub(r"^synthetic:\n", "synthetic:\n  prerender: %d\n" % prerender, text,
+                      flags=re.M)
     path = os.path.join(work, "config.yaml")
     with open(path, "w") as f:
         f.write(text + extra)
@@ -117,6 +121,11 @@ def region_records(path):
     return n
 
 
+def load():
+    """The machine's load average over the last minute (other processes share the cores)."""
+    return "load %.1f" % os.getloadavg()[0]
+
+
 def du(path):
     return sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(path) for f in fs)
 
@@ -143,9 +152,9 @@ def live_run(a, config, label, record_args, rec):
     p50 = sorted(s["pipeline"]["latency_us"]["p50"] for s in samples)[len(samples) // 2]
     p99 = max(s["pipeline"]["latency_us"]["p99"] for s in samples)
     line = ("%-22s sets %d, camera frames %d, latency p50 %d us, p99 (worst 4096-set window) %d us,"
-            " incomplete sets %d, dropped sets %d, late %d" %
+            " incomplete sets %d, dropped sets %d, late %d; %s" %
             (label, pl["frames"], frames, p50, p99, pl["incomplete_sets"], pl["dropped_sets"],
-             pl["late"]))
+             pl["late"], load()))
     print(line)
     if rec:
         sets, ok, _ = rows(rec)
@@ -217,7 +226,8 @@ def kill_runs(a, config, work):
                "ok" if s.returncode == 0 else "FAILED " + s.stderr[-300:], replayed,
                "" if held else "  <-- did not hold"))
         shutil.rmtree(again, ignore_errors=True)
-    print("  worst loss %.2f s of sets; %d of %d runs held" % (worst, a.kills - bad, a.kills))
+    print("  worst loss %.2f s of sets; %d of %d runs held; %s" % (worst, a.kills - bad, a.kills,
+                                                                  load()))
 
 
 def replay(a, work, rec):
@@ -235,9 +245,9 @@ def replay(a, work, rec):
         same = (s.returncode == 0 and open(os.path.join(again, "blobs.csv")).read() ==
                 open(os.path.join(rec, "blobs.csv")).read())
         print("  serve --source --from-regions %s: %d sets in %.1f s = %.0f sets/s (with start-up,"
-              " labelling and re-recording); %d sets re-recorded; blobs.csv %s the live one" %
+              " labelling and re-recording); %d sets re-recorded; blobs.csv %s the live one; %s" %
               (" ".join(pace) or "(paced)", sets, dt, sets / dt, rows(again)[0],
-               "identical to" if same else "DIFFERENT from"))
+               "identical to" if same else "DIFFERENT from", load()))
         if s.returncode:
             print(s.stdout, s.stderr)
     for flag in ["--from-regions", "--from-blobs"]:
@@ -246,8 +256,9 @@ def replay(a, work, rec):
                             os.path.join(work, "track%s.csv" % flag)], capture_output=True,
                            text=True)
         dt = time.time() - t0
-        print("  track %s: %d sets in %.1f s = %.0f sets/s%s" %
-              (flag, sets, dt, sets / dt, "" if t.returncode == 0 else " FAILED " + t.stderr))
+        print("  track %s: %d sets in %.1f s = %.0f sets/s%s; %s" %
+              (flag, sets, dt, sets / dt, "" if t.returncode == 0 else " FAILED " + t.stderr,
+               load()))
     a_ = open(os.path.join(work, "track--from-regions.csv")).read()
     b_ = open(os.path.join(work, "track--from-blobs.csv")).read()
     print("  track's markers from regions %s those from the observations" %
@@ -258,19 +269,23 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--yubi", required=True)
     ap.add_argument("--config", required=True)
-    ap.add_argument("--work", required=True, help="folder for the recordings (emptied)")
+    ap.add_argument("--work", required=True,
+                    help="folder for the recordings (emptied when the live part runs)")
     ap.add_argument("--fps", type=float, default=240)
     ap.add_argument("--seconds", type=float, default=60)
     ap.add_argument("--kills", type=int, default=10)
     ap.add_argument("--kill-fps", type=float, default=0, help="rate of the kill runs (default --fps)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--prerender", type=int, default=0,
+                    help="synthetic cameras: frames rendered before the start and cycled (0: live)")
     ap.add_argument("--parts", default="live,kill,replay")
     a = ap.parse_args()
     a.yubi = os.path.abspath(a.yubi)
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
-    config = derived_config(a.config, a.fps, a.work)
     parts = a.parts.split(",")
+    if "live" in parts:
+        shutil.rmtree(a.work, ignore_errors=True)
+    os.makedirs(a.work, exist_ok=True)
+    config = derived_config(a.config, a.fps, a.work, prerender=a.prerender)
     rec = os.path.join(a.work, "on")
     if "live" in parts:
         print("live: %s at %g Hz for %g s" % (a.config, a.fps, a.seconds))
@@ -279,7 +294,8 @@ def main():
         video = os.path.join(a.work, "on_video")
         live_run(a, config, "recording on, video", ["--record", video, "--record-video"], video)
     if "kill" in parts:
-        kill_config = config if not a.kill_fps else derived_config(a.config, a.kill_fps, a.work)
+        kill_config = config if not a.kill_fps else derived_config(a.config, a.kill_fps, a.work,
+                                                                   prerender=a.prerender)
         kill_runs(a, kill_config, a.work)
     if "replay" in parts and os.path.exists(rec):
         replay(a, a.work, rec)
