@@ -60,8 +60,24 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
     handler->Shutdown();
     return Dump(json{{"ok", true}});
   }
+  if (cmd == "pause" || cmd == "resume" || cmd == "step") {
+    int frames = 1;
+    if (cmd == "step" && req.contains("frames")) {
+      if (!req["frames"].is_number_integer() || req["frames"].get<int64_t>() < 1 ||
+          req["frames"].get<int64_t>() > 100000)
+        return Error("step: \"frames\" must be a whole number from 1 to 100000");
+      frames = req["frames"].get<int>();
+    }
+    int64_t frame = 0;
+    try {
+      frame = cmd == "step" ? handler->Step(frames) : handler->Pause(cmd == "pause");
+    } catch (const std::exception& e) {
+      return Error(e.what());
+    }
+    return Dump(json{{"ok", true}, {"paused", handler->paused()}, {"frame", frame}});
+  }
   return Error("unknown command '" + cmd +
-               "' (expected status, record-start, record-stop, shutdown)");
+               "' (expected status, record-start, record-stop, shutdown, pause, resume, step)");
 }
 
 std::string BindError(const std::string& endpoint, const zmq::error_t& e) {

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -24,6 +25,12 @@ class ControlHandler {
   // Stops the recording and finalises it; nullopt when none runs. Throws when it cannot finish.
   virtual std::optional<RecordingStatus> RecordStop() = 0;
   virtual void Shutdown() = 0;
+  // Pauses or resumes a replay (`pause`, `resume`), or lets `frames` more frame sets through a
+  // paused one (`step`); returns the last frame set handed to the sinks. Throws (the message is the
+  // error reply) when the session is not a replay.
+  virtual int64_t Pause(bool pause) { throw std::runtime_error("pause needs a replay (--source)"); }
+  virtual int64_t Step(int frames) { throw std::runtime_error("step needs a replay (--source)"); }
+  virtual bool paused() { return false; }
 };
 
 // The reply to one single-frame request of any bytes, with the request's effects. Never throws:

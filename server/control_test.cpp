@@ -101,7 +101,13 @@ TEST(ControlRequests, MalformedRequestsAreRefusedByWhatIsWrong) {
   EXPECT_EQ(Error(&s, R"(["status"])"), "malformed request: expected {\"cmd\": \"...\"}");
   EXPECT_EQ(Error(&s, R"({"cmd":7})"), "malformed request: expected {\"cmd\": \"...\"}");
   EXPECT_EQ(Error(&s, R"({"cmd":"reboot"})"),
-            "unknown command 'reboot' (expected status, record-start, record-stop, shutdown)");
+            "unknown command 'reboot' (expected status, record-start, record-stop, shutdown, "
+            "pause, resume, step)");
+  // Pause and step are a replay's: a live session says so.
+  EXPECT_EQ(Error(&s, R"({"cmd":"pause"})"), "pause needs a replay (--source)");
+  EXPECT_EQ(Error(&s, R"({"cmd":"step"})"), "step needs a replay (--source)");
+  EXPECT_EQ(Error(&s, R"({"cmd":"step","frames":0})"),
+            "step: \"frames\" must be a whole number from 1 to 100000");
   EXPECT_EQ(Error(&s, R"({"cmd":"record-start"})"),
             "record-start needs \"dir\": the folder to record into");
   EXPECT_EQ(Error(&s, R"({"cmd":"record-start","dir":""})"),

@@ -3,10 +3,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <deque>
 #include <mutex>
+#include <thread>
 #include <zmq.hpp>
 
 #include "model/features.h"
@@ -17,6 +20,7 @@
 #include "server/recorder.h"
 #include "server/sinks.h"
 #include "server/stream_json.h"
+#include "server/viewer.h"
 #include "tracking/frame_tracker.h"
 #include "tracking/marker_set.h"
 
@@ -85,6 +89,7 @@ struct Service::Impl : ControlHandler {
   // The sinks, in the order every set goes to them: the stream, then the recorder (which takes the
   // set's results). The recorder exists from the start: control requests reach it at any time.
   std::unique_ptr<PublisherSink> publisher;
+  std::unique_ptr<ViewerSink> viewer;  // before the recorder, which takes the set's results
   RecorderSink recorder{
       [this](const std::string& dir, bool video) { return MakeRecorder(dir, video); }};
   std::vector<FrameSetSink*> sinks;
@@ -108,6 +113,28 @@ struct Service::Impl : ControlHandler {
   }
   std::optional<RecordingStatus> RecordStop() override { return recorder.Stop(); }
   void Shutdown() override { stop = true; }
+  // A replay held by the frame loop (its cameras wait for it), or let through `steps` sets at a
+  // time.
+  std::atomic<bool> hold{false};
+  std::atomic<int> steps{0};
+  std::atomic<int64_t> last_frame{-1};  // the last set handed to the sinks
+  int64_t Pause(bool pause) override {
+    if (options.source.empty()) throw InputError("pause needs a replay (--source)");
+    hold = pause;
+    if (!pause) steps = 0;
+    return last_frame.load();
+  }
+  int64_t Step(int frames) override {
+    if (options.source.empty()) throw InputError("step needs a replay (--source)");
+    hold = true;
+    steps += frames;
+    // The reply names the frame the step reaches (the frame loop takes it within a poll).
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
+    while (steps > 0 && !stop && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    return last_frame.load();
+  }
+  bool paused() override { return hold.load(); }
 };
 
 void Service::Impl::Setup() {
@@ -155,13 +182,35 @@ void Service::Impl::Setup() {
   fj.angles = features.angles;
   fj.model = model != nullptr;
   publisher = std::make_unique<PublisherSink>(&ctx, config.server, fj);
-  sinks = {publisher.get(), &recorder};
+  if (!options.http.empty()) {
+    ViewerOptions vo;
+    vo.http = options.http;
+    vo.root = options.http_root;
+    vo.token = options.http_token;
+    if (vo.token.empty() && !IsLoopbackHttp(vo.http)) vo.token = MakeAccessToken();
+    vo.replay = !options.source.empty();
+    vo.paused = [this] { return hold.load(); };
+    try {
+      viewer = std::make_unique<ViewerSink>(
+          vo, rig, config.marker_set_path, fj,
+          [this](const std::string& r) { return AnswerControlRequest(r, this); });
+      std::fprintf(stderr, "yubi serve: viewer at %s\n", viewer->url().c_str());
+    } catch (const InputError& e) {
+      // The command's default address taken (another service): the service runs without it.
+      if (!options.http_default) throw;
+      std::fprintf(stderr, "yubi serve: warning: no viewer: %s\n", e.what());
+    }
+  }
+  sinks = {publisher.get()};
+  if (viewer) sinks.push_back(viewer.get());
+  sinks.push_back(&recorder);
   control = std::make_unique<ControlServer>(
       &ctx, config.server, [this](const std::string& r) { return AnswerControlRequest(r, this); });
 }
 
 void Service::Impl::CloseSockets() {
   control.reset();
+  viewer.reset();  // its page's requests reach into the rest
   zap.reset();
   sinks.clear();
   publisher.reset();
@@ -229,6 +278,7 @@ void Service::Impl::LoadModel() {
 
 void Service::Impl::MainLoop() {
   std::vector<FrameSet> sets;
+  std::deque<FrameSet> held;  // a paused replay's sets polled but not yet stepped to
   std::vector<const std::vector<Observation>*> ptrs(rig.cameras.size());
   MarkerFrame markers;
   int64_t next_status = MonotonicNs();
@@ -239,7 +289,22 @@ void Service::Impl::MainLoop() {
   size_t last_markers = 0;
   while (!stop) {
     sets.clear();
-    source->Poll(20000000, &sets);
+    bool from_hold = !held.empty();
+    if (!hold || held.empty()) source->Poll(hold ? 5000000 : 20000000, &sets);
+    if (hold) {
+      // Paused: the sets wait here (and the replay's cameras for the frame loop); a step lets
+      // the next one through.
+      for (FrameSet& s : sets) held.push_back(std::move(s));
+      sets.clear();
+      if (steps > 0 && !held.empty()) {
+        sets.push_back(std::move(held.front()));
+        held.pop_front();
+      }
+    } else if (!held.empty()) {
+      for (FrameSet& s : sets) held.push_back(std::move(s));
+      sets.assign(std::make_move_iterator(held.begin()), std::make_move_iterator(held.end()));
+      held.clear();
+    }
     for (FrameSet& set : sets) {
       for (size_t c = 0; c < ptrs.size(); ++c)
         ptrs[c] = set.cameras[c] ? &set.cameras[c]->blobs : nullptr;
@@ -252,7 +317,10 @@ void Service::Impl::MainLoop() {
       tracked.hand = &hand;
       tracked.latency_us = (MonotonicNs() - set.last_arrival_ns) / 1000;
       for (FrameSetSink* sink : sinks) sink->Consume(tracked);
-      latency.Add(tracked.latency_us);
+      // A set that waited for a step has no latency of the pipeline's.
+      if (!from_hold && !hold) latency.Add(tracked.latency_us);
+      last_frame = set.frame;
+      if (hold && steps > 0) --steps;
       ++window_frames;
       last_markers = markers.points.size();
       if (options.frames > 0 && published.fetch_add(1) + 1 >= options.frames) {
@@ -290,7 +358,7 @@ void Service::Impl::MainLoop() {
           config.server.pub.c_str());
       std::fflush(stderr);
     }
-    if (source->finished()) break;
+    if (source->finished() && held.empty()) break;
   }
   if (tty) std::fprintf(stderr, "\n");
 }
@@ -345,6 +413,7 @@ int Service::Run() {
     throw InputError("no camera could be started");
   }
   if (!m.options.record_dir.empty()) m.recorder.Start(m.options.record_dir, m.options.record_video);
+  if (m.options.paused) m.Pause(true);
   m.MainLoop();
   m.source->Stop();
   m.recorder.Stop();  // finalises a recording in progress

@@ -36,6 +36,13 @@ struct ServiceOptions {
   // Overload: how long a frame set may wait before it is dropped whole (CapturePipelineOptions);
   // <0: the pipeline's default, 0: never drop.
   int64_t max_lag_ns = -1;
+  // The viewer (docs/viewer.md): HOST:PORT to serve it on ("": none); http_default: the address
+  // is the command's default, so that one in use is warned about, not an error.
+  std::string http;
+  bool http_default = false;
+  std::string http_root;   // the page's files
+  std::string http_token;  // the access token ("": one is made when the address is not loopback)
+  bool paused = false;     // a replay starts paused (control requests `step`, `resume`)
 };
 
 // The live service: a frame-set source (the cameras through detection and sync, or a recording

@@ -31,6 +31,9 @@ set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_tes
 yubi_add_test(NAME tests/reduced_serve_test SRCS reduced_serve_test.cpp
   LINK_LIBS yubi_client yubi_capture)
 set_tests_properties(tests/reduced_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
+# The live viewer in headless Chromium (skipped without it), and its WebSocket under bad input.
+yubi_add_test(NAME tests/viewer_e2e_test SRCS viewer_e2e_test.cpp LINK_LIBS yubi_calibration)
+set_tests_properties(tests/viewer_e2e_test PROPERTIES LABELS e2e TIMEOUT 180)
 # Camera nodes, each in a network namespace of its own joined by a veth link: as root, and only
 # inside a private network namespace of the test's own.
 if(YUBI_BUILD_TESTS)

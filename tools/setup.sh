@@ -23,6 +23,8 @@ PACKAGES=(
   libbenchmark-dev
   clang libclang-rt-14-dev clang-format
   python3-zmq
+  libwebsockets-dev libjs-three
+  chromium python3-websocket
   iproute2 util-linux
 )
 

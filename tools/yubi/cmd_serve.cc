@@ -9,6 +9,8 @@
 namespace yubi::tools {
 namespace {
 
+constexpr const char* kDefaultHttp = "127.0.0.1:7780";
+
 struct ServeArgs {
   std::string config;
   std::string source;
@@ -23,6 +25,9 @@ struct ServeArgs {
   bool from_blobs = false;
   bool from_regions = false;
   bool quiet = false;
+  std::string http = kDefaultHttp;
+  std::string http_token;
+  bool paused = false;
 };
 
 void RunServe(const ServeArgs& a) {
@@ -41,6 +46,13 @@ void RunServe(const ServeArgs& a) {
   o.source_from_blobs = a.from_blobs;
   o.source_from_regions = a.from_regions;
   o.status_line = !a.quiet;
+  if (a.http != "off") {
+    o.http = a.http;
+    o.http_default = a.http == kDefaultHttp;
+    o.http_root = YUBI_VIEWER_DIR;
+    o.http_token = a.http_token;
+  }
+  o.paused = a.paused;
   Service service(std::move(config), o);
   StopServiceOnSignals(&service);
   service.Run();
@@ -146,7 +158,17 @@ void AddServeCommand(CLI::App& app) {
       ->excludes("--from-blobs");
   cmd->add_flag("--allow-incomplete", args->allow_incomplete,
                 "Replay a --source recording whose writer did not finish (a crash): what it holds");
+  cmd->add_flag("--paused", args->paused,
+                "Start the --source replay paused (step and resume it from the viewer or with "
+                "the control requests step and resume)")
+      ->needs("--source");
   cmd->add_flag("--quiet", args->quiet, "No status line");
+  cmd->add_option("--http", args->http,
+                  "Serve the live viewer on HOST:PORT (off: no viewer); beyond loopback it needs "
+                  "an access token, printed at start")
+      ->capture_default_str();
+  cmd->add_option("--http-token", args->http_token,
+                  "The viewer's access token (default: a random one beyond loopback)");
   cmd->callback([args] { RunServe(*args); });
 }
 
