@@ -44,10 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
 #endif
   if (read) {
-    yubi::fuzz::ExpectInputErrorOnly([&] {
-      for (const auto& f : rec.frames) (void)yubi::ToLabelled(f);
-      (void)yubi::WriteMarkerRecording(out.string(), rec);
-    });
+    yubi::fuzz::ExpectInputErrorOnly([&] { (void)yubi::WriteMarkerRecording(out.string(), rec); });
   }
   return 0;
 }

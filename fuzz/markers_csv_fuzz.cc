@@ -1,5 +1,4 @@
-// A markers CSV (tracking/markers_csv.cc, ReadMarkersCsv) and the frames it holds picked into the
-// real-time layout (ToLabelled).
+// A markers CSV (tracking/markers_csv.cc, ReadMarkersCsv).
 
 #include <cstdint>
 #include <filesystem>
@@ -10,9 +9,6 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::filesystem::path path = yubi::fuzz::ScratchDir() / "markers.csv";
   yubi::fuzz::WriteFile(path, yubi::fuzz::AsText(data, size));
-  yubi::fuzz::ExpectInputErrorOnly([&] {
-    const auto frames = yubi::ReadMarkersCsv(path.string());
-    for (const auto& f : frames) (void)yubi::ToLabelled(f);
-  });
+  yubi::fuzz::ExpectInputErrorOnly([&] { (void)yubi::ReadMarkersCsv(path.string()); });
   return 0;
 }

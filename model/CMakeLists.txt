@@ -1,5 +1,5 @@
 yubi_add_library(NAME yubi_model
-  SRCS features.cc model.cc fit.cc subject.cc joints.cc
+  SRCS paper_markers.cc features.cc model.cc fit.cc subject.cc joints.cc
   PUBLIC_LINK_LIBS yubi_tracking yubi_util Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 yubi_add_test(NAME model/features_test SRCS features_test.cpp LINK_LIBS yubi_model)

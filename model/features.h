@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "model/paper_markers.h"
 #include "tracking/markers_csv.h"
 
 namespace yubi {

@@ -110,5 +110,29 @@ TEST(EstimateHandJoints, TheModelIsGivenOnlyMeasuredMarkers) {
   EXPECT_EQ(h.filled, 0);
 }
 
+TEST(PaperMarkers, ToLabelledMapsJ1ToIndexZero) {
+  MarkerFrame f;
+  f.points.push_back({"unlabeled", {9, 9, 9}});
+  f.points.push_back({"J9", {9, 0, 0}});
+  f.points.push_back({"J1", {1, 0, 0}});
+  f.points.push_back({"J10", {10, 0, 0}});
+  f.points.push_back({"wand_a", {5, 5, 5}});
+  const LabelledMarkers m = ToLabelled(f);
+  EXPECT_EQ(m.valid.count(), 2u);
+  EXPECT_TRUE(m.Has(0));
+  EXPECT_TRUE(m.Has(8));
+  EXPECT_EQ(m.pos[0], Eigen::Vector3d(1, 0, 0));
+  EXPECT_EQ(m.pos[8], Eigen::Vector3d(9, 0, 0));
+}
+
+TEST(PaperMarkers, JointNames) {
+  EXPECT_EQ(JointIndex("J1"), 0);
+  EXPECT_EQ(JointIndex("J9"), 8);
+  EXPECT_EQ(JointIndex("J0"), -1);
+  EXPECT_EQ(JointIndex("unlabeled"), -1);
+  EXPECT_STREQ(JointLabel(5), "J6");
+  EXPECT_STREQ(JointDescription(0), "J1 (index tip)");
+}
+
 }  // namespace
 }  // namespace yubi

@@ -238,7 +238,7 @@ TEST(C3dWriter, ModelFilledJointsAreStoredAsNotMeasured) {
   m.points.push_back({"J3", {4, 5, 6}, std::nan(""), 0, true, PointSource::kModel, 0});
   m.points.push_back({"J6", {7, 8, 9}, std::nan(""), 2, false, PointSource::kMeasured, 0x03});
   m.points.push_back({"unlabeled", {0, 0, 0}, 0.1, 2, false, PointSource::kMeasured, 0x03});
-  const std::vector<C3dPoint> row = JointPointsForC3d(m);
+  const std::vector<C3dPoint> row = MarkerPointsForC3d(m, JointLabels());
   ASSERT_EQ(row.size(), 9u);
   const std::string path = TempPath("filled");
   WriteC3d(path, JointOptions(), Frames{row});

@@ -392,16 +392,18 @@ void WriteC3d(const std::string& path, const C3dWriteOptions& options,
   }
 }
 
-std::vector<C3dPoint> JointPointsForC3d(const MarkerFrame& frame) {
-  std::vector<C3dPoint> row(kNumJoints);
-  std::vector<bool> measured(kNumJoints, false);
+std::vector<C3dPoint> MarkerPointsForC3d(const MarkerFrame& frame,
+                                         const std::vector<std::string>& labels) {
+  std::vector<C3dPoint> row(labels.size());
+  std::vector<bool> measured(labels.size(), false);
   for (const MarkerPoint& p : frame.points) {
-    const int j = JointIndex(p.label);
-    if (j < 0) continue;
-    C3dPoint& c = row[static_cast<size_t>(j)];
+    const auto it = std::find(labels.begin(), labels.end(), p.label);
+    if (it == labels.end()) continue;
+    const size_t j = static_cast<size_t>(it - labels.begin());
+    C3dPoint& c = row[j];
     const bool filled = p.filled || p.source != PointSource::kMeasured;
     // A measured point wins over a filled one of the same label.
-    if (c.valid && (measured[static_cast<size_t>(j)] || filled)) continue;
+    if (c.valid && (measured[j] || filled)) continue;
     c.pos = p.position.cast<float>();
     c.camera_mask = filled ? 0 : static_cast<uint8_t>(p.camera_mask & 0x7F);  // 7 camera bits
     if (filled) {
@@ -413,7 +415,7 @@ std::vector<C3dPoint> JointPointsForC3d(const MarkerFrame& frame) {
                           : std::numeric_limits<float>::min();
     }
     c.valid = true;
-    measured[static_cast<size_t>(j)] = !filled;
+    measured[j] = !filled;
   }
   return row;
 }

@@ -37,7 +37,7 @@ struct C3dPoint {
 
 struct C3dWriteOptions {
   double frame_rate = 0;                  // Hz, > 0
-  std::vector<std::string> labels;        // POINT:LABELS, one per point, e.g. J1…J9
+  std::vector<std::string> labels;        // POINT:LABELS, one per point: a marker set's
   std::vector<std::string> descriptions;  // POINT:DESCRIPTIONS: empty, or one per label
   std::string version_label;              // MANUFACTURER:VERSION_LABEL; empty: this build's version
 };
@@ -54,10 +54,12 @@ struct C3dWriteOptions {
 void WriteC3d(const std::string& path, const C3dWriteOptions& options,
               const std::vector<std::vector<C3dPoint>>& frames);
 
-// One frame's J1…J9 as C3D points, in label order: a measured point with its residual (a measured
-// point of unknown residual still gets a non-zero one), a filled point (the model's or the
-// tracker's, source model or predicted) valid with residual 0 — the C3D convention for a point
-// that was not measured —, an absent label the spec's invalid point. Other labels are left out.
-std::vector<C3dPoint> JointPointsForC3d(const MarkerFrame& frame);
+// One frame's points as C3D points, one per label of `labels` in that order: a measured point with
+// its residual (a measured point of unknown residual still gets a non-zero one), a filled point
+// (the model's or the tracker's, source model or predicted) valid with residual 0 — the C3D
+// convention for a point that was not measured —, an absent label the spec's invalid point.
+// Other labels are left out; of a label's points a measured one wins, else the first.
+std::vector<C3dPoint> MarkerPointsForC3d(const MarkerFrame& frame,
+                                         const std::vector<std::string>& labels);
 
 }  // namespace yubi

@@ -9,8 +9,25 @@
 namespace yubi {
 namespace {
 
-bool IsMarkerLabel(const std::string& l) { return !l.empty() && l[0] == 'J'; }
-bool IsStrayLabel(const std::string& l) { return !l.empty() && l[0] == 'S'; }
+// A letter and a number: ground truth's wand (W1…) and L-frame (L1…) points (docs/formats.md).
+bool Numbered(const std::string& l, char c) {
+  return l.size() >= 2 && l[0] == c &&
+         std::all_of(l.begin() + 1, l.end(), [](char d) { return d >= '0' && d <= '9'; });
+}
+bool Listed(const std::string& l, const EvaluationOptions& o) {
+  return std::find(o.markers.begin(), o.markers.end(), l) != o.markers.end();
+}
+// Ground truth's stray objects (S1…, and any true point named S…), unless a listed marker.
+bool IsStrayLabel(const std::string& l, const EvaluationOptions& o) {
+  return !l.empty() && l[0] == 'S' && !Listed(l, o);
+}
+// A true marker: one of the listed labels, else any true point but a stray, the wand's and the
+// L-frame's.
+bool IsMarkerLabel(const std::string& l, const EvaluationOptions& o) {
+  if (!o.markers.empty()) return Listed(l, o);
+  return !l.empty() && !IsStrayLabel(l, o) && !Numbered(l, 'W') && !Numbered(l, 'L');
+}
+bool IsLabelled(const std::string& l) { return !l.empty() && l != "unlabeled"; }
 
 }  // namespace
 
@@ -67,14 +84,14 @@ MarkerEvaluation EvaluateMarkers(const std::vector<std::vector<TrackedPoint>>& p
     for (size_t t = 0; t < gt.size(); ++t) {
       const TruthRow& g = gt[t];
       const int pi = point_of[t];
-      if (IsStrayLabel(g.label)) {
+      if (IsStrayLabel(g.label, o)) {
         if (pi >= 0) {
           ++e.strays_reconstructed;
-          if (IsMarkerLabel(pts[pi].label)) ++e.strays_labelled;
+          if (IsLabelled(pts[pi].label)) ++e.strays_labelled;
         }
         continue;
       }
-      if (!IsMarkerLabel(g.label)) continue;
+      if (!IsMarkerLabel(g.label, o)) continue;
       const bool visible = g.visible_cameras.size() >= 2;
       if (visible) ++e.visible2;
       if (pi >= 0 && !pts[pi].filled) {

@@ -11,7 +11,7 @@ namespace yubi {
 
 // One tracked point of one frame, as a markers CSV holds it.
 struct TrackedPoint {
-  std::string label;  // J1…J9, or "unlabeled"
+  std::string label;  // a marker set's label, or "unlabeled"
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   int cameras = 0;
   bool filled = false;  // gap-filled, not measured
@@ -19,12 +19,16 @@ struct TrackedPoint {
 
 struct EvaluationOptions {
   double match_mm = 5;  // a point within this of a true marker is that marker
+  // The true points that are markers: these labels (a marker set's); empty: every true point but
+  // the stray objects (S…), the wand's (W1…) and the L-frame's (L1…), as ground truth names them.
+  // A true point named S… that is not listed is a stray object either way.
+  std::vector<std::string> markers;
 };
 
 // Scores tracked points against ground truth, frame by frame.
 struct MarkerEvaluation {
   int64_t frames = 0;
-  // 3-D error of points matched to true markers (J*), mm.
+  // 3-D error of points matched to true markers, mm.
   double rms_mm = 0, p95_mm = 0, max_mm = 0;
   int64_t matched = 0;
   // The same for markers reconstructed from every camera that sees them.
@@ -34,7 +38,7 @@ struct MarkerEvaluation {
   int64_t visible2 = 0, reconstructed2 = 0;
   // Points matching no true marker nor stray object; frames with at least one.
   int64_t ghosts = 0, frames_with_ghost = 0;
-  // Stray objects (S*) reconstructed, and labelled as a marker (must be 0).
+  // Stray objects (S1…) reconstructed, and given a label (must be 0).
   int64_t strays_reconstructed = 0, strays_labelled = 0;
   // Labels (when the points have them): marker-frames with a measured point carrying the right /
   // a wrong / no label. A labelled point is matched to the marker of its own label first when that

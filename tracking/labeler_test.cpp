@@ -901,7 +901,7 @@ TEST(MarkerTracker, MarkerPointsForTheCsv) {
     EXPECT_EQ(mp[i].cameras, s.points[9][i].cameras());
     if (mp[i].label != "unlabeled") {
       ++named;
-      EXPECT_EQ(JointIndex(mp[i].label), out.point_labels[i]);
+      EXPECT_EQ(set.Find(mp[i].label), out.point_labels[i]);
     }
   }
   EXPECT_EQ(named, out.measured());

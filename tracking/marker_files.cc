@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <string_view>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -24,6 +26,33 @@ std::string Extension(const std::string& path) {
   return e;
 }
 
+// Labels in natural order: runs of digits compare as numbers ("J2" before "J10").
+bool NaturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    const bool da = std::isdigit(static_cast<unsigned char>(a[i])) != 0;
+    const bool db = std::isdigit(static_cast<unsigned char>(b[j])) != 0;
+    if (da && db) {
+      size_t ei = i, ej = j;
+      while (ei < a.size() && std::isdigit(static_cast<unsigned char>(a[ei]))) ++ei;
+      while (ej < b.size() && std::isdigit(static_cast<unsigned char>(b[ej]))) ++ej;
+      const std::string_view na = std::string_view(a).substr(i, ei - i);
+      const std::string_view nb = std::string_view(b).substr(j, ej - j);
+      const std::string_view ta = na.substr(std::min(na.find_first_not_of('0'), na.size()));
+      const std::string_view tb = nb.substr(std::min(nb.find_first_not_of('0'), nb.size()));
+      if (ta.size() != tb.size()) return ta.size() < tb.size();
+      if (ta != tb) return ta < tb;
+      i = ei;
+      j = ej;
+      continue;
+    }
+    if (a[i] != b[j]) return a[i] < b[j];
+    ++i;
+    ++j;
+  }
+  return a.size() - i < b.size() - j;
+}
+
 MarkerRecording FromC3d(const C3dFile& c3d) {
   if (c3d.points == 0)
     throw InputError(c3d.path + ": parameter POINT:USED is 0: the file holds no 3-D points (" +
@@ -40,6 +69,7 @@ MarkerRecording FromC3d(const C3dFile& c3d) {
     if (seen.count(l)) l += "_" + std::to_string(i + 1);
     seen.insert(l);
     rec.labels.push_back(l);
+    rec.descriptions.push_back(i < c3d.descriptions.size() ? c3d.descriptions[i] : "");
   }
   bool any_residual = false;
   for (const auto& frame : c3d.frames)
@@ -71,7 +101,8 @@ MarkerRecording FromC3d(const C3dFile& c3d) {
 }
 
 MarkerWriteReport WriteC3dFile(const std::string& path, const std::vector<MarkerFrame>& frames,
-                               const std::vector<std::string>& labels, double rate) {
+                               const std::vector<std::string>& labels,
+                               const std::vector<std::string>& descriptions, double rate) {
   MarkerWriteReport report;
   report.frame_rate = rate;
   std::unordered_map<std::string, size_t> column;
@@ -82,8 +113,7 @@ MarkerWriteReport WriteC3dFile(const std::string& path, const std::vector<Marker
     std::string l = labels[i];
     std::replace(l.begin(), l.end(), ' ', '_');  // C3D labels hold no spaces
     o.labels.push_back(l);
-    const int j = JointIndex(labels[i]);
-    o.descriptions.push_back(j >= 0 ? JointDescription(j) : "");
+    o.descriptions.push_back(i < descriptions.size() ? descriptions[i] : "");
   }
   report.labels = o.labels;
   // C3D frames are numbered implicitly, one after the other: frames absent from `frames` are
@@ -148,22 +178,13 @@ double EstimateFrameRate(const std::vector<MarkerFrame>& frames) {
 }
 
 std::vector<std::string> TrajectoryLabels(const std::vector<MarkerFrame>& frames) {
-  std::vector<std::string> joints(kNumJoints), others;
+  std::vector<std::string> labels;
   std::unordered_set<std::string> seen;
   for (const MarkerFrame& f : frames)
-    for (const MarkerPoint& p : f.points) {
-      if (p.label.empty() || p.label == "unlabeled" || !seen.insert(p.label).second) continue;
-      const int j = JointIndex(p.label);
-      if (j >= 0) {
-        joints[static_cast<size_t>(j)] = p.label;
-      } else {
-        others.push_back(p.label);
-      }
-    }
-  std::vector<std::string> labels;
-  for (const std::string& j : joints)
-    if (!j.empty()) labels.push_back(j);
-  labels.insert(labels.end(), others.begin(), others.end());
+    for (const MarkerPoint& p : f.points)
+      if (!p.label.empty() && p.label != "unlabeled" && seen.insert(p.label).second)
+        labels.push_back(p.label);
+  std::stable_sort(labels.begin(), labels.end(), NaturalLess);
   return labels;
 }
 
@@ -215,7 +236,11 @@ MarkerWriteReport WriteMarkerRecording(const std::string& path, const MarkerReco
   const std::vector<std::string> labels =
       rec.labels.empty() ? TrajectoryLabels(rec.frames) : rec.labels;
   if (labels.empty()) throw InputError(path + ": no labelled trajectories to write");
-  if (ext == ".c3d") return WriteC3dFile(path, rec.frames, labels, rate);
+  // Descriptions go with the file's own trajectories (a C3D read in), not with labels found here.
+  const std::vector<std::string> none;
+  const std::vector<std::string>& descriptions =
+      !rec.labels.empty() && rec.descriptions.size() == rec.labels.size() ? rec.descriptions : none;
+  if (ext == ".c3d") return WriteC3dFile(path, rec.frames, labels, descriptions, rate);
   return WriteTrc(path, rec.frames, labels, rate);
 }
 

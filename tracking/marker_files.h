@@ -26,7 +26,8 @@ struct MarkerRecording {
   std::vector<MarkerFrame> frames;
   double frame_rate = 0;            // Hz; 0: the file does not say (a markers CSV)
   std::vector<std::string> labels;  // the file's trajectories in order; empty for a markers CSV
-  std::string format;               // "csv", "c3d", "trc" or "tsv"
+  std::vector<std::string> descriptions;  // one per label where the file has them (C3D), or none
+  std::string format;                     // "csv", "c3d", "trc" or "tsv"
 };
 
 struct MarkerReadOptions {
@@ -47,8 +48,9 @@ struct MarkerWriteReport {
 };
 
 // Writes .csv (yubi's markers CSV), .c3d or .trc by the extension of `path`. C3D and TRC hold one
-// trajectory per label: `recording.labels` when given, else every label of the frames (J1…J9
-// first), without "unlabeled" points or a label's second point in a frame (counted as left out).
+// trajectory per label: `recording.labels` when given (with `recording.descriptions` in a C3D),
+// else every label of the frames (TrajectoryLabels), without "unlabeled" points or a label's
+// second point in a frame (counted as left out).
 // The frame rate is `recording.frame_rate`, else estimated from the timestamps (snapped to a whole
 // Hz when within a millionth of one); a C3D holds every frame number from the first to the last.
 // C3D residuals: measured points keep theirs (unknown: the smallest non-zero, "measured", unless no
@@ -61,8 +63,8 @@ MarkerWriteReport WriteMarkerRecording(const std::string& path, const MarkerReco
 // above; 0 when fewer than two frames or non-increasing timestamps make it unknown.
 double EstimateFrameRate(const std::vector<MarkerFrame>& frames);
 
-// The labels of trajectories in `frames`, J1…J9 first, then others in order of appearance;
-// "unlabeled" and empty labels left out.
+// The labels of trajectories in `frames` in natural order (runs of digits compare as numbers:
+// J1…J9, then J10), "unlabeled" and empty labels left out.
 std::vector<std::string> TrajectoryLabels(const std::vector<MarkerFrame>& frames);
 
 }  // namespace yubi

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "tracking/c3d_reader.h"
+#include "tracking/evaluation.h"
 #include "tracking/qtm_tsv.h"
 #include "tracking/trc.h"
 #include "util/error.h"
@@ -80,7 +81,7 @@ std::vector<MarkerFrame> YubiFrames() {
     for (int j = 0; j < 3; ++j) {
       if ((i + j) % 11 == 0) continue;  // a gap
       MarkerPoint p;
-      p.label = JointLabel(j);
+      p.label = "J" + std::to_string(j + 1);
       p.position = {10.125 * j + i / 3.0, -20.5 + i * 0.1, 300.0 + j};
       p.residual_mm = 0.1 + 0.01 * j;
       p.cameras = 3;
@@ -328,14 +329,14 @@ TEST(MarkerFiles, EveryFormatByItsExtension) {
   ExpectSameFrames(frames, from_csv.frames, false);
   ExpectSameFrames(ReadMarkersCsv(csv), ReadMarkersFile(csv), false);
 
-  // C3D: J labels with their descriptions, residuals and cameras kept, filled points as filled,
+  // C3D: the labels, residuals and cameras kept, filled points as filled,
   // unlabelled points left out.
   const std::string c3d = TempPath("c3d", ".c3d");
   const MarkerWriteReport w = WriteMarkerRecording(c3d, rec);  // the CSV keeps no camera masks
   EXPECT_EQ(w.points_left_out, 10);
   EXPECT_EQ(w.frames, 50);
   const C3dFile raw = ReadC3d(c3d);
-  EXPECT_EQ(raw.descriptions[0], JointDescription(0));
+  EXPECT_EQ(raw.descriptions[0], "");  // the CSV has none
   EXPECT_EQ(raw.frame_rate, 240.0);
   const MarkerRecording from_c3d = ReadMarkerRecording(c3d);
   std::vector<MarkerFrame> labelled = frames;
@@ -412,6 +413,64 @@ TEST(MarkerFiles, FrameRateFromTimestamps) {
   EXPECT_NEAR(EstimateFrameRate(f), 4 / (4 / 120.0 + 1e-3), 1e-4);  // 116.5 Hz
   f.resize(1);
   EXPECT_EQ(EstimateFrameRate(f), 0.0);
+}
+
+// A glove's labels, which name no J marker, go through the markers CSV, C3D and the evaluation as
+// J1…J9 do: trajectories in natural order, descriptions kept from C3D to C3D, every label scored.
+TEST(MarkerFiles, AnyMarkerSetsLabelsFlowThrough) {
+  const std::vector<std::string> labels = {"RH10", "RH2", "RIndexTip", "RThumbTip"};
+  std::vector<MarkerFrame> frames;
+  std::vector<std::vector<TruthRow>> truth;
+  std::vector<std::vector<TrackedPoint>> tracked;
+  for (int i = 0; i < 20; ++i) {
+    MarkerFrame f;
+    f.frame = i;
+    f.timestamp_ns = std::llround(i * 1e9 / 100);
+    truth.emplace_back();
+    tracked.emplace_back();
+    for (size_t j = 0; j < labels.size(); ++j) {
+      const Eigen::Vector3d p(40.0 * j, i * 0.5, 100.0);
+      f.points.push_back({labels[j], p, 0.2, 3});
+      truth.back().push_back({i, f.timestamp_ns, labels[j], p, {"a", "b"}});
+      tracked.back().push_back({labels[j], p, 3, false});
+    }
+    // A stray object no label may take.
+    truth.back().push_back({i, f.timestamp_ns, "S1", {0, 0, -50}, {"a", "b"}});
+    tracked.back().push_back({"unlabeled", {0, 0, -50}, 2, false});
+    frames.push_back(f);
+  }
+  EXPECT_EQ(TrajectoryLabels(frames),
+            (std::vector<std::string>{"RH2", "RH10", "RIndexTip", "RThumbTip"}));
+  MarkerRecording rec;
+  rec.frames = frames;
+  const std::string csv = TempPath("glove_labels", ".csv");
+  WriteMarkerRecording(csv, rec);
+  ExpectSameFrames(frames, ReadMarkersFile(csv), false);
+  const std::string c3d = TempPath("glove_labels", ".c3d");
+  EXPECT_EQ(WriteMarkerRecording(c3d, rec).points_left_out, 0);
+  MarkerRecording back = ReadMarkerRecording(c3d);
+  EXPECT_EQ(back.labels, TrajectoryLabels(frames));
+  back.descriptions = {"second", "tenth", "index tip", "thumb tip"};
+  const std::string c3d2 = TempPath("glove_labels2", ".c3d");
+  WriteMarkerRecording(c3d2, back);
+  EXPECT_EQ(ReadC3d(c3d2).descriptions, back.descriptions);
+  EXPECT_EQ(ReadMarkerRecording(c3d2).frames.size(), frames.size());
+  // Every true point but the stray is a marker; a swap of two labels is seen as wrong.
+  const MarkerEvaluation right = EvaluateMarkers(tracked, truth);
+  EXPECT_EQ(right.visible2, 20 * 4);
+  EXPECT_DOUBLE_EQ(right.label_accuracy(), 1.0);
+  EXPECT_EQ(right.strays_reconstructed, 20);
+  EXPECT_EQ(right.strays_labelled, 0);
+  std::swap(tracked[5][0].label, tracked[5][1].label);
+  tracked[6][4].label = "RH2";  // the stray named
+  const MarkerEvaluation wrong = EvaluateMarkers(tracked, truth);
+  EXPECT_EQ(wrong.labelled_wrong, 2);
+  EXPECT_EQ(wrong.strays_labelled, 1);
+  // Only the labels named count as markers when they are given.
+  EvaluationOptions only;
+  only.markers = {"RIndexTip"};
+  EXPECT_EQ(EvaluateMarkers(tracked, truth, only).visible2, 20);
+  for (const auto& path : {csv, c3d, c3d2}) std::filesystem::remove(path);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "tracking/markers_csv.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -8,11 +9,6 @@
 
 namespace yubi {
 namespace {
-
-constexpr const char* kLabels[kNumJoints] = {"J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8", "J9"};
-constexpr const char* kDescriptions[kNumJoints] = {
-    "J1 (index tip)", "J2 (index DIP)", "J3 (index PIP)", "J4 (index MP)", "J5 (thumb CM)",
-    "J6 (wrist)",     "J7 (thumb MP)",  "J8 (thumb IP)",  "J9 (thumb tip)"};
 
 // Shortest text that reads back as exactly the same double.
 void AppendDouble(std::string* out, double v) {
@@ -43,29 +39,6 @@ bool ParsePointSource(std::string_view name, PointSource* out) {
     }
   }
   return false;
-}
-
-int JointIndex(std::string_view label) {
-  if (label.size() != 2 || label[0] != 'J' || label[1] < '1' || label[1] > '9') return -1;
-  return label[1] - '1';
-}
-
-const char* JointLabel(int index) {
-  return index >= 0 && index < kNumJoints ? kLabels[index] : "?";
-}
-
-const char* JointDescription(int index) {
-  return index >= 0 && index < kNumJoints ? kDescriptions[index] : "?";
-}
-
-LabelledMarkers ToLabelled(const MarkerFrame& frame) {
-  LabelledMarkers out;
-  for (const MarkerPoint& p : frame.points) {
-    const int j = JointIndex(p.label);
-    if (j < 0 || out.Has(j)) continue;
-    out.Set(j, p.position);
-  }
-  return out;
 }
 
 MarkersCsvWriter::MarkersCsvWriter(const std::string& path, const MarkersCsvOptions& options)
@@ -142,7 +115,7 @@ std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path) {
   const int c_source = csv.Column("source");
 
   std::vector<MarkerFrame> frames;
-  std::bitset<kNumJoints> seen;  // J-labels of the current frame
+  std::vector<std::string> seen;  // labels of the current frame, but "unlabeled"
   std::vector<std::string> f;
   while (csv.Next(&f)) {
     const int64_t frame = csv.ToInt(f[0], "frame");
@@ -183,16 +156,15 @@ std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path) {
                  std::to_string(frames.back().frame) +
                  ": rows must be grouped by frame in ascending order");
       frames.push_back(MarkerFrame{frame, ts, {}});
-      seen.reset();
+      seen.clear();
     } else if (ts != frames.back().timestamp_ns) {
       csv.Fail("timestamp_ns: frame " + std::to_string(frame) + " has two timestamps (" +
                std::to_string(frames.back().timestamp_ns) + " and " + f[1] + ")");
     }
-    const int j = JointIndex(p.label);
-    if (j >= 0) {
-      if (seen.test(j))
+    if (p.label != "unlabeled") {
+      if (std::find(seen.begin(), seen.end(), p.label) != seen.end())
         csv.Fail("label: " + p.label + " appears twice in frame " + std::to_string(frame));
-      seen.set(j);
+      seen.push_back(p.label);
     }
     frames.back().points.push_back(std::move(p));
   }

@@ -1,8 +1,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <array>
-#include <bitset>
 #include <cstdint>
 #include <fstream>
 #include <limits>
@@ -11,16 +9,6 @@
 #include <vector>
 
 namespace yubi {
-
-// The paper's nine markers, J1..J9 (docs/formats.md): index 0 is J1, index 8 is J9.
-inline constexpr int kNumJoints = 9;
-
-// 0..8 for "J1".."J9", -1 for any other label ("unlabeled", other marker-set names).
-int JointIndex(std::string_view label);
-// "J1".."J9" for 0..8.
-const char* JointLabel(int index);
-// A readable name for messages: "J1 (index tip)".
-const char* JointDescription(int index);
 
 // Where a point's position comes from (NatNet's convention: measured, or model filled).
 enum class PointSource : uint8_t {
@@ -35,8 +23,8 @@ bool ParsePointSource(std::string_view name, PointSource* out);
 
 // One reconstructed point of one frame, in the world frame (mm).
 struct MarkerPoint {
-  std::string label;  // J1..J9, "unlabeled", or another marker-set name
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();             // world, mm
+  std::string label;                                   // a marker set's label, or "unlabeled"
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // world, mm
   double residual_mm = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
   int cameras = 0;      // number of cameras that saw it; 0: unknown
   bool filled = false;  // true: not measured this frame (source is kPredicted or kModel)
@@ -49,24 +37,6 @@ struct MarkerFrame {
   int64_t timestamp_ns = 0;
   std::vector<MarkerPoint> points;
 };
-
-// The labelled markers of one frame in a fixed layout for the real-time path: pos[i] is J(i+1),
-// meaningful only where valid[i] is set. World frame, mm.
-struct LabelledMarkers {
-  std::array<Eigen::Vector3d, kNumJoints> pos;
-  std::bitset<kNumJoints> valid;
-
-  LabelledMarkers() { pos.fill(Eigen::Vector3d::Zero()); }
-  bool Has(int index) const { return valid.test(index); }
-  void Set(int index, const Eigen::Vector3d& p) {
-    pos[index] = p;
-    valid.set(index);
-  }
-};
-
-// Picks J1..J9 out of a frame; other labels are ignored. A label that appears twice (which the
-// reader rejects, but a caller may build such a frame) keeps its first point.
-LabelledMarkers ToLabelled(const MarkerFrame& frame);
 
 // Markers CSV (docs/formats.md):
 //   frame,timestamp_ns,label,x,y,z[,residual_mm,cameras][,filled][,source]
@@ -105,8 +75,8 @@ void WriteMarkersCsv(const std::string& path, const std::vector<MarkerFrame>& fr
 // ignored (fields may be added to the format). A bad row throws InputError "file:line: problem": a
 // field that is not a number, a negative frame or camera count, filled other than 0/1, a source
 // other than measured/predicted/model or one that contradicts filled, an empty
-// label, a J-label twice in one frame, one frame with two timestamps, or a frame number lower than
-// the one before.
+// label, a label other than "unlabeled" twice in one frame, one frame with two timestamps, or a
+// frame number lower than the one before.
 std::vector<MarkerFrame> ReadMarkersCsv(const std::string& path);
 
 }  // namespace yubi

@@ -172,28 +172,19 @@ TEST(MarkersCsv, WrongHeaderRejected) {
   EXPECT_NE(ReadError(TempPath("does_not_exist.csv")).find("cannot be read"), std::string::npos);
 }
 
-TEST(MarkersCsv, ToLabelledMapsJ1ToIndexZero) {
-  MarkerFrame f;
-  f.points.push_back({"unlabeled", {9, 9, 9}});
-  f.points.push_back({"J9", {9, 0, 0}});
-  f.points.push_back({"J1", {1, 0, 0}});
-  f.points.push_back({"J10", {10, 0, 0}});
-  f.points.push_back({"wand_a", {5, 5, 5}});
-  const LabelledMarkers m = ToLabelled(f);
-  EXPECT_EQ(m.valid.count(), 2u);
-  EXPECT_TRUE(m.Has(0));
-  EXPECT_TRUE(m.Has(8));
-  EXPECT_EQ(m.pos[0], Eigen::Vector3d(1, 0, 0));
-  EXPECT_EQ(m.pos[8], Eigen::Vector3d(9, 0, 0));
-}
-
-TEST(MarkersCsv, JointNames) {
-  EXPECT_EQ(JointIndex("J1"), 0);
-  EXPECT_EQ(JointIndex("J9"), 8);
-  EXPECT_EQ(JointIndex("J0"), -1);
-  EXPECT_EQ(JointIndex("unlabeled"), -1);
-  EXPECT_STREQ(JointLabel(5), "J6");
-  EXPECT_STREQ(JointDescription(0), "J1 (index tip)");
+TEST(MarkersCsv, AnyLabelTwiceInAFrameIsRefused) {
+  // A glove set's label twice is refused as a J label is; "unlabeled" points are many.
+  const auto path = WriteText("twice.csv",
+                              "frame,timestamp_ns,label,x,y,z\n0,0,RIndexTip,1,2,3\n"
+                              "0,0,unlabeled,4,5,6\n0,0,unlabeled,7,8,9\n0,0,RIndexTip,1,2,4\n");
+  EXPECT_NE(ReadError(path).find("RIndexTip appears twice in frame 0"), std::string::npos);
+  const auto ok = WriteText("once.csv",
+                            "frame,timestamp_ns,label,x,y,z\n0,0,RIndexTip,1,2,3\n"
+                            "0,0,unlabeled,4,5,6\n0,0,unlabeled,7,8,9\n1,1,RIndexTip,1,2,4\n");
+  const std::vector<MarkerFrame> frames = ReadMarkersCsv(ok);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].points.size(), 3u);
+  EXPECT_EQ(frames[1].points[0].label, "RIndexTip");
 }
 
 }  // namespace

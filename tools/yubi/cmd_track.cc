@@ -76,13 +76,22 @@ void RunTrack(const TrackArgs& a) {
   } else {
     C3dWriteOptions o;
     o.frame_rate = info.fps;
-    for (int i = 0; i < kNumJoints; ++i) {
-      o.labels.push_back(JointLabel(i));
-      o.descriptions.push_back(JointDescription(i));
+    // A trajectory per label of the marker set, described "label (name)"; without a set (points
+    // unlabelled), the paper's nine.
+    if (!ft.marker_set_path.empty()) {
+      for (const MarkerSet::Marker& m : MarkerSet::Load(ft.marker_set_path).markers) {
+        o.labels.push_back(m.label);
+        o.descriptions.push_back(m.name.empty() ? m.label : m.label + " (" + m.name + ")");
+      }
+    } else {
+      for (int i = 0; i < kNumJoints; ++i) {
+        o.labels.push_back(JointLabel(i));
+        o.descriptions.push_back(JointDescription(i));
+      }
     }
     std::vector<std::vector<C3dPoint>> data;
     // Filled points (the model's) are kept, with the residual of a point not measured.
-    for (const MarkerFrame& m : frames_out) data.push_back(JointPointsForC3d(m));
+    for (const MarkerFrame& m : frames_out) data.push_back(MarkerPointsForC3d(m, o.labels));
     WriteC3d(a.out, o, data);
   }
   std::printf("wrote %s: %lld frames%s\n", a.out.c_str(), static_cast<long long>(rec.frame_count()),
