@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <random>
+#include <thread>
 
 #include "capture/result_queue.h"
 
@@ -307,6 +309,54 @@ TEST(ResultQueue, DropsOldestWhenFullAndNeverBlocks) {
   EXPECT_EQ(out[2].frame_id, 9u);
   out.clear();
   EXPECT_EQ(q.PopAll(1 * kMs, &out), 0u);  // times out when empty
+}
+
+TEST(FrameSync, EmitThroughHandsOutEverySetUpToAFrameWhateverItsDeadline) {
+  FrameSyncOptions o;
+  o.deadline_ns = 1000000 * kMs;  // never, within the test
+  FrameSync sync(2, o);
+  for (uint64_t f = 0; f < 5; ++f) sync.Add(R(0, f, 0), 0);
+  sync.Add(R(1, 0, 0), 0);
+  sync.Add(R(1, 2, 0), 0);  // camera 1 has no frame 1
+  std::vector<FrameSet> out;
+  sync.EmitThrough(2, &out);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_TRUE(out[0].complete());
+  EXPECT_FALSE(out[1].complete());  // a set short of a camera is short in the source
+  EXPECT_EQ(out[1].present, 1);
+  EXPECT_TRUE(out[2].complete());
+  EXPECT_EQ(sync.pending(), 2u);
+  EXPECT_EQ(sync.incomplete_sets(), 1u);
+}
+
+TEST(ResultQueue, BlockingQueueWaitsForRoomAndLosesNothing) {
+  // A finite source's lanes: a camera that runs ahead waits for the consumer instead of dropping.
+  ResultQueue q(1, 4, /*blocking=*/true);
+  std::atomic<int> pushed{0};
+  std::thread camera([&] {
+    for (uint64_t f = 0; f < 100; ++f) {
+      EXPECT_TRUE(q.Push(R(0, f, 0)));
+      ++pushed;
+    }
+  });
+  std::vector<CameraResult> got;
+  while (got.size() < 100) {
+    const size_t before = got.size();
+    q.PopThrough(100 * kMs, got.size() + 2, &got);  // the consumer takes a little at a time
+    EXPECT_LE(got.size() - before, 4u);
+    EXPECT_LE(pushed.load(), static_cast<int>(got.size()) + 4);  // never more than the lane ahead
+  }
+  camera.join();
+  for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].frame_id, i);
+  EXPECT_EQ(q.dropped(0), 0u);
+  EXPECT_EQ(q.FrontIds(), std::vector<int64_t>{-1});
+  // Close releases a camera waiting for room (shutdown); from then on a full lane drops.
+  for (uint64_t f = 0; f < 4; ++f) q.Push(R(0, 100 + f, 0));
+  std::thread waiting([&] { EXPECT_FALSE(q.Push(R(0, 104, 0))); });
+  q.Close();
+  waiting.join();
+  EXPECT_EQ(q.dropped(0), 1u);
+  EXPECT_EQ(q.FrontIds(), std::vector<int64_t>{101});
 }
 
 }  // namespace
