@@ -30,3 +30,4 @@ yubi_add_test(NAME server/viewer_test SRCS viewer_test.cpp LINK_LIBS yubi_server
 target_sources(yubi_server PRIVATE node_wire.cc node.cc)
 target_link_libraries(yubi_server PRIVATE PkgConfig::MSGPACK)
 yubi_add_test(NAME server/node_test SRCS node_test.cpp LINK_LIBS yubi_server PkgConfig::ZMQ)
+yubi_add_bench(SRCS node_bench.cpp LINK_LIBS yubi_server)

@@ -37,6 +37,34 @@ TEST(Config, DemoConfigLoads) {
   EXPECT_EQ(c.synthetic.motion.hand.index_proximal, 40.0);
 }
 
+TEST(Config, NodesPairLoadsAndBadNodesAreNamed) {
+  const Config c = Config::Load(kConfigs + "/demo_nodes.yaml");
+  EXPECT_TRUE(c.cameras.empty());  // nodes instead of cameras: none of its own
+  ASSERT_EQ(c.nodes.size(), 2u);
+  EXPECT_EQ(c.nodes[1].name, "demo_node_b");
+  EXPECT_EQ(c.nodes[1].endpoint, "tcp://127.0.0.1:7731");
+  const Config a = Config::Load(kConfigs + "/demo_node_a.yaml");
+  ASSERT_EQ(a.cameras.size(), 3u);
+  EXPECT_EQ(a.cameras[2].name, "cam2");
+  EXPECT_EQ(a.rig.cameras.size(), 6u);  // the same rig: every node's cameras
+  const std::string head = "rig: demo_rig.yaml\nnodes:\n";
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://127.0.0.1:1\"}\n" +
+                      "  - {name: a, endpoint: \"tcp://127.0.0.1:2\"}\n")
+                .find("node 'a' is listed twice"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://10.0.0.2:7730\"}\n")
+                .find("node 'a' is beyond loopback: give its curve_server_key"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"udp://x\"}\n")
+                .find("a node endpoint is tcp://HOST:PORT or ipc://PATH"),
+            std::string::npos);
+  const std::string key(40, 'a');
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://10.0.0.2:7730\", curve_server_key: " +
+                      key + "}\n")
+                .find("a CURVE node needs the session's own key too"),
+            std::string::npos);
+}
+
 TEST(Config, RepeatedCameraFaults) {
   const std::string head = "format: yubi.config/1\nrig: demo_rig.yaml\ncameras:\n";
   const fs::path p = fs::path(kConfigs) / ("test_faults_" + std::to_string(getpid()) + ".yaml");

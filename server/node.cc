@@ -31,7 +31,11 @@ constexpr int64_t kSecondNs = 1000000000LL;
 constexpr int64_t kClockJumpNs = 1000000;
 // Frame-id sync: a node's clock further than this from the session's is reported (not used).
 constexpr int64_t kClockReportNs = 10000000;
-constexpr int kNodeHighWaterMark = 1024;       // messages a slow session may have waiting per node
+// A session that falls behind loses a node's oldest messages instead of queueing seconds of them:
+// 64 messages (a quarter second at 240 Hz) wait in each of the node's and the session's socket,
+// and the kernel's socket buffers hold 256 KiB more.
+constexpr int kNodeHighWaterMark = 64;
+constexpr int kNodeSocketBuffer = 256 * 1024;
 constexpr int64_t kMaxMessageBytes = 1 << 22;  // a node message larger than this is refused
 
 CameraState StateFromName(const std::string& s) {
@@ -82,6 +86,7 @@ int CameraNode::Run() {
   if (curve) zap = std::make_unique<ZapHandler>(&ctx, server.curve_client_keys);
   zmq::socket_t pub(ctx, zmq::socket_type::pub);
   pub.set(zmq::sockopt::sndhwm, kNodeHighWaterMark);
+  pub.set(zmq::sockopt::sndbuf, kNodeSocketBuffer);
   pub.set(zmq::sockopt::linger, 0);
   BindServerSocket(&pub, server, server.pub);
 
@@ -279,6 +284,7 @@ NodeSource::NodeSource(const Config& config, const FrameSetSourceOptions& option
     l.status.endpoint = l.config.endpoint;
     l.socket = std::make_unique<zmq::socket_t>(ctx_, zmq::socket_type::sub);
     l.socket->set(zmq::sockopt::rcvhwm, kNodeHighWaterMark);
+    l.socket->set(zmq::sockopt::rcvbuf, kNodeSocketBuffer);
     l.socket->set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);
     l.socket->set(zmq::sockopt::linger, 0);
     l.socket->set(zmq::sockopt::reconnect_ivl, 100);

@@ -103,6 +103,37 @@ struct Reader {
   }
 };
 
+// A number without a message (the blobs' fast path).
+bool NumberOf(const msgpack_object& o, double* v) {
+  if (o.type == MSGPACK_OBJECT_FLOAT32 || o.type == MSGPACK_OBJECT_FLOAT64)
+    *v = o.via.f64;
+  else if (o.type == MSGPACK_OBJECT_POSITIVE_INTEGER)
+    *v = static_cast<double>(o.via.u64);
+  else if (o.type == MSGPACK_OBJECT_NEGATIVE_INTEGER)
+    *v = static_cast<double>(o.via.i64);
+  else
+    return false;
+  return std::isfinite(*v);
+}
+
+// A blob read without building field names; false when anything is off (then read again by
+// ReadBlob for the message).
+bool ReadBlobFast(const msgpack_object& o, Observation* b) {
+  if (o.type != MSGPACK_OBJECT_ARRAY || o.via.array.size != 6) return false;
+  const msgpack_object* v = o.via.array.ptr;
+  double x[5];
+  for (int i = 0; i < 5; ++i)
+    if (!NumberOf(v[i], &x[i])) return false;
+  if (v[5].type != MSGPACK_OBJECT_POSITIVE_INTEGER || v[5].via.u64 > 255) return false;
+  b->x = static_cast<float>(x[0]);
+  b->y = static_cast<float>(x[1]);
+  b->area = static_cast<float>(x[2]);
+  b->peak = static_cast<float>(x[3]);
+  b->roundness = static_cast<float>(x[4]);
+  b->flags = static_cast<uint8_t>(v[5].via.u64);
+  return true;
+}
+
 bool ReadBlob(Reader& r, const msgpack_object& o, const std::string& where, Observation* b) {
   const msgpack_object* v;
   size_t n;
@@ -149,7 +180,8 @@ bool ReadFrame(Reader& r, const msgpack_object* v, size_t n, NodeFrame* f) {
     if (c.name.empty()) return r.Fail(where + ".name", "empty");
     c.blobs.resize(nb);
     for (size_t b = 0; b < nb; ++b)
-      if (!ReadBlob(r, blobs[b], where + ".blobs[" + std::to_string(b) + "]", &c.blobs[b]))
+      if (!ReadBlobFast(blobs[b], &c.blobs[b]) &&
+          !ReadBlob(r, blobs[b], where + ".blobs[" + std::to_string(b) + "]", &c.blobs[b]))
         return false;
   }
   return true;

@@ -421,5 +421,49 @@ TEST(StatusJsonTest, RecordStopReplyHasTheDocumentedFields) {
   EXPECT_EQ(j["cameras"]["cam1"]["video"], 59);
 }
 
+TEST(StatusJsonTest, CameraNodesAreAsDocumented) {
+  ServiceStatus s = MakeStatus();
+  s.source.camera_node = {"left", ""};
+  SourceStatus::Node n;
+  n.name = "left";
+  n.endpoint = "tcp://10.0.0.2:7730";
+  n.live = true;
+  n.silent_s = 0.0041;
+  n.cameras = {"cam0"};
+  n.fps = 239.96;
+  n.messages = 48211;
+  n.bytes = 51234880;
+  n.node_latency_us = 410.4;
+  n.clock_offset_us = 152.34;
+  n.clock_drift_ppm = 0.413;
+  n.clock_ok = true;
+  s.source.nodes.push_back(n);
+  n.name = "right";
+  n.live = false;
+  n.errors = 2;
+  n.last_error = "node 'right' (tcp://10.0.0.3:7730): message refused: not MessagePack";
+  n.clock_ok = false;
+  n.clock_jumps = 1;
+  n.clock_rejected = 7;
+  n.lost_messages = 3;
+  n.rejoins = 1;
+  s.source.nodes.push_back(n);
+  const json j = json::parse(StatusJson(s));
+  ExpectMatchesDocs({json{{"nodes", j["nodes"]}}}, DocExample("### Camera nodes in `status`"),
+                    {"nodes"}, {});
+  EXPECT_EQ(j["cameras"]["cam0"]["node"], "left");
+  EXPECT_FALSE(j["cameras"]["cam1"].contains("node"));  // this computer's camera
+  EXPECT_EQ(j["nodes"]["left"]["cameras"], json({"cam0"}));
+  EXPECT_DOUBLE_EQ(j["nodes"]["left"]["fps"].get<double>(), 240.0);
+  EXPECT_DOUBLE_EQ(j["nodes"]["left"]["clock"]["offset_us"].get<double>(), 152.3);
+  EXPECT_DOUBLE_EQ(j["nodes"]["left"]["clock"]["drift_ppm"].get<double>(), 0.41);
+  EXPECT_EQ(j["nodes"]["right"]["live"], false);
+  EXPECT_EQ(j["nodes"]["right"]["clock"]["ok"], false);
+  EXPECT_EQ(j["nodes"]["right"]["clock"]["rejected"], 7);
+  EXPECT_EQ(j["nodes"]["right"]["lost_messages"], 3);
+  // Without nodes there is no `nodes`.
+  EXPECT_FALSE(json::parse(StatusJson(MakeStatus())).contains("nodes"));
+}
+
 }  // namespace
 }  // namespace yubi

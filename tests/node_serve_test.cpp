@@ -232,9 +232,11 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldAndAKilledNodeRejoins) {
   });
   EXPECT_EQ(s["nodes"]["b"]["live"], true) << s.dump() << b->Log();
   EXPECT_GE(s["nodes"]["b"]["rejoins"].get<int>(), 1);
+  // (The frames of the time b was away wait in the subscriber first.)
   bool whole_again = false;
-  for (int i = 0; i < 200 && !whole_again; ++i)
-    if (sub.Receive(500, &topic, &text)) whole_again = json::parse(text)["cameras"]["present"] == 6;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (!whole_again && std::chrono::steady_clock::now() < until)
+    if (sub.Receive(200, &topic, &text)) whole_again = json::parse(text)["cameras"]["present"] == 6;
   EXPECT_TRUE(whole_again);
 
   client::Controller(serve.ctl(), keys).Command("shutdown");
