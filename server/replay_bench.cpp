@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <vector>
 
 #include "server/frame_source.h"
 #include "sim/synth.h"
@@ -13,9 +14,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The recordings' folders, removed when the benchmark ends.
+struct Folders {
+  std::vector<fs::path> dirs;
+  ~Folders() {
+    std::error_code ec;
+    for (const fs::path& d : dirs) fs::remove_all(d, ec);
+  }
+};
+
 // A synthetic FFV1 recording of the demo rig's first `cameras` cameras (1280×1024, the free hand
 // motion with stray reflections), 60 frame sets at 120 Hz; made once a process.
 const std::string& Recording(int cameras) {
+  static Folders folders;
   static std::map<int, std::string> made;
   auto it = made.find(cameras);
   if (it != made.end()) return it->second;
@@ -23,6 +34,7 @@ const std::string& Recording(int cameras) {
       fs::temp_directory_path() /
       ("yubi_replay_bench_" + std::to_string(getpid()) + "_" + std::to_string(cameras));
   fs::create_directories(dir);
+  folders.dirs.push_back(dir);
   Rig rig = Rig::Load(std::string(YUBI_SOURCE_DIR) + "/configs/demo_rig.yaml");
   rig.cameras.resize(cameras);
   rig.Save((dir / "rig.yaml").string());
