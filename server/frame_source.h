@@ -33,10 +33,10 @@ struct SourceStatus {
     uint64_t clock_rejected = 0;  // camera results left out for the node's clock
     std::string last_error;
     std::vector<std::string> cameras;
-    double fps = 0;                 // frame messages a second, lately
-    double node_latency_us = 0;     // on the node: last grab to send (median, lately)
-    double clock_offset_us = 0;     // receive minus send clock (min over a second): offset + delay
-    double clock_drift_ppm = 0;     // how fast that offset changes
+    double fps = 0;              // frame messages a second, lately
+    double node_latency_us = 0;  // on the node: last grab to send (median, lately)
+    double clock_offset_us = 0;  // receive minus send clock (min over a second): offset + delay
+    double clock_drift_ppm = 0;  // how fast that offset changes
     uint64_t clock_jumps = 0;
     bool clock_ok = true;
   };

@@ -187,7 +187,7 @@ std::vector<std::string> CapturePipeline::Start() {
   // Synthetic cameras expose frame 0 together, a moment from now.
   if (sources_.synthetic_epoch)
     sources_.synthetic_epoch->store(sources_.synthetic_epoch_ns >= 0 ? sources_.synthetic_epoch_ns
-                                                                       : MonotonicNs() + 100000000LL);
+                                                                     : MonotonicNs() + 100000000LL);
   for (size_t i = 0; i < threads_.size(); ++i) {
     const Status s = prepared[i] ? threads_[i]->Start() : prepared[i];
     started_[i] = s.ok;
