@@ -17,28 +17,6 @@ void SegmentLengths::Reset() {
   for (LengthTrack& t : tracks_) t.valid = false;
 }
 
-double SegmentLengths::Expected(int s, int64_t now) const {
-  const LengthTrack& t = tracks_[s];
-  return t.ref + t.rate * static_cast<double>(std::min<int64_t>(now - t.frame, o_.coast_frames));
-}
-
-double SegmentLengths::Tolerance(int s, int64_t now) const {
-  const LengthTrack& t = tracks_[s];
-  return std::clamp(o_.length_sigmas * std::sqrt(t.innov2), o_.length_tolerance_min_mm,
-                    o_.length_tolerance_mm) +
-         o_.length_growth_mm * static_cast<double>(now - t.frame);
-}
-
-void SegmentLengths::Range(int s, double* lo, double* hi) const {
-  *lo = lo_[s];
-  *hi = hi_[s];
-}
-
-bool SegmentLengths::Fits(int s, double d, int64_t now) const {
-  if (d < lo_[s] || d > hi_[s]) return false;
-  return !tracks_[s].valid || std::abs(d - Expected(s, now)) <= Tolerance(s, now);
-}
-
 void SegmentLengths::Update(int s, double d, int64_t now) {
   LengthTrack& st = tracks_[s];
   if (!st.valid) {

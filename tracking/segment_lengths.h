@@ -1,5 +1,7 @@
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -32,13 +34,28 @@ class SegmentLengths {
   // Forgets every tracked length.
   void Reset();
 
-  // The length segment s should have at frame `now`, and how far from it it may be.
-  double Expected(int s, int64_t now) const;
-  double Tolerance(int s, int64_t now) const;
+  // The length segment s should have at frame `now`, and how far from it it may be (inline: the
+  // per-frame tracker asks for them many times a frame).
+  double Expected(int s, int64_t now) const {
+    const LengthTrack& t = tracks_[s];
+    return t.ref + t.rate * static_cast<double>(std::min<int64_t>(now - t.frame, o_.coast_frames));
+  }
+  double Tolerance(int s, int64_t now) const {
+    const LengthTrack& t = tracks_[s];
+    return std::clamp(o_.length_sigmas * std::sqrt(t.innov2), o_.length_tolerance_min_mm,
+                      o_.length_tolerance_mm) +
+           o_.length_growth_mm * static_cast<double>(now - t.frame);
+  }
   // The marker set's range for segment s over its whole scale range, with the range margin.
-  void Range(int s, double* lo, double* hi) const;
+  void Range(int s, double* lo, double* hi) const {
+    *lo = lo_[s];
+    *hi = hi_[s];
+  }
   // Whether segment s may be d long at frame `now`: within the range and near its tracked length.
-  bool Fits(int s, double d, int64_t now) const;
+  bool Fits(int s, double d, int64_t now) const {
+    if (d < lo_[s] || d > hi_[s]) return false;
+    return !tracks_[s].valid || std::abs(d - Expected(s, now)) <= Tolerance(s, now);
+  }
   // Segment s measured d long at frame `now`: the first measurement starts the track (at the
   // widest tolerance), a later one within tolerance moves it halfway and updates its rate; one
   // beyond the tolerance is not trusted and changes nothing.

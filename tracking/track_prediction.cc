@@ -6,26 +6,6 @@
 
 namespace yubi {
 
-double TrackGates::Track(const MarkerTrack& t, int64_t gap) const {
-  return std::clamp(o_.gate_sigmas * std::sqrt(t.err2), o_.gate_min_mm, o_.gate_max_mm) +
-         o_.gate_growth_mm * static_cast<double>(gap - 1);
-}
-
-double TrackGates::InitialErr2() const {
-  const double r = o_.gate_max_mm / o_.gate_sigmas;
-  return r * r;
-}
-
-double TrackGates::Accept(int64_t gap) const {
-  return std::min(o_.accept_radius_mm + o_.accept_growth_mm * static_cast<double>(gap),
-                  o_.accept_max_mm);
-}
-
-double TrackGates::Reacquire(int64_t gap) const {
-  return std::min(o_.reacquire_gate_mm + o_.reacquire_growth_mm * static_cast<double>(gap),
-                  o_.reacquire_max_mm);
-}
-
 bool TrackPredictor::Predict(const std::vector<MarkerTrack>& tracks, int l,
                              const LabellingFrame& frame, Eigen::Vector3d* out) const {
   const MarkerTrack& t = tracks[l];

@@ -1,6 +1,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -31,13 +33,25 @@ class TrackGates {
   explicit TrackGates(const MarkerTrackerOptions& options) : o_(options) {}
   // Around the constant-velocity prediction: gate_sigmas times the RMS prediction error, clamped
   // to [gate_min_mm, gate_max_mm], plus gate_growth_mm per frame missing beyond the first.
-  double Track(const MarkerTrack& t, int64_t gap) const;
+  double Track(const MarkerTrack& t, int64_t gap) const {
+    return std::clamp(o_.gate_sigmas * std::sqrt(t.err2), o_.gate_min_mm, o_.gate_max_mm) +
+           o_.gate_growth_mm * static_cast<double>(gap - 1);
+  }
   // The squared prediction error a new track starts with (its gate at gate_max_mm).
-  double InitialErr2() const;
+  double InitialErr2() const {
+    const double r = o_.gate_max_mm / o_.gate_sigmas;
+    return r * r;
+  }
   // Where a label missing for longer than coast_frames is first looked for, and named at once.
-  double Accept(int64_t gap) const;
+  double Accept(int64_t gap) const {
+    return std::min(o_.accept_radius_mm + o_.accept_growth_mm * static_cast<double>(gap),
+                    o_.accept_max_mm);
+  }
   // The search's gate around the position predicted from the label's neighbours.
-  double Reacquire(int64_t gap) const;
+  double Reacquire(int64_t gap) const {
+    return std::min(o_.reacquire_gate_mm + o_.reacquire_growth_mm * static_cast<double>(gap),
+                    o_.reacquire_max_mm);
+  }
 
  private:
   MarkerTrackerOptions o_;
