@@ -215,7 +215,7 @@ bool LabelSearch::Pair(int a, const Eigen::Vector3d& p, int b, const Eigen::Vect
   return lo <= 0 || d >= lo * reach_lo_scale - reach_margin;
 }
 
-bool LabelSearch::Connected(size_t depth) const {
+inline bool LabelSearch::Connected(size_t depth) const {
   for (int m : conn_checks_[depth]) {
     if (assign_[m] < 0 || predicted_[m]) continue;
     bool any = false;
@@ -225,7 +225,7 @@ bool LabelSearch::Connected(size_t depth) const {
   return true;
 }
 
-void LabelSearch::Dfs(size_t depth, double cost, int missing) {
+inline void LabelSearch::Dfs(size_t depth, double cost, int missing) {
   if (evals_ > budget_) {
     exhausted_ = true;
     return;
@@ -262,8 +262,8 @@ void LabelSearch::Dfs(size_t depth, double cost, int missing) {
     Dfs(depth + 1, cost + miss[l], missing + 1);
 }
 
-void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost, int missing,
-                      double rest) {
+inline void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost, int missing,
+                             double rest) {
   const auto& pts = *pts_;
   const int l = order_[depth];
   if (used_[c.point] || cost + c.cost + rest >= Bound()) return;
@@ -289,7 +289,7 @@ void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost, int mi
   assign_[l] = -1;
 }
 
-double LabelSearch::EndPenalty() {
+inline double LabelSearch::EndPenalty() {
   if (end_clearance <= 0) return 0;
   const auto& pts = *pts_;
   const double r2 = end_clearance * end_clearance;
@@ -314,7 +314,7 @@ double LabelSearch::EndPenalty() {
   return pen;
 }
 
-void LabelSearch::Record(double cost) {
+inline void LabelSearch::Record(double cost) {
   const int k = g_.k;
   cost += EndPenalty();
   if (best_ >= 0 && cost >= sol_cost_[best_] + margin_) return;
@@ -341,7 +341,7 @@ void LabelSearch::Record(double cost) {
   Compact();
 }
 
-void LabelSearch::Compact() {
+inline void LabelSearch::Compact() {
   const int k = g_.k;
   int w = 0;
   for (int s = 0; s < n_sol_; ++s) {
