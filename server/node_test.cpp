@@ -118,6 +118,15 @@ TEST(NodeWire, GarbageIsRefusedWithWhereAndWhat) {
   EXPECT_EQ(Decode("\xc1"), "not MessagePack");          // a byte MessagePack never uses
   EXPECT_EQ(Decode("*"), "message: expected an array");  // the number 42
   EXPECT_EQ(Decode("hello world"), "not one MessagePack message: 10 bytes after its end");
+  // Counts no message of its size can hold are refused before anything is allocated for them.
+  EXPECT_EQ(Decode(std::string("\xdd\xff\xff\xff\xff", 5)),
+            "not MessagePack: a count or length beyond the message's 5 bytes");
+  EXPECT_EQ(Decode(std::string("\x92\x01\xdf\x7f\xff\xff\xff\x00", 8)),
+            "not MessagePack: a count or length beyond the message's 8 bytes");
+  EXPECT_EQ(Decode(std::string("\xdb\x00\x00\x00\x09"
+                               "abc",
+                               8)),
+            "not MessagePack: cut short");
   // Every cut of a good message is refused, none crashes.
   const std::string good = EncodeNodeFrame(SampleFrame());
   for (size_t n = 0; n < good.size(); ++n) EXPECT_NE(Decode(good.substr(0, n)), "ok") << n;

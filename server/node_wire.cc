@@ -271,7 +271,138 @@ std::string EncodeNodeStatus(const NodeStatus& s) {
   return p.Take();
 }
 
+// Walks one MessagePack object without allocating, for the declared counts and lengths: every
+// element of an array or map takes a byte at least, so a count beyond the bytes left (or a length
+// beyond them) belongs to no real message. msgpack-c allocates a container's elements as soon as
+// it reads the count; this keeps a few bytes from making it ask for gigabytes.
+enum class Scan { kOk, kCut, kNever, kTooLarge };
+Scan ScanSizes(const uint8_t* p, size_t size) {
+  size_t i = 0;
+  uint64_t pending = 1;  // objects still to read
+  auto big_endian = [&](int bytes, uint64_t* v) {
+    if (size - i < static_cast<size_t>(bytes)) return false;
+    *v = 0;
+    for (int k = 0; k < bytes; ++k) *v = (*v << 8) | p[i++];
+    return true;
+  };
+  while (pending > 0) {
+    if (i >= size) return Scan::kCut;
+    const uint8_t t = p[i++];
+    --pending;
+    uint64_t skip = 0, items = 0;  // payload bytes; objects that follow
+    bool ok = true;
+    if (t <= 0x7f || t >= 0xe0) {  // positive and negative fixint
+    } else if (t <= 0x8f) {
+      items = 2u * (t & 0x0fu);  // fixmap
+    } else if (t <= 0x9f) {
+      items = t & 0x0fu;  // fixarray
+    } else if (t <= 0xbf) {
+      skip = t & 0x1fu;  // fixstr
+    } else {
+      switch (t) {
+        case 0xc0:
+        case 0xc2:
+        case 0xc3:
+          break;  // nil, false, true
+        case 0xc1:
+          return Scan::kNever;
+        case 0xc4:
+        case 0xd9:
+          ok = big_endian(1, &skip);
+          break;  // bin8, str8
+        case 0xc5:
+        case 0xda:
+          ok = big_endian(2, &skip);
+          break;
+        case 0xc6:
+        case 0xdb:
+          ok = big_endian(4, &skip);
+          break;
+        case 0xc7:
+          ok = big_endian(1, &skip);
+          ++skip;
+          break;  // ext: length, then its type
+        case 0xc8:
+          ok = big_endian(2, &skip);
+          ++skip;
+          break;
+        case 0xc9:
+          ok = big_endian(4, &skip);
+          ++skip;
+          break;
+        case 0xcc:
+        case 0xd0:
+          skip = 1;
+          break;
+        case 0xcd:
+        case 0xd1:
+          skip = 2;
+          break;
+        case 0xca:
+        case 0xce:
+        case 0xd2:
+          skip = 4;
+          break;
+        case 0xcb:
+        case 0xcf:
+        case 0xd3:
+          skip = 8;
+          break;
+        case 0xd4:
+          skip = 2;
+          break;  // fixext 1, 2, 4, 8, 16 and their type
+        case 0xd5:
+          skip = 3;
+          break;
+        case 0xd6:
+          skip = 5;
+          break;
+        case 0xd7:
+          skip = 9;
+          break;
+        case 0xd8:
+          skip = 17;
+          break;
+        case 0xdc:
+          ok = big_endian(2, &items);
+          break;  // array16, array32
+        case 0xdd:
+          ok = big_endian(4, &items);
+          break;
+        case 0xde:
+          ok = big_endian(2, &items);
+          items *= 2;
+          break;  // map16, map32
+        case 0xdf:
+          ok = big_endian(4, &items);
+          items *= 2;
+          break;
+      }
+    }
+    if (!ok) return Scan::kCut;
+    if (skip > size - i) return skip > (1u << 30) ? Scan::kTooLarge : Scan::kCut;
+    i += skip;
+    if (items > size - i) return Scan::kTooLarge;
+    pending += items;
+  }
+  return Scan::kOk;
+}
+
 bool DecodeNodeMessage(const void* data, size_t size, NodeMessage* out, std::string* error) {
+  switch (ScanSizes(static_cast<const uint8_t*>(data), size)) {
+    case Scan::kOk:
+      break;
+    case Scan::kCut:
+      *error = "not MessagePack: cut short";
+      return false;
+    case Scan::kNever:
+      *error = "not MessagePack";
+      return false;
+    case Scan::kTooLarge:
+      *error = "not MessagePack: a count or length beyond the message's " + std::to_string(size) +
+               " bytes";
+      return false;
+  }
   msgpack_unpacked msg;
   msgpack_unpacked_init(&msg);
   std::unique_ptr<msgpack_unpacked, void (*)(msgpack_unpacked*)> guard(&msg,
