@@ -4,7 +4,8 @@ yubi_add_library(NAME yubi_server
   SRCS config.cc cameras.cc pipeline.cc recorder.cc frame_source.cc stream_json.cc sinks.cc control.cc
        service.cc viewer.cc
   PUBLIC_LINK_LIBS yubi_model yubi_tracking yubi_sim yubi_capture yubi_calibration yubi_util
-  PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json PkgConfig::LWS)
+  PRIVATE_LINK_LIBS PkgConfig::ZMQ nlohmann_json::nlohmann_json PkgConfig::LWS opencv_imgcodecs
+                    opencv_core)
 
 yubi_add_test(NAME server/config_test SRCS config_test.cpp LINK_LIBS yubi_server)
 # The stream's messages against docs/protocol.md and the C++ and Python clients.

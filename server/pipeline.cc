@@ -129,10 +129,12 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
     const bool keep = options_.keep_images;
     const std::shared_ptr<std::atomic<int>> every = options_.image_every;
     const std::shared_ptr<std::atomic<int>> region_margin = options_.region_margin;
+    const std::shared_ptr<CameraImageTap> tap = options_.camera_images;
+    const int index = static_cast<int>(i);
     auto counters = std::make_shared<DetectionCounters>();
     detection_.push_back(counters);
-    FrameProcessor process = [detector, mask, keep, every, region_margin, pool_ptr, counters](
-                                 const Frame& f, CameraResult* r) {
+    FrameProcessor process = [detector, mask, keep, every, region_margin, tap, index, pool_ptr,
+                              counters](const Frame& f, CameraResult* r) {
       if (f.observations) {
         r->blobs = *f.observations;
       } else {
@@ -165,6 +167,8 @@ CapturePipeline::CapturePipeline(const Config& config, CameraSources sources,
           r->image = buf;
         }
       }
+      if (tap && f.pixels && tap->Wanted(index, MonotonicNs()))
+        tap->Put(index, f.frame_id, f.pixels, f.width, f.height, f.stride);
     };
     AcquisitionOptions ao;
     ao.settings = cc.settings;

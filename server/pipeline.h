@@ -12,6 +12,7 @@
 #include "capture/recording.h"
 #include "capture/result_queue.h"
 #include "capture/set_gate.h"
+#include "server/camera_images.h"
 #include "server/cameras.h"
 #include "server/config.h"
 
@@ -25,6 +26,9 @@ struct CapturePipelineOptions {
   // When set and above 0: the margin (px) of the marker regions every frame's detection extracts
   // into its CameraResult, as a recorder sets it at run time (0: none).
   std::shared_ptr<std::atomic<int>> region_margin;
+  // When set: a downscaled copy of a camera's grey image at a low rate, while someone asks for that
+  // camera's (the viewer); apart from the recorder's images.
+  std::shared_ptr<CameraImageTap> camera_images;
   // Results per camera waiting for the consumer (~0.25 s at 240 Hz); a session that drops whole
   // sets (max_lag_ns) makes it hold max_lag_ns of frames and 16 more when that is longer.
   size_t queue_capacity = 64;

@@ -73,6 +73,8 @@ struct Service::Impl : ControlHandler {
   std::shared_ptr<std::atomic<int>> image_every = std::make_shared<std::atomic<int>>(0);
   // The margin of the marker regions the cameras extract for a recording (0: none).
   std::shared_ptr<std::atomic<int>> region_margin = std::make_shared<std::atomic<int>>(0);
+  // The cameras' grey images the viewer's pages ask for (with a viewer only).
+  std::shared_ptr<CameraImageTap> camera_images;
   std::mutex status_mu;  // the latest status, shared with the control thread
   std::string status_json = "{}";
   LatencyWindow latency;
@@ -162,6 +164,10 @@ void Service::Impl::Setup() {
   po.image_every = image_every;
   if (options.max_lag_ns >= 0) po.max_lag_ns = options.max_lag_ns;
   po.region_margin = region_margin;
+  if (!options.http.empty()) {
+    camera_images = std::make_shared<CameraImageTap>(static_cast<int>(config.cameras.size()));
+    po.camera_images = camera_images;
+  }
   {
     auto src = OpenFrameSetSource(config, so);
     // A replay runs on the recording's cameras, rig and rate.
@@ -190,6 +196,7 @@ void Service::Impl::Setup() {
     if (vo.token.empty() && !IsLoopbackHttp(vo.http)) vo.token = MakeAccessToken();
     vo.replay = !options.source.empty();
     vo.paused = [this] { return hold.load(); };
+    vo.camera_images = camera_images;
     try {
       viewer = std::make_unique<ViewerSink>(
           vo, rig, config.marker_set_path, fj,

@@ -2,6 +2,9 @@
 
 #include <libwebsockets.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -87,15 +90,44 @@ std::string Fmt(double v, const char* f = "%.2f") {
   return buf;
 }
 
+std::string Base64(const std::vector<uint8_t>& data) {
+  static const char* kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((data.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < data.size(); i += 3) {
+    const uint32_t n = (uint32_t{data[i]} << 16) |
+                       (i + 1 < data.size() ? uint32_t{data[i + 1]} << 8 : 0) |
+                       (i + 2 < data.size() ? uint32_t{data[i + 2]} : 0);
+    out += kDigits[(n >> 18) & 63];
+    out += kDigits[(n >> 12) & 63];
+    out += i + 1 < data.size() ? kDigits[(n >> 6) & 63] : '=';
+    out += i + 2 < data.size() ? kDigits[n & 63] : '=';
+  }
+  return out;
+}
+
+// One camera's grey image as the page is sent it: a PNG, base64 in a JSON message.
+std::string ImageMessage(const CameraImage& img) {
+  const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
+  std::vector<uint8_t> png;
+  if (img.pixels.empty() || !cv::imencode(".png", m, png, {cv::IMWRITE_PNG_COMPRESSION, 3}))
+    return "";
+  return "{\"type\":\"image\",\"camera\":" + std::to_string(img.camera) +
+         ",\"frame_id\":" + std::to_string(img.frame_id) +
+         ",\"width\":" + std::to_string(img.width) + ",\"height\":" + std::to_string(img.height) +
+         ",\"scale\":" + std::to_string(img.scale) + ",\"png\":\"" + Base64(png) + "\"}";
+}
+
 // What the page is told once, on connecting: the rig, the marker set, the session's kind.
 std::string HelloJson(const Rig& rig, const std::string& marker_set_path, bool model, bool replay,
-                      double max_hz) {
+                      double max_hz, bool images) {
   nlohmann::json j;
   j["type"] = "hello";
   j["schema"] = "yubi.viewer/1";
   j["replay"] = replay;
   j["model"] = model;
   j["max_hz"] = max_hz;
+  j["images"] = images;
   nlohmann::json cams = nlohmann::json::array();
   for (const PinholeCamera& c : rig.cameras) {
     nlohmann::json cj;
@@ -132,10 +164,12 @@ std::string HelloJson(const Rig& rig, const std::string& marker_set_path, bool m
 struct Client {
   uint64_t frame_seq = 0, status_seq = 0;
   bool hello_sent = false;
-  bool wants_frame = false;      // asked `next` and not yet sent one
-  std::deque<std::string> out;   // replies and errors, bounded
-  std::string in;                // a message arriving in fragments
-  bool close_after_out = false;  // an oversized message: closed once its error is out
+  bool wants_frame = false;         // asked `next` and not yet sent one
+  std::deque<std::string> out;      // replies and errors, bounded
+  std::string in;                   // a message arriving in fragments
+  bool close_after_out = false;     // an oversized message: closed once its error is out
+  std::vector<uint64_t> image_seq;  // [camera] the last image sent; empty: none asked
+  std::vector<bool> wants_image;    // [camera]
 };
 
 constexpr size_t kMaxQueued = 16;  // replies waiting for one browser; more are dropped
@@ -153,6 +187,9 @@ struct ViewerSink::Impl {
   std::atomic<int> clients{0};
   LatestSlot frames;
   LatestSlot status;
+  // The cameras' grey images, encoded off the cameras' threads by `encoder`: [camera] the newest.
+  std::vector<std::unique_ptr<LatestSlot>> images;
+  std::thread encoder;
 
   // libwebsockets: one service thread does all of the viewer's network input and output.
   lws_context* ctx = nullptr;
@@ -216,6 +253,9 @@ int Callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t
       return 0;
     case LWS_CALLBACK_CLOSED:
       if (session && session->client) {
+        for (size_t i = 0; i < session->client->wants_image.size(); ++i)
+          if (session->client->wants_image[i])
+            m->options.camera_images->Request(static_cast<int>(i), -1);
         delete session->client;
         session->client = nullptr;
         m->clients.fetch_sub(1);
@@ -276,6 +316,9 @@ int ViewerSink::Impl::OnWritable(lws* wsi, Client* c) {
       text = *f;
     }
   }
+  for (size_t i = 0; text.empty() && i < c->wants_image.size(); ++i)
+    if (c->wants_image[i])
+      if (auto img = images[i]->WaitNewer(&c->image_seq[i], 0)) text = *img;
   if (text.empty()) return 0;
   if (!Write(wsi, text)) return -1;
   // More to send: asked again once this one is out (never, for a browser that does not read).
@@ -295,9 +338,36 @@ void ViewerSink::Impl::OnMessage(Client* c, const std::string& data) {
     c->wants_frame = true;
     return;
   }
+  if (cmd == "image") {
+    // A camera's grey image at a low rate, from now on (on) or no more.
+    const int n = static_cast<int>(rig.cameras.size());
+    if (!req.contains("camera") || !req["camera"].is_number_integer() ||
+        req["camera"].get<int64_t>() < 0 || req["camera"].get<int64_t>() >= n ||
+        (req.contains("on") && !req["on"].is_boolean())) {
+      QueueError(c, "image: expected {\"cmd\": \"image\", \"camera\": 0.." + std::to_string(n - 1) +
+                        ", \"on\": true or false}");
+      return;
+    }
+    if (!options.camera_images) {
+      QueueError(c, "image: this session has no camera images");
+      return;
+    }
+    const int cam = req["camera"].get<int>();
+    const bool on = req.value("on", true);
+    if (c->wants_image.empty()) {
+      c->wants_image.assign(rig.cameras.size(), false);
+      c->image_seq.assign(rig.cameras.size(), 0);
+    }
+    if (c->wants_image[cam] == on) return;
+    c->wants_image[cam] = on;
+    c->image_seq[cam] = images[cam]->seq();  // the next one copied, not an old one
+    options.camera_images->Request(cam, on ? 1 : -1);
+    return;
+  }
   if (!kPageRequests.count(cmd)) {
     QueueError(c, "unknown request '" + cmd +
-                      "' (expected next, status, record-start, record-stop, pause, resume, step)");
+                      "' (expected next, image, status, record-start, record-stop, pause, resume, "
+                      "step)");
     return;
   }
   const std::string reply = answer(data);
@@ -363,7 +433,13 @@ ViewerSink::ViewerSink(const ViewerOptions& options, const Rig& rig,
     throw InputError("--http " + options.http + ": a viewer beyond loopback needs an access token");
   if (!std::ifstream(options.root + "/index.html"))
     throw InputError("the viewer's page is missing: no " + options.root + "/index.html");
-  m.hello = HelloJson(rig, marker_set_path, json.model, options.replay, options.max_hz);
+  if (options.camera_images &&
+      options.camera_images->cameras() != static_cast<int>(rig.cameras.size()))
+    m.options.camera_images = nullptr;  // not this rig's cameras
+  m.hello = HelloJson(rig, marker_set_path, json.model, options.replay, options.max_hz,
+                      m.options.camera_images != nullptr);
+  for (size_t i = 0; i < rig.cameras.size(); ++i)
+    m.images.push_back(std::make_unique<LatestSlot>());
   if (!marker_set_path.empty())
     for (const auto& mk : MarkerSet::Load(marker_set_path).markers) m.labels.push_back(mk.label);
 
@@ -392,6 +468,22 @@ ViewerSink::ViewerSink(const ViewerOptions& options, const Rig& rig,
   m.thread = std::thread([&m] {
     while (!m.stop) lws_service(m.ctx, 0);
   });
+  if (m.options.camera_images)
+    m.encoder = std::thread([&m] {
+      uint64_t seq = 0;
+      while (!m.stop) {
+        bool any = false;
+        for (const auto& img : m.options.camera_images->Take(&seq, 200000000)) {
+          std::string text = ImageMessage(*img);
+          if (text.empty() || img->camera < 0 || img->camera >= static_cast<int>(m.images.size()))
+            continue;
+          m.images[static_cast<size_t>(img->camera)]->Put(
+              std::make_shared<const std::string>(std::move(text)), MonotonicNs());
+          any = true;
+        }
+        if (any) lws_cancel_service(m.ctx);
+      }
+    });
   m.url = "http://" + options.http + "/";
   if (!options.token.empty()) m.url += "?token=" + options.token;
 }
@@ -399,6 +491,10 @@ ViewerSink::ViewerSink(const ViewerOptions& options, const Rig& rig,
 ViewerSink::~ViewerSink() {
   Impl& m = *impl_;
   m.stop = true;
+  if (m.encoder.joinable()) {
+    m.options.camera_images->Wake();
+    m.encoder.join();
+  }
   lws_cancel_service(m.ctx);
   m.thread.join();
   lws_context_destroy(m.ctx);

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "calibration/rig.h"
+#include "server/camera_images.h"
 #include "server/sinks.h"
 #include "server/stream_json.h"
 
@@ -49,6 +50,8 @@ struct ViewerOptions {
   int max_clients = 64;          // browsers at once; more are refused
   bool replay = false;           // the session replays a recording (the page offers pause and step)
   std::function<bool()> paused;  // whether the replay is paused (told to each page on connecting)
+  // The cameras' grey images a page may ask for (null: none; the page is told so).
+  std::shared_ptr<CameraImageTap> camera_images;
 };
 
 // Whether HOST:PORT binds loopback only (127.x.x.x, localhost, [::1]).

@@ -66,6 +66,40 @@ TEST(LatestSlot, AWaitingReaderWakesForANewMessageAndOnClose) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
 }
 
+TEST(CameraImageTap, CopiesNothingUnlessAskedThenAtMostTwiceASecondDownscaled) {
+  CameraImageTap tap(2, 500000000, 640);
+  // A 1280 x 1024 frame (stride 1300), a bright 4 x 4 spot at (100..103, 200..203).
+  std::vector<uint8_t> px(static_cast<size_t>(1300) * 1024, 10);
+  for (int y = 200; y < 204; ++y)
+    for (int x = 100; x < 104; ++x) px[static_cast<size_t>(y) * 1300 + x] = 250;
+  EXPECT_FALSE(tap.Wanted(0, 1000));  // no one asks: nothing is copied
+  EXPECT_FALSE(tap.Request(2, 1));
+  EXPECT_FALSE(tap.Wanted(7, 1000));
+  ASSERT_TRUE(tap.Request(0, 1));
+  EXPECT_FALSE(tap.Wanted(1, 1000));  // another camera
+  int copies = 0;
+  for (int64_t t = 1000; t < 1000 + 2000000000LL; t += 8333333)  // 2 s at 120 Hz
+    if (tap.Wanted(0, t)) {
+      ++copies;
+      tap.Put(0, static_cast<uint64_t>(copies), px.data(), 1280, 1024, 1300);
+    }
+  EXPECT_EQ(copies, 4);
+  uint64_t seq = 0;
+  auto got = tap.Take(&seq, 0);
+  ASSERT_EQ(got.size(), 1u);  // the newest only
+  const CameraImage& img = *got[0];
+  EXPECT_EQ(img.camera, 0);
+  EXPECT_EQ(img.frame_id, 4u);
+  EXPECT_EQ(img.scale, 2);
+  EXPECT_EQ(img.width, 640);
+  EXPECT_EQ(img.height, 512);
+  EXPECT_EQ(img.pixels[static_cast<size_t>(100) * 640 + 50], 250);  // the spot, at half its place
+  EXPECT_EQ(img.pixels[static_cast<size_t>(10) * 640 + 10], 10);
+  EXPECT_TRUE(tap.Take(&seq, 0).empty());  // taken
+  tap.Request(0, -1);
+  EXPECT_FALSE(tap.Wanted(0, 5000000000LL));
+}
+
 TEST(Viewer, LoopbackAddresses) {
   EXPECT_TRUE(IsLoopbackHttp("127.0.0.1:7780"));
   EXPECT_TRUE(IsLoopbackHttp("localhost:80"));

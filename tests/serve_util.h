@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +29,9 @@ class ServeProcess {
     if (pid_ == 0) {
       std::vector<std::string> all = {Yubi(), "serve", "--quiet", "--pub", pub_, "--ctl", ctl_};
       all.insert(all.end(), args.begin(), args.end());
+      // No viewer unless the test asks for one: its port stays free.
+      if (std::find(args.begin(), args.end(), "--http") == args.end())
+        all.insert(all.end(), {"--http", "off"});
       std::vector<char*> argv;
       for (auto& a : all) argv.push_back(a.data());
       argv.push_back(nullptr);

@@ -175,6 +175,48 @@ def main():
         check(int(cdp.eval("document.getElementById('h-incomplete').textContent")) ==
               page_status["pipeline"]["incomplete_sets"], "health: incomplete sets shown as sent")
         check(page_status["schema"] == status["schema"], "health: the same status schema")
+        if not a.replay:
+            # Camera 0's grey image, asked for with its view's button: a few a second, the camera's
+            # size over the stated downscale, bright where the blobs are.
+            cdp.eval("document.querySelector('#views .view button.image').click()")
+            cdp.wait(f"{v}.images[0] && {v}.images[0].received >= 2", 10, "two images of camera 0")
+            t0, n0 = time.time(), cdp.eval(f"{v}.images[0].received")
+            time.sleep(2.0)
+            n1 = cdp.eval(f"{v}.images[0].received")
+            rate = (n1 - n0) / (time.time() - t0)
+            check(rate <= 2.5, f"image: at a low rate ({rate:.1f} Hz)")
+            im = cdp.eval(f"{v}.images[0]")
+            cam = cdp.eval(f"{v}.hello.rig.cameras[0]")
+            check(im["scale"] >= 1 and im["width"] == cam["width"] // im["scale"] and
+                  im["height"] == cam["height"] // im["scale"],
+                  f"image: {im['width']}x{im['height']} = the camera's "
+                  f"{cam['width']}x{cam['height']} / {im['scale']}")
+            spots = cdp.eval(f"""(() => {{
+                const vw = window.yubiViewerViews[0], im = {v}.images[0];
+                const c = document.createElement('canvas');
+                c.width = im.width; c.height = im.height;
+                const g = c.getContext('2d');
+                g.drawImage(vw.img, 0, 0);
+                const d = g.getImageData(0, 0, im.width, im.height).data;
+                const at = (x, y) => d[4 * (y * im.width + x)];
+                let sum = 0;
+                for (let i = 0; i < d.length; i += 4) sum += d[i];
+                const mean = sum / (d.length / 4);
+                let bright = 0, n = 0;
+                for (let i = 0; i + 2 < im.blobs.length; i += 3) {{
+                  const x = Math.round(im.blobs[i] / im.scale), y = Math.round(im.blobs[i + 1] / im.scale);
+                  let best = 0;
+                  for (let dy = -3; dy <= 3; ++dy) for (let dx = -3; dx <= 3; ++dx) {{
+                    const u = x + dx, w = y + dy;
+                    if (u >= 0 && w >= 0 && u < im.width && w < im.height) best = Math.max(best, at(u, w));
+                  }}
+                  n += 1;
+                  if (best > mean + 40) bright += 1;
+                }}
+                return [n, bright, mean];
+              }})()""")
+            check(spots[0] > 0 and spots[1] >= 0.8 * spots[0],
+                  f"image: bright at {spots[1]} of {spots[0]} blobs (mean grey {spots[2]:.1f})")
         if a.shots:
             os.makedirs(a.shots, exist_ok=True)
             screenshot(cdp, os.path.join(a.shots, "view3d.png"),

@@ -74,7 +74,9 @@ def bad_input(a):
     hello = json.loads(c.recv())
     check(hello.get("type") == "hello", "the right token is served (hello)")
     for bad in ["not json", "[1,2]", '{"cmd": 7}', '{"cmd": "shutdown"}', '{"cmd":"\u00ff\u00fe"}',
-                '{"cmd": "step", "frames": -3}', "{" * 10000]:
+                '{"cmd": "step", "frames": -3}', '{"cmd": "image"}', '{"cmd": "image", "camera": 99}',
+                '{"cmd": "image", "camera": -1}', '{"cmd": "image", "camera": "0"}',
+                '{"cmd": "image", "camera": 0, "on": "yes"}', "{" * 10000]:
         c.send(bad)
         r = json.loads(c.recv())
         while r.get("type") == "status":

@@ -9,7 +9,7 @@ let token = params.get('token') || sessionStorage.getItem('yubi-token') || '';
 const state = {
   connected: false, refused: false, hello: null, frame: -1, framesDrawn: 0, markersShown: 0,
   filledShown: 0, unlabeledShown: 0, frustums: 0, views: 0, status: null, paused: false,
-  replies: [], errors: [], webgl: true,
+  replies: [], errors: [], webgl: true, images: {},
 };
 window.yubiViewer = state;
 
@@ -219,6 +219,7 @@ function draw3d(f) {
 
 // ---------------------------------------------------------------- camera views
 const views = [];
+window.yubiViewerViews = views;
 
 function setupViews(hello) {
   const host = $('views');
@@ -232,8 +233,24 @@ function setupViews(hello) {
     canvas.height = Math.round(c.height / scale);
     div.appendChild(canvas);
     div.insertAdjacentHTML('beforeend', `<span class="name">${c.name}</span><span class="sees"></span>`);
+    const index = views.length;
+    const vw = { canvas, scale, sees: div.querySelector('.sees'), seen: '', count: 0, img: null, on: false };
+    if (hello.images) {
+      // The camera's grey image, on request: a few a second, drawn under the blobs.
+      const b = document.createElement('button');
+      b.className = 'image';
+      b.textContent = 'image';
+      b.title = "show this camera's grey image (for aiming and exposure)";
+      b.onclick = () => {
+        vw.on = !vw.on;
+        b.classList.toggle('on', vw.on);
+        if (!vw.on) vw.img = null;
+        send({ cmd: 'image', camera: index, on: vw.on });
+      };
+      div.appendChild(b);
+    }
     host.appendChild(div);
-    views.push({ canvas, scale, sees: div.querySelector('.sees'), seen: '', count: 0 });
+    views.push(vw);
   }
   state.views = views.length;
 }
@@ -246,6 +263,10 @@ function drawViews(f, v) {
     const g = vw.canvas.getContext('2d');
     g.fillStyle = cam ? '#000' : '#300';
     g.fillRect(0, 0, vw.canvas.width, vw.canvas.height);
+    if (vw.img && cam) {
+      g.drawImage(vw.img, 0, 0, vw.canvas.width, vw.canvas.height);
+      g.globalAlpha = 0.6;  // the blobs over the image, the image still seen through them
+    }
     if (!cam) {
       vw.sees.textContent = 'no frame in this set';
       return;
@@ -258,6 +279,7 @@ function drawViews(f, v) {
       g.arc(cam.blobs[i] * s, cam.blobs[i + 1] * s, r, 0, 2 * Math.PI);
       g.fill();
     }
+    g.globalAlpha = 1;
     const seen = [];
     for (let i = 0; i + 3 < cam.proj.length; i += 4) {
       const x = cam.proj[i] * s, y = cam.proj[i + 1] * s, l = cam.proj[i + 2], saw = cam.proj[i + 3];
@@ -389,7 +411,10 @@ function onMessage(e) {
     if (m.paused) $('paused').textContent = 'paused';
     send({ cmd: 'next' });
   } else if (m.type === 'frame') {
+    state.lastViews = m.views;
     onFrame(m);
+  } else if (m.type === 'image') {
+    onImage(m);
   } else if (m.type === 'status') {
     drawHealth(m.status);
   } else if (m.type === 'reply') {
@@ -398,6 +423,22 @@ function onMessage(e) {
   } else if (m.type === 'error') {
     state.errors.push(m.error);
   }
+}
+
+function onImage(m) {
+  const vw = views[m.camera];
+  if (!vw || !vw.on) return;
+  const img = new Image();
+  img.onload = () => {
+    if (!vw.on) return;
+    vw.img = img;
+    const prev = state.images[m.camera];
+    state.images[m.camera] = { frame_id: m.frame_id, width: img.naturalWidth,
+      height: img.naturalHeight, scale: m.scale, received: prev ? prev.received + 1 : 1,
+      // The blobs of the newest frame when it came, for a look at where its bright spots are.
+      blobs: state.lastViews && state.lastViews[m.camera] ? state.lastViews[m.camera].blobs : [] };
+  };
+  img.src = 'data:image/png;base64,' + m.png;
 }
 
 function onReply(m) {
