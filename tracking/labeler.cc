@@ -29,11 +29,8 @@ double LongestReach(const MarkerSet& set, const MarkerTrackerOptions& o) {
 
 }  // namespace
 
-bool MarkerTrackerOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = "marker tracker options: " + m;
-    return false;
-  };
+std::string MarkerTrackerOptions::Check() const {
+  auto fail = [](const char* m) { return std::string(m); };
   if (!(gate_min_mm > 0 && gate_min_mm <= gate_max_mm))
     return fail("need 0 < gate_min_mm <= gate_max_mm");
   if (!(gate_sigmas > 0)) return fail("gate_sigmas must be positive");
@@ -69,7 +66,7 @@ bool MarkerTrackerOptions::IsValid(std::string* error) const {
     return fail(
         "need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1, rigid_samples >= 1 and "
         "drift_mm > 0");
-  return true;
+  return "";
 }
 
 int LabelledFrame::measured() const {
@@ -835,7 +832,8 @@ struct MarkerTracker::Impl {
 MarkerTracker::MarkerTracker(MarkerSet set, MarkerTrackerOptions options) {
   std::string error;
   if (!set.IsValid(&error)) throw InputError("marker set '" + set.name + "': " + error);
-  if (!options.IsValid(&error)) throw InputError(error);
+  if (const std::string p = options.Check(); !p.empty())
+    throw InputError("marker tracker options: " + p);
   impl_ = std::make_unique<Impl>(std::move(set), options);
 }
 

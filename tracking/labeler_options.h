@@ -90,7 +90,7 @@ struct MarkerTrackerOptions {
   bool fill_gaps = false;
   int fill_max_frames = 12;
 
-  bool IsValid(std::string* error) const;
+  std::string Check() const;  // names the first bad field, or ""
 };
 
 }  // namespace yubi

@@ -13,6 +13,7 @@
 
 #include "tracking/assignment.h"
 #include "tracking/label_search.h"
+#include "tracking/labeler.h"
 #include "tracking/labeler_options.h"
 #include "tracking/labelling_frame.h"
 #include "tracking/loose_points.h"
@@ -35,6 +36,24 @@ MarkerSet Chain3() {
   s.chains = {{"c", {0, 1, 2}}};
   s.segments = {{0, 1, 20, 18, 22, 1}, {1, 2, 30, 27, 33, 1}};
   return s;
+}
+
+TEST(MarkerTrackerOptions, AreCheckedAndTheBadFieldNamed) {
+  EXPECT_EQ(MarkerTrackerOptions().Check(), "");
+  MarkerTrackerOptions o;
+  o.gate_min_mm = 10;  // above gate_max_mm
+  EXPECT_EQ(o.Check(), "need 0 < gate_min_mm <= gate_max_mm");
+  o = {};
+  o.search_budget = 10;
+  EXPECT_EQ(o.Check(), "search_budget must be >= 1000");
+  o = {};
+  o.angle_margin_deg = 120;
+  try {
+    MarkerTracker tracker(TwoFinger(), o);
+    ADD_FAILURE() << "an angle margin of 120 degrees was taken";
+  } catch (const std::exception& e) {
+    EXPECT_STREQ(e.what(), "marker tracker options: angle_margin_deg must be in [0, 90]");
+  }
 }
 
 TEST(Assignment, MatchesEveryPermutation) {

@@ -874,9 +874,7 @@ TEST(MarkerTracker, RejectsBadOptionsAndSets) {
   MarkerTrackerOptions o;
   o.gate_min_mm = 10;
   o.gate_max_mm = 5;
-  std::string error;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_NE(error.find("gate_min_mm"), std::string::npos);
+  EXPECT_NE(o.Check().find("gate_min_mm"), std::string::npos);
   EXPECT_THROW(MarkerTracker(TwoFinger(), o), InputError);
   MarkerSet bad = TwoFinger();
   bad.segments[0].min_mm = 100;
