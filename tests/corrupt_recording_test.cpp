@@ -33,7 +33,7 @@ class CorruptRecording : public testing::TempDirTest {
   }
   std::string Serve(const std::string& rec, const std::string& extra, int* code) {
     const auto r =
-        RunCommand(Yubi() + " serve --quiet --fast " + extra +
+        RunCommand(Yubi() + " serve --quiet --http off --fast " + extra +
                    " --pub tcp://127.0.0.1:17891 --ctl tcp://127.0.0.1:17892 --source " + rec);
     *code = r.exit_code;
     return r.output;

@@ -87,7 +87,7 @@ TEST_F(RecordCli, BadPlaybackInputNamesTheCameraAndFile) {
                 .exit_code,
             0);
   fs::remove(dir_ / "rec" / "cam3.mkv");
-  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " +
+  auto r = RunCommand(Yubi() + " serve --quiet --http off --config " + cfg + " --source " +
                       (dir_ / "rec").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("cam3.mkv: video of camera 'cam3' is missing"), std::string::npos)
@@ -216,7 +216,7 @@ TEST_F(RecordCli, AKilledRecordingLosesAtMostTheLastSecondAndReadsWithTheOption)
       << t.output;
   // The service replays it too, from its observations.
   const auto s =
-      RunCommand(Yubi() + " serve --quiet --fast --allow-incomplete --pub " +
+      RunCommand(Yubi() + " serve --quiet --http off --fast --allow-incomplete --pub " +
                  "tcp://127.0.0.1:17791 --ctl tcp://127.0.0.1:17792 --source " + rec.string());
   EXPECT_EQ(s.exit_code, 0) << s.output;
 }

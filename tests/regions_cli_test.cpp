@@ -134,7 +134,7 @@ TEST_F(RegionsCli, TrackAndServeReplayTheRegionsAsTheLiveObservations) {
   // yubi serve --source from the regions (at the recording's pace), recorded again: the same
   // observations, and regions.
   const std::string again = (dir_ / "again").string();
-  const auto s = RunCommand(Yubi() + " serve --config " + config_ + " --source " + dir +
+  const auto s = RunCommand(Yubi() + " serve --http off --config " + config_ + " --source " + dir +
                             " --from-regions --quiet --pub tcp://127.0.0.1:17795 --ctl "
                             "tcp://127.0.0.1:17796 --record " +
                             again);
@@ -254,7 +254,7 @@ TEST_F(RegionsCli, FastReplayBehindALoadedMachineReplaysEveryRecordedSet) {
       while (!stop.load(std::memory_order_relaxed)) x = x + 1;
     });
   const std::string again = (dir_ / "again").string();
-  const auto s = RunCommand(Yubi() + " serve --config " + config_ + " --source " + dir +
+  const auto s = RunCommand(Yubi() + " serve --http off --config " + config_ + " --source " + dir +
                             " --from-regions --fast --quiet --pub tcp://127.0.0.1:17797 --ctl "
                             "tcp://127.0.0.1:17798 --record " +
                             again);

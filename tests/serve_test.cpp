@@ -375,18 +375,18 @@ TEST_F(Serve, BadSetupsAreRefusedClearly) {
   Ctl(first.ctl(), R"({"cmd":"shutdown"})");
   first.Wait(10);
   // A non-loopback bind without CURVE keys.
-  auto r = RunCommand(Yubi() + " serve --quiet --config " + cfg +
+  auto r = RunCommand(Yubi() + " serve --quiet --http off --config " + cfg +
                       " --pub tcp://0.0.0.0:" + std::to_string(NextPort()) + " --frames 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("needs CURVE keys"), std::string::npos) << r.output;
   // A config naming a camera twice.
   const std::string twice =
       TestConfig(dir_, "cameras: [{name: cam0}, {name: cam0}]\n", "twice.yaml");
-  r = RunCommand(Yubi() + " serve --quiet --config " + twice + " --frames 1");
+  r = RunCommand(Yubi() + " serve --quiet --http off --config " + twice + " --frames 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("configured twice"), std::string::npos) << r.output;
   // A missing source recording.
-  r = RunCommand(Yubi() + " serve --quiet --config " + cfg + " --source " +
+  r = RunCommand(Yubi() + " serve --quiet --http off --config " + cfg + " --source " +
                  (dir_ / "none").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("no such recording"), std::string::npos) << r.output;

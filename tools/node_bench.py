@@ -105,7 +105,8 @@ def run(n, nodes, fps, seconds, warmup, scale, prerender, port):
             f"model: {ROOT}/configs/subjects/default.model.yaml\n" f"fps: {fps}\n"
             "nodes:\n" + "\n".join(node_list) + "\n")
         pub, ctl = f"tcp://127.0.0.1:{port}", f"tcp://127.0.0.1:{port + 1}"
-        serve = subprocess.Popen([YUBI, "serve", "--config", session, "--quiet", "--pub", pub,
+        serve = subprocess.Popen([YUBI, "serve", "--http", "off",
+                                  "--config", session, "--quiet", "--pub", pub,
                                   "--ctl", ctl], stdout=subprocess.DEVNULL,
                                  stderr=subprocess.DEVNULL)
         procs.append(serve)

@@ -71,7 +71,8 @@ def ctl(cmd, timeout_ms=3000):
 
 
 def serve(yubi, config, args):
-    cmd = [yubi, "serve", "--config", config, "--quiet", "--pub", "tcp://127.0.0.1:%d" % PUB,
+    cmd = [yubi, "serve", "--http", "off",
+           "--config", config, "--quiet", "--pub", "tcp://127.0.0.1:%d" % PUB,
            "--ctl", "tcp://127.0.0.1:%d" % CTL] + args
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
@@ -211,7 +212,8 @@ def kill_runs(a, config, work):
                 tracked = len({line.split(",")[0] for line in f.readlines()[1:]})
         again = rec + "_replay"
         shutil.rmtree(again, ignore_errors=True)
-        s = subprocess.run([a.yubi, "serve", "--source", rec, "--allow-incomplete", "--fast",
+        s = subprocess.run([a.yubi, "serve", "--http", "off",
+                            "--source", rec, "--allow-incomplete", "--fast",
                             "--quiet", "--pub", "tcp://127.0.0.1:%d" % PUB, "--ctl",
                             "tcp://127.0.0.1:%d" % CTL, "--record", again],
                            capture_output=True, text=True)
@@ -238,7 +240,8 @@ def replay(a, work, rec):
     for pace in [[], ["--fast"]]:
         shutil.rmtree(again, ignore_errors=True)
         t0 = time.time()
-        s = subprocess.run([a.yubi, "serve", "--source", rec, "--from-regions", "--quiet", "--pub",
+        s = subprocess.run([a.yubi, "serve", "--http", "off",
+                            "--source", rec, "--from-regions", "--quiet", "--pub",
                             "tcp://127.0.0.1:%d" % PUB, "--ctl", "tcp://127.0.0.1:%d" % CTL,
                             "--record", again] + pace, capture_output=True, text=True)
         dt = time.time() - t0

@@ -266,7 +266,7 @@ def main():
     cfg, n_cams = soak_config(args.config, work, args.fault_period_s)
     pub = f"tcp://127.0.0.1:{free_port()}"
     ctl = f"tcp://127.0.0.1:{free_port()}"
-    cmd = [args.yubi, "serve", "--config", cfg, "--pub", pub, "--ctl", ctl]
+    cmd = [args.yubi, "serve", "--http", "off", "--config", cfg, "--pub", pub, "--ctl", ctl]
     if args.video:
         cmd.append("--record-video")
     log = open(os.path.join(work, "serve.log"), "w")
