@@ -30,6 +30,11 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
 endif()
 # Optimisation comes from the build type's flags alone (Release: CMake's -O3 -DNDEBUG), so that a
 # preset's own CMAKE_CXX_FLAGS_<TYPE> (the sanitizer builds' -O1) is what the compiler gets.
+# YUBI_SANITIZED tells a real-time test (cameras rendering at their frame rate) that it runs too
+# slowly to hold its rate, whichever compiler built it.
+if(YUBI_SANITIZE OR YUBI_TSAN)
+  add_compile_definitions(YUBI_SANITIZED=1)
+endif()
 if(YUBI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -271,7 +271,12 @@ Wave WaveSamples(const Rig& truth, const MotionOptions& motion, const WandGeomet
       }
       if (blobs.size() != 3) continue;
       for (const Eigen::Vector2d& b : blobs) box[c].extend(b);
-      for (Eigen::Vector2d& b : blobs) b += Eigen::Vector2d(noise(rng), noise(rng));
+      for (Eigen::Vector2d& b : blobs) {
+        // Drawn y first, in a fixed order (a constructor's arguments are evaluated in no set
+        // order, and GCC and clang differ): the known answers below come from these draws.
+        const double dy = noise(rng);
+        b += Eigen::Vector2d(noise(rng), dy);
+      }
       const bool wrong = unit(rng) < w.wrong_fraction;
       if (wrong) {
         // A stray blob taken for a marker, or two blobs merged: one marker moved along the wand.

@@ -71,6 +71,9 @@ Outcome Consume(const Config& config, double seconds, int handling_ms, int64_t m
 int64_t P99(const Outcome& r) { return r.latency_us[r.latency_us.size() * 99 / 100]; }
 
 TEST(PipelineOverload, SlowConsumerGetsWholeSetsWithBoundedLatencyAndCountsTheRest) {
+#ifdef YUBI_SANITIZED
+  GTEST_SKIP() << "real-time test: the cameras cannot offer 200 sets a second under a sanitizer";
+#endif
   // 200 sets a second offered, 20 ms to handle each: at most 50 can be handled.
   const Config config = SmallConfig(fs::temp_directory_path() / "yubi_pipeline_overload", 200);
   const Outcome r = Consume(config, 2.5, 20, 50000000);
@@ -89,6 +92,9 @@ TEST(PipelineOverload, SlowConsumerGetsWholeSetsWithBoundedLatencyAndCountsTheRe
 }
 
 TEST(PipelineOverload, WithoutDroppingTheSameConsumerFallsBehindByTheQueuesDepth) {
+#ifdef YUBI_SANITIZED
+  GTEST_SKIP() << "real-time test: the cameras cannot offer 200 sets a second under a sanitizer";
+#endif
   // The known answer for the test above: without whole-set dropping the queues fill (64 results a
   // camera) and a set waits a third of a second.
   const Config config = SmallConfig(fs::temp_directory_path() / "yubi_pipeline_overload0", 200);

@@ -195,7 +195,7 @@ TEST(SyntheticRecording, FramesCarryTheCamerasTimeOffsets) {
 
 // Six paced cameras on their own threads, grouped into frame sets.
 TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#ifdef YUBI_SANITIZED
   GTEST_SKIP() << "real-time test: six cameras rendering at 120 Hz are too slow under a sanitizer";
 #endif
   auto world = World();
@@ -264,7 +264,7 @@ TEST(Acquisition, SixCamerasStreamAndAnUnpluggedOneRejoins) {
 }
 
 TEST(Acquisition, SlowConsumerCostsDroppedResultsNotCameraRate) {
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#ifdef YUBI_SANITIZED
   GTEST_SKIP() << "real-time test: six cameras rendering at 120 Hz are too slow under a sanitizer";
 #endif
   auto world = World();
