@@ -13,22 +13,13 @@
 #include "capture/recording.h"
 #include "client/yubi_client.h"
 #include "tests/serve_util.h"
+#include "util/testing/network.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace yubi {
 namespace {
-
-bool OnlyLoopback() {
-  struct if_nameindex* list = if_nameindex();
-  if (list == nullptr) return false;
-  bool only = true;
-  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i)
-    only = only && std::strcmp(i->if_name, "lo") == 0;
-  if_freenameindex(list);
-  return only;
-}
 
 pid_t StartFakeCamera() {
   const pid_t pid = fork();
@@ -53,7 +44,7 @@ json Status(const std::string& ctl) {
 }
 
 TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
-  if (!OnlyLoopback())
+  if (!testing::OnlyLoopback())
     GTEST_SKIP()
         << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
   const fs::path dir = fs::temp_directory_path() / ("yubi_gige_" + std::to_string(getpid()));
@@ -145,7 +136,7 @@ TEST(GigEServe, KilledCameraIsLostOthersGoOnAndItRejoins) {
 // read past its images. It is refused with both sizes named, the synthetic cameras are recorded,
 // and nothing crashes.
 TEST(GigERecord, ACameraOfAnotherSizeThanTheRigIsRefusedByName) {
-  if (!OnlyLoopback())
+  if (!testing::OnlyLoopback())
     GTEST_SKIP()
         << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
   const fs::path dir = fs::temp_directory_path() / ("yubi_gige_size_" + std::to_string(getpid()));

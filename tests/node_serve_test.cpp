@@ -16,6 +16,7 @@
 #include "server/node.h"
 #include "sim/world.h"
 #include "tests/serve_util.h"
+#include "util/testing/network.h"
 #include "util/yaml.h"
 
 namespace fs = std::filesystem;
@@ -23,16 +24,6 @@ using nlohmann::json;
 
 namespace yubi {
 namespace {
-
-bool OnlyLoopback() {
-  struct if_nameindex* list = if_nameindex();
-  if (list == nullptr) return false;
-  bool only = true;
-  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i)
-    only = only && std::strcmp(i->if_name, "lo") == 0;
-  if_freenameindex(list);
-  return only;
-}
 
 std::string IpCommand() {
   for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"})
@@ -113,7 +104,7 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldAndAKilledNodeRejoins) {
   const std::string ip = IpCommand();
   if (geteuid() != 0 || ip.empty())
     GTEST_SKIP() << "needs root and iproute2's ip (network namespaces and veth links)";
-  if (!OnlyLoopback())
+  if (!testing::OnlyLoopback())
     GTEST_SKIP()
         << "needs a private network namespace: unshare -n sh -c 'ip link set lo up; exec TEST'";
   const fs::path dir = fs::temp_directory_path() / ("yubi_nodes_" + std::to_string(getpid()));

@@ -6,25 +6,16 @@
 #include <thread>
 
 #include "capture/aravis/aravis_camera.h"
+#include "util/testing/network.h"
 
 namespace yubi {
 namespace {
-
-bool OnlyLoopback() {
-  struct if_nameindex* list = if_nameindex();
-  if (list == nullptr) return false;
-  bool only = true;
-  for (struct if_nameindex* i = list; i->if_name != nullptr; ++i)
-    only = only && std::strcmp(i->if_name, "lo") == 0;
-  if_freenameindex(list);
-  return only;
-}
 
 // The GigE Vision fake camera over real GVCP/GVSP on loopback: the rate AravisCamera delivers at
 // 640×480 Mono8. Runs only inside a private network namespace:
 //   unshare -n sh -c 'ip link set lo up; build/bin/yubi-bench --benchmark_filter=GigE'
 void BM_GigEFakeCameraLoopback(benchmark::State& state) {
-  if (!OnlyLoopback()) {
+  if (!testing::OnlyLoopback()) {
     state.SkipWithError("needs a private network namespace (unshare -n); skipped");
     return;
   }

@@ -26,34 +26,12 @@
 #include <vector>
 
 #include "capture/testing/camera_conformance.h"
+#include "util/testing/network.h"
 
 namespace yubi {
 namespace {
 
 // ---- Safety: private network namespace only ----------------------------------------------------
-
-// True when loopback is the only network interface this process can see. if_nameindex() asks the
-// kernel about the caller's own namespace (unlike /sys/class/net, which shows the namespace sysfs
-// was mounted in and still lists the host's interfaces inside `unshare -n`).
-bool OnlyLoopback(std::string* why) {
-  struct if_nameindex* list = if_nameindex();
-  if (list == nullptr) {
-    *why = std::string("if_nameindex failed: ") + std::strerror(errno);
-    return false;
-  }
-  bool only_lo = true;
-  std::string others;
-  for (struct if_nameindex* i = list; i->if_index != 0 || i->if_name != nullptr; ++i) {
-    if (i->if_name == nullptr) break;
-    if (std::strcmp(i->if_name, "lo") != 0) {
-      only_lo = false;
-      others += std::string(others.empty() ? "" : ", ") + i->if_name;
-    }
-  }
-  if_freenameindex(list);
-  if (!only_lo) *why = "network interfaces other than lo are visible: " + others;
-  return only_lo;
-}
 
 bool LoopbackUp() {
   const int fd = socket(AF_INET, SOCK_DGRAM, 0);
@@ -68,7 +46,7 @@ bool LoopbackUp() {
 #define REQUIRE_PRIVATE_NETWORK()                                                       \
   do {                                                                                  \
     std::string why_;                                                                   \
-    if (!OnlyLoopback(&why_)) {                                                         \
+    if (!testing::OnlyLoopback(&why_)) {                                                \
       GTEST_SKIP() << "GigE test skipped outside a private network namespace (" << why_ \
                    << "); run as: unshare -n sh -c 'ip link set lo up; exec TEST'";     \
     }                                                                                   \
