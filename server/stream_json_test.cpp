@@ -390,7 +390,7 @@ TEST(StatusJsonTest, HasEveryDocumentedFieldWithItsTypeAndValue) {
   EXPECT_EQ(failed["recording"]["error"], "disk full");
   // A camera name that is not UTF-8 is replaced, not thrown on.
   s.source.cameras[0].name = "cam\xff";
-  EXPECT_NO_THROW((void)json::parse(StatusJson(s)));
+  EXPECT_TRUE(json::parse(StatusJson(s)).is_object());
 }
 
 TEST(StatusJsonTest, RecordStopReplyHasTheDocumentedFields) {
