@@ -162,9 +162,12 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldAndAKilledNodeRejoins) {
     }
     return s;
   };
-  json s = wait_for(20, [](const json& s) {
+  // Both nodes live and every camera of both streaming (a node may send its status a while
+  // before its cameras have started), and sets coming.
+  json s = wait_for(30, [](const json& s) {
     return s.contains("nodes") && s["nodes"]["a"]["live"] == true &&
-           s["nodes"]["b"]["live"] == true && s["pipeline"]["frames"].get<int64_t>() > 60;
+           s["nodes"]["b"]["live"] == true && s["cameras_streaming"].get<int>() == 6 &&
+           s["pipeline"]["frames"].get<int64_t>() > 60;
   });
   ASSERT_TRUE(s.contains("nodes") && s["nodes"]["b"]["live"] == true)
       << s.dump() << "\n"
