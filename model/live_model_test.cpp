@@ -59,7 +59,10 @@ std::vector<LiveFrame> LiveSequence(uint64_t seed, int frames, const std::vector
       if (j >= 0 && HiddenJoint(f, hide_every) == j + 1) continue;
       if (t.VisibleCameras(m, rig).size() < 2) continue;
       Point3D p;
-      p.position = mk.position + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      // z, y, x: the draws in a fixed order (a constructor's arguments are evaluated in no set
+      // order; GCC takes them right to left, clang left to right).
+      const double nz = noise(rng), ny = noise(rng), nx = noise(rng);
+      p.position = mk.position + Eigen::Vector3d(nx, ny, nz);
       p.views = {{0, 0}, {1, 0}};
       lf.points.push_back(p);
     }
