@@ -213,10 +213,10 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldAndAKilledNodeRejoins) {
   s = wait_for(10, [](const json& s) { return s["nodes"]["b"]["live"] == false; });
   ASSERT_EQ(s["nodes"]["b"]["live"], false) << s.dump();
   EXPECT_EQ(s["cameras"]["cam3"]["state"], "lost");
-  const int64_t frames = s["pipeline"]["frames"];
+  const int64_t messages = s["nodes"]["a"]["messages"];
   std::this_thread::sleep_for(std::chrono::seconds(1));
   s = status();
-  EXPECT_GT(s["pipeline"]["frames"].get<int64_t>(), frames + 30) << "a's sets go on";
+  EXPECT_GT(s["nodes"]["a"]["messages"].get<int64_t>(), messages + 30) << "a's sets go on";
   EXPECT_EQ(s["nodes"]["a"]["live"], true);
 
   // b started again: it rejoins, and whole sets come again.
