@@ -10,6 +10,7 @@
 #include "server/frame_source.h"
 #include "sim/synth.h"
 #include "tracking/recording_observations.h"
+#include "util/testing/busy_cores.h"
 
 namespace yubi {
 namespace {
@@ -133,13 +134,7 @@ TEST(PipelineReplay, EveryRecordedSetComesOutWholeBehindASlowConsumerOnALoadedMa
       });
   ASSERT_EQ(want.size(), 100u);
 
-  std::atomic<bool> stop{false};
-  std::vector<std::thread> load;
-  for (unsigned i = 0; i < std::max(2u, std::thread::hardware_concurrency()); ++i)
-    load.emplace_back([&] {
-      volatile uint64_t x = 0;
-      while (!stop.load(std::memory_order_relaxed)) x = x + 1;
-    });
+  testing::BusyCores load;
   FrameSetSourceOptions fo;
   fo.recording = (dir / "rec").string();
   fo.paced = false;
@@ -155,8 +150,7 @@ TEST(PipelineReplay, EveryRecordedSetComesOutWholeBehindASlowConsumerOnALoadedMa
       got.push_back(std::move(s));
     }
   }
-  stop = true;
-  for (auto& t : load) t.join();
+  load.Stop();
   const SourceStatus st = source->status();
   source->Stop();
   ASSERT_EQ(got.size(), 100u);

@@ -15,6 +15,7 @@
 #include "server/config.h"
 #include "tests/serve_util.h"
 #include "tracking/blob_detector.h"
+#include "util/testing/busy_cores.h"
 
 namespace fs = std::filesystem;
 
@@ -246,20 +247,13 @@ TEST_F(RegionsCli, FastReplayBehindALoadedMachineReplaysEveryRecordedSet) {
   for (const FrameRow& row : rec.rows()) recorded_ok += row.ok;
   // Every core busy while the replay runs as fast as it can (its cameras then outrun the tracking
   // thread, or one camera's thread is starved): a replay waits, it does not drop.
-  std::atomic<bool> stop{false};
-  std::vector<std::thread> load;
-  for (unsigned i = 0; i < std::max(2u, std::thread::hardware_concurrency()); ++i)
-    load.emplace_back([&] {
-      volatile uint64_t x = 0;
-      while (!stop.load(std::memory_order_relaxed)) x = x + 1;
-    });
+  testing::BusyCores load;
   const std::string again = (dir_ / "again").string();
   const auto s = RunCommand(Yubi() + " serve --http off --config " + config_ + " --source " + dir +
                             " --from-regions --fast --quiet --pub tcp://127.0.0.1:17797 --ctl "
                             "tcp://127.0.0.1:17798 --record " +
                             again);
-  stop = true;
-  for (auto& t : load) t.join();
+  load.Stop();
   ASSERT_EQ(s.exit_code, 0) << s.output;
   const RecordingReader replayed = RecordingReader::Open(again);
   EXPECT_EQ(replayed.frame_count(), rec.frame_count());
