@@ -1,7 +1,7 @@
 yubi_add_library(NAME yubi_tracking
   SRCS markers_csv.cc c3d_writer.cc c3d_reader.cc trc.cc qtm_tsv.cc marker_files.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
        marker_set.cc marker_set_learn.cc assignment.cc marker_graph.cc label_search.cc
-       segment_lengths.cc track_prediction.cc loose_points.cc labeler.cc subject_calibration.cc
+       segment_lengths.cc track_prediction.cc loose_points.cc labeler_options.cc labeler.cc subject_calibration.cc
        offline_labelling.cc recording_observations.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)

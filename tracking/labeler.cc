@@ -23,51 +23,11 @@ bool Finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 double LongestReach(const MarkerSet& set, const MarkerTrackerOptions& o) {
   double reach = 0;
   for (const MarkerSet::Segment& seg : set.segments)
-    reach = std::max(reach, seg.max_mm * set.scale_max + o.range_margin_mm);
+    reach = std::max(reach, seg.max_mm * set.scale_max + o.graph.range_margin_mm);
   return reach;
 }
 
 }  // namespace
-
-std::string MarkerTrackerOptions::Check() const {
-  auto fail = [](const char* m) { return std::string(m); };
-  if (!(gate_min_mm > 0 && gate_min_mm <= gate_max_mm))
-    return fail("need 0 < gate_min_mm <= gate_max_mm");
-  if (!(gate_sigmas > 0)) return fail("gate_sigmas must be positive");
-  if (!(gate_growth_mm >= 0)) return fail("gate_growth_mm must be >= 0");
-  if (coast_frames < 1) return fail("coast_frames must be >= 1");
-  if (!(reacquire_gate_mm > 0 && reacquire_gate_mm <= reacquire_max_mm))
-    return fail("need 0 < reacquire_gate_mm <= reacquire_max_mm");
-  if (!(reacquire_growth_mm >= 0)) return fail("reacquire_growth_mm must be >= 0");
-  if (!(immediate_mm >= 0)) return fail("immediate_mm must be >= 0");
-  if (!(accept_radius_mm >= 0 && accept_growth_mm >= 0 && accept_max_mm >= accept_radius_mm))
-    return fail(
-        "need accept_radius_mm, accept_growth_mm >= 0 and accept_max_mm >= accept_radius_mm");
-  if (predict_frames < coast_frames) return fail("predict_frames must be >= coast_frames");
-  if (!(length_tolerance_min_mm > 0 && length_tolerance_min_mm <= length_tolerance_mm &&
-        length_sigmas > 0 && length_growth_mm >= 0))
-    return fail(
-        "need 0 < length_tolerance_min_mm <= length_tolerance_mm, length_sigmas > 0 and "
-        "length_growth_mm >= 0");
-  if (!(range_margin_mm >= 0)) return fail("range_margin_mm must be >= 0");
-  if (!(swap_radius_mm >= 0)) return fail("swap_radius_mm must be >= 0");
-  if (!(close_mm >= 0)) return fail("close_mm must be >= 0");
-  if (!(angle_margin_deg >= 0 && angle_margin_deg <= 90))
-    return fail("angle_margin_deg must be in [0, 90]");
-  if (!(missing_cost > 0 && reacquire_missing_cost > 0 && ambiguity_margin >= 0))
-    return fail("need missing_cost > 0, reacquire_missing_cost > 0 and ambiguity_margin >= 0");
-  if (init_max_missing < 0) return fail("init_max_missing must be >= 0");
-  if (init_min_labels < 1) return fail("init_min_labels must be >= 1");
-  if (search_budget < 1000) return fail("search_budget must be >= 1000");
-  if (fill_max_frames < 0) return fail("fill_max_frames must be >= 0");
-  if (probation_frames < 0) return fail("probation_frames must be >= 0");
-  if (!(follow_radius_mm > 0 && rigid_z > 0 && rigid_ratio >= 1 && rigid_samples >= 1 &&
-        drift_mm > 0))
-    return fail(
-        "need follow_radius_mm > 0, rigid_z > 0, rigid_ratio >= 1, rigid_samples >= 1 and "
-        "drift_mm > 0");
-  return "";
-}
 
 int LabelledFrame::measured() const {
   int n = 0;
@@ -93,7 +53,7 @@ struct MarkerTracker::Impl {
     Session(const MarkerSet& set, const MarkerTrackerOptions& o)
         : lengths(set, o),
           noise(static_cast<int>(set.segments.size())),
-          loose(set.size(), o.follow_radius_mm, LongestReach(set, o)) {}
+          loose(set.size(), o.rigidity.follow_radius_mm, LongestReach(set, o)) {}
     std::vector<MarkerTrack> tracks;
     SegmentLengths lengths;
     LengthNoise noise;
@@ -146,7 +106,7 @@ struct MarkerTracker::Impl {
   Impl(MarkerSet s, MarkerTrackerOptions opt)
       : set(std::move(s)),
         o(opt),
-        g(set, opt.angle_margin_deg),
+        g(set, opt.graph.angle_margin_deg),
         gates(o),
         predictor(g, o),
         ses(set, o),
@@ -173,7 +133,7 @@ struct MarkerTracker::Impl {
     // A free end on a point between two others costs more than leaving it out, by the margin.
     search.ends = g.ends;
     search.end_clearance = set.end_clearance_mm * set.scale_max;
-    search.end_penalty = o.missing_cost + o.ambiguity_margin;
+    search.end_penalty = o.search.missing_cost + o.search.ambiguity_margin;
   }
 
   void Reset() {
@@ -206,7 +166,7 @@ struct MarkerTracker::Impl {
       const MarkerTrack& t = ses.tracks[l];
       if (!t.alive) continue;
       const int64_t gap = f.now - t.last_frame;
-      if (gap > o.coast_frames) continue;
+      if (gap > o.predict.coast_frames) continue;
       fs.pred[l] = t.pos + t.vel * static_cast<double>(gap);
       fs.gate[l] = gates.Track(t, gap);
       tmp.rows.push_back(l);
@@ -222,7 +182,7 @@ struct MarkerTracker::Impl {
       const MarkerTrack& t = ses.tracks[l];
       if (!t.alive || f.label_point[l] >= 0) continue;
       const int64_t gap = f.now - t.last_frame;
-      if (gap <= o.coast_frames || !Predict(l, &fs.pred[l])) continue;
+      if (gap <= o.predict.coast_frames || !Predict(l, &fs.pred[l])) continue;
       fs.gate[l] = gates.Accept(gap);
       tmp.rows.push_back(l);
       any = true;
@@ -274,7 +234,7 @@ struct MarkerTracker::Impl {
         f.Assign(tmp.rows[i], tmp.cols[j]);
         if (static_cast<size_t>(i) < tracked) {
           fs.continuous[tmp.rows[i]] = 1;
-        } else if ((f.pts[tmp.cols[j]] - fs.pred[tmp.rows[i]]).norm() > o.immediate_mm) {
+        } else if ((f.pts[tmp.cols[j]] - fs.pred[tmp.rows[i]]).norm() > o.reacquire.immediate_mm) {
           f.held[tmp.rows[i]] = 1;
         } else {
           ++ses.stats.reacquisitions;
@@ -300,7 +260,7 @@ struct MarkerTracker::Impl {
   // false where that is not known, as before the length noise is.
   bool Trend(int l, int p, double* slope, double* z) const {
     if (!ses.noise.known()) return false;
-    return ses.loose.Trend(g, l, p, f, o.rigid_samples, ses.noise.variance(), slope, z);
+    return ses.loose.Trend(g, l, p, f, o.rigidity.samples, ses.noise.variance(), slope, z);
   }
 
   // The Trend of the labels search solution a places where solution b does not place them the
@@ -331,7 +291,7 @@ struct MarkerTracker::Impl {
         if (s == w || !search.Disputes(s, w)) continue;
         double slope_w, z_w, slope_s, z_s;
         wins = TrendWhereDiffers(w, s, &slope_w, &z_w) && TrendWhereDiffers(s, w, &slope_s, &z_s) &&
-               z_w < o.rigid_z && z_s >= o.rigid_z && slope_s >= o.rigid_ratio * slope_w;
+               z_w < o.rigidity.z && z_s >= o.rigidity.z && slope_s >= o.rigidity.ratio * slope_w;
         if (!wins) break;
       }
       if (!wins) continue;
@@ -423,7 +383,7 @@ struct MarkerTracker::Impl {
       if (f.label_point[l] >= 0 && !(*repair)[l] && EndBetween(f.label_point[l])) (*repair)[l] = 1;
     // A label that lost its lengths may have swapped with a marker that passed close by (a
     // fingertip over the other): labels on points near it are searched again with it.
-    const double r2 = o.swap_radius_mm * o.swap_radius_mm;
+    const double r2 = o.lengths.swap_radius_mm * o.lengths.swap_radius_mm;
     for (int l = 0; l < k; ++l) {
       if (!(*repair)[l]) continue;
       for (int m = 0; m < k; ++m)
@@ -475,14 +435,14 @@ struct MarkerTracker::Impl {
     }
     search.reach_hi_scale = set.scale_max;
     search.reach_lo_scale = set.scale_min;
-    search.reach_margin = o.range_margin_mm;
+    search.reach_margin = o.graph.range_margin_mm;
   }
 
   // Step 3: labels without a point, searched among the unlabelled points.
   void Reacquire(const std::vector<char>& repair) {
     const int k = g.k;
     const int n = static_cast<int>(f.pts.size());
-    search.Begin(&f.pts, o.ambiguity_margin, o.search_budget);
+    search.Begin(&f.pts, o.search.ambiguity_margin, o.search.budget);
     search.free_labels.clear();
     for (int l = 0; l < k; ++l) {
       search.fixed[l] = f.label_point[l];
@@ -502,8 +462,9 @@ struct MarkerTracker::Impl {
       // not become a fingertip whose neighbour is missing too.
       bool anchored = false;
       for (const auto& [m, sg] : g.adj[l]) anchored = anchored || f.label_point[m] >= 0;
-      const double by_lengths = o.missing_cost - o.ambiguity_margin;  // must fit them well
-      double best_predicted = 9;                                      // the gate's edge
+      const double by_lengths =
+          o.search.missing_cost - o.search.ambiguity_margin;  // must fit them well
+      double best_predicted = 9;                              // the gate's edge
       for (int p = 0; p < n; ++p) {
         if (!f.valid[p] || f.point_label[p] >= 0) continue;
         double c = by_lengths;
@@ -513,7 +474,7 @@ struct MarkerTracker::Impl {
           const double d = (f.pts[p] - fs.pred[l]).norm();
           if (repair[l]) {
             // The track may be the wrong one (a swap): its prediction only breaks ties.
-            const double z = d / o.reacquire_max_mm;
+            const double z = d / o.reacquire.max_mm;
             c = std::min(z * z, 4.0);
           } else if (d <= r) {
             const double z = 3 * d / r;  // the gate's edge costs 9
@@ -522,7 +483,7 @@ struct MarkerTracker::Impl {
           } else {
             // After a long gap the neighbours may mislead (a finger that flexed meanwhile): a point
             // beyond the gate may still be the label, if the next frame confirms it.
-            if (gap <= o.coast_frames || !anchored) continue;
+            if (gap <= o.predict.coast_frames || !anchored) continue;
             c = by_lengths;
           }
         }
@@ -531,7 +492,7 @@ struct MarkerTracker::Impl {
       }
       // Leaving a label out costs more the better a point fits its prediction: otherwise a hidden
       // neighbour whose wide gate reaches that point could take it as cheaply.
-      search.miss[l] = o.reacquire_missing_cost + std::max(0.0, 9.0 - best_predicted);
+      search.miss[l] = o.search.reacquire_missing_cost + std::max(0.0, 9.0 - best_predicted);
     }
     search.max_missing = static_cast<int>(search.free_labels.size());
     search.Run(0);
@@ -547,9 +508,9 @@ struct MarkerTracker::Impl {
       for (const auto& [m, s] : g.adj[l]) {
         const int q = f.label_point[m] >= 0 ? f.label_point[m] : search.best_point(m);
         if (q < 0 || !ses.lengths.track(s).valid ||
-            f.now - ses.lengths.track(s).frame > o.coast_frames)
+            f.now - ses.lengths.track(s).frame > o.predict.coast_frames)
           continue;
-        const double tol = std::min(ses.lengths.Tolerance(s, f.now), o.length_tolerance_mm);
+        const double tol = std::min(ses.lengths.Tolerance(s, f.now), o.lengths.tolerance_mm);
         if (std::abs((f.pts[p] - f.pts[q]).norm() - ses.lengths.Expected(s, f.now)) <= 0.5 * tol)
           ++t;
       }
@@ -564,7 +525,7 @@ struct MarkerTracker::Impl {
       // A point that has plainly not kept its distance to this label's neighbours (a still
       // reflection beside a moving finger) is not the label's marker, however well it fits now.
       double slope, z;
-      if (Trend(l, p, &slope, &z) && z >= o.rigid_z && slope >= o.drift_mm) continue;
+      if (Trend(l, p, &slope, &z) && z >= o.rigidity.z && slope >= o.rigidity.drift_mm) continue;
       tmp.chosen[l] = p;
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && fs.before_repair[l] == p) continue;
@@ -613,7 +574,7 @@ struct MarkerTracker::Impl {
   void Initialise() {
     const int k = g.k;
     const int n = static_cast<int>(f.pts.size());
-    search.Begin(&f.pts, o.ambiguity_margin, o.search_budget, /*shells=*/true);
+    search.Begin(&f.pts, o.search.ambiguity_margin, o.search.budget, /*shells=*/true);
     search.free_labels.clear();
     for (int l = 0; l < k; ++l) {
       search.fixed[l] = -1;
@@ -622,18 +583,18 @@ struct MarkerTracker::Impl {
       raw.clear();
       for (int p = 0; p < n; ++p)
         if (f.valid[p]) raw.push_back({p, 0.0});
-      search.miss[l] = o.missing_cost;
+      search.miss[l] = o.search.missing_cost;
     }
-    search.max_missing = std::min(o.init_max_missing, k - 1);
-    search.reach_margin = o.range_margin_mm;
+    search.max_missing = std::min(o.search.init_max_missing, k - 1);
+    search.reach_margin = o.graph.range_margin_mm;
     const double half = scale_step / 2;
     for (size_t si = 0; si < scales.size(); ++si) {
       const double s = scales[si];
       for (size_t j = 0; j < set.segments.size(); ++j) {
         const MarkerSet::Segment& seg = set.segments[j];
         SegmentLimits& p = search.seg[j];
-        p.lo = seg.min_mm * (s - half) - o.range_margin_mm;
-        p.hi = seg.max_mm * (s + half) + o.range_margin_mm;
+        p.lo = seg.min_mm * (s - half) - o.graph.range_margin_mm;
+        p.hi = seg.max_mm * (s + half) + o.graph.range_margin_mm;
         p.ref = seg.nominal_mm * s;
         p.inv_sd = 1.0 / (seg.sd_mm * s);
       }
@@ -651,7 +612,7 @@ struct MarkerTracker::Impl {
     for (int l = 0; l < k; ++l) accepted += search.best_point(l) >= 0 && !search.ambiguous(l);
     // The labels every rival agrees on are enough to start from; the others are found by the
     // tracking search (step 3), where the labels already named constrain them.
-    if (accepted < std::min(o.init_min_labels, k)) return;
+    if (accepted < std::min(o.search.init_min_labels, k)) return;
     Reset();
     std::fill(f.held.begin(), f.held.end(), 0);
     ses.init_labels = 0;
@@ -670,7 +631,7 @@ struct MarkerTracker::Impl {
   // Updates tracks and tracked lengths with this frame's labels.
   void Commit() {
     const int k = g.k;
-    const double c2 = o.close_mm * o.close_mm;
+    const double c2 = o.lengths.close_mm * o.lengths.close_mm;
     for (int l = 0; l < k; ++l) {
       fs.close[l] = 0;
       if (f.label_point[l] < 0) continue;
@@ -690,14 +651,14 @@ struct MarkerTracker::Impl {
       MarkerTrack& t = ses.tracks[l];
       const Eigen::Vector3d& p = f.pts[f.label_point[l]];
       const int64_t gap = f.now - t.last_frame;
-      bool cont = t.alive && gap <= o.coast_frames;
+      bool cont = t.alive && gap <= o.predict.coast_frames;
       if (cont) {
         const Eigen::Vector3d pr = t.pos + t.vel * static_cast<double>(gap);
         const double e2 = (p - pr).squaredNorm();
         const double gt = gates.Track(t, gap);
-        cont = e2 <= std::max(gt, o.reacquire_gate_mm) * std::max(gt, o.reacquire_gate_mm);
+        cont = e2 <= std::max(gt, o.reacquire.gate_mm) * std::max(gt, o.reacquire.gate_mm);
         if (cont) {
-          t.err2 = 0.9 * t.err2 + 0.1 * std::min(e2, o.gate_max_mm * o.gate_max_mm);
+          t.err2 = 0.9 * t.err2 + 0.1 * std::min(e2, o.gate.max_mm * o.gate.max_mm);
           const Eigen::Vector3d v = (p - t.pos) / static_cast<double>(gap);
           t.vel = 0.6 * v + 0.4 * t.vel;
         }
@@ -720,7 +681,7 @@ struct MarkerTracker::Impl {
         t.vel = nv ? Eigen::Vector3d(v / nv) : Eigen::Vector3d::Zero();
         t.err2 = gates.InitialErr2();
       }
-      if (!t.alive || f.now - t.last_frame > o.coast_frames) t.found = f.now;
+      if (!t.alive || f.now - t.last_frame > o.predict.coast_frames) t.found = f.now;
       t.alive = true;
       t.last_frame = f.now;
       for (int m = 0; m < k; ++m)
@@ -737,8 +698,8 @@ struct MarkerTracker::Impl {
       // A label just found again is judged by the lengths from before its gap: a reflection that
       // took a hidden label's place drifts off them, where following it would let it drag them.
       if (ses.lengths.track(static_cast<int>(s)).valid &&
-          (f.now - ses.tracks[a].found < o.probation_frames ||
-           f.now - ses.tracks[b].found < o.probation_frames))
+          (f.now - ses.tracks[a].found < o.lengths.probation_frames ||
+           f.now - ses.tracks[b].found < o.lengths.probation_frames))
         continue;
       ses.lengths.Update(static_cast<int>(s), d, f.now);
     }
@@ -769,7 +730,8 @@ struct MarkerTracker::Impl {
     };
     // Nothing measured for longer than coasting: the tracks only know where the hand was, and the
     // whole hand is found again from scratch (below).
-    if (ses.initialised && f.now - ses.last_measured > o.coast_frames) ses.initialised = false;
+    if (ses.initialised && f.now - ses.last_measured > o.predict.coast_frames)
+      ses.initialised = false;
     if (ses.initialised) {
       MatchTracks();
       Verify(&repair);
@@ -818,7 +780,8 @@ struct MarkerTracker::Impl {
       }
       m.frames_missing =
           t.alive ? static_cast<int>(std::min<int64_t>(f.now - t.last_frame, 1 << 30)) : -1;
-      if (o.fill_gaps && ses.initialised && t.alive && f.now - t.last_frame <= o.fill_max_frames) {
+      if (o.fill.enabled && ses.initialised && t.alive &&
+          f.now - t.last_frame <= o.fill.max_frames) {
         Eigen::Vector3d p;
         if (Predict(l, &p)) {
           m.state = MarkerState::kFilled;

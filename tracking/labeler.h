@@ -80,7 +80,7 @@ struct LabelledFrame {
 // One per session, fed the frames in order from one thread (the reconstruction thread); not
 // thread-safe. Reuses its buffers, so tracking allocates little once warmed up. Time per frame
 // (one core, -O2): ~2 µs for nine markers and a few strays, ~13 µs with 200 points; a first
-// labelling ~0.2 ms (11 points) to ~8 ms (200 points, bounded by search_budget).
+// labelling ~0.2 ms (11 points) to ~8 ms (200 points, bounded by search.budget).
 class MarkerTracker {
  public:
   // Throws InputError when the marker set or the options are not valid.
@@ -106,7 +106,7 @@ class MarkerTracker {
     int64_t initialisations = 0;     // times the whole hand was labelled from scratch
     int64_t repairs = 0;             // labels taken back because their segment lengths did not fit
     int64_t reacquisitions = 0;      // labels found again after being missing
-    int64_t exhausted_searches = 0;  // searches stopped by search_budget
+    int64_t exhausted_searches = 0;  // searches stopped by search.budget
     int64_t rigid_decisions = 0;     // searches whose rivals were decided by kept distances
     int64_t length_checks = 0;       // work done by the searches (distance checks)
   };

@@ -41,18 +41,35 @@ MarkerSet Chain3() {
 TEST(MarkerTrackerOptions, AreCheckedAndTheBadFieldNamed) {
   EXPECT_EQ(MarkerTrackerOptions().Check(), "");
   MarkerTrackerOptions o;
-  o.gate_min_mm = 10;  // above gate_max_mm
-  EXPECT_EQ(o.Check(), "need 0 < gate_min_mm <= gate_max_mm");
+  o.gate.min_mm = 10;  // above gate.max_mm
+  EXPECT_EQ(o.Check(), "gate.min_mm must not exceed max_mm (10 > 8)");
   o = {};
-  o.search_budget = 10;
-  EXPECT_EQ(o.Check(), "search_budget must be >= 1000");
+  o.search.budget = 10;
+  EXPECT_EQ(o.Check(), "search.budget must be at least 1000 (is 10)");
   o = {};
-  o.angle_margin_deg = 120;
+  o.predict.neighbour_frames = 2;  // below coast_frames (4)
+  EXPECT_EQ(o.Check(), "predict.coast_frames must not exceed neighbour_frames (4 > 2)");
+  o = {};
+  o.rigidity.ratio = 0.5;
+  EXPECT_EQ(o.Check(), "rigidity.ratio must be in [1, 1000000000] (is 0.5)");
+  o = {};
+  o.fill.max_frames = -1;
+  EXPECT_EQ(o.Check(), "fill.max_frames must be at least 0 (is -1)");
+  o = {};
+  o.reacquire.accept_radius_mm = 7;  // beyond accept_max_mm (6)
+  EXPECT_EQ(o.Check(), "reacquire.accept_radius_mm must not exceed accept_max_mm (7 > 6)");
+  o = {};
+  o.lengths.tolerance_min_mm = std::nan("");
+  EXPECT_EQ(o.Check(), "lengths.tolerance_min_mm must be positive (is nan)");
+  o = {};
+  o = {};
+  o.graph.angle_margin_deg = 120;
   try {
     MarkerTracker tracker(TwoFinger(), o);
     ADD_FAILURE() << "an angle margin of 120 degrees was taken";
   } catch (const std::exception& e) {
-    EXPECT_STREQ(e.what(), "marker tracker options: angle_margin_deg must be in [0, 90]");
+    EXPECT_STREQ(e.what(),
+                 "marker tracker options: graph.angle_margin_deg must be in [0, 90] (is 120)");
   }
 }
 
@@ -227,8 +244,8 @@ TEST(SegmentLengths, FollowsALengthAndJudgesByIt) {
   const int j1j2 = s.FindSegment(s.Find("J1"), s.Find("J2"));
   double lo, hi;
   lengths.Range(j1j2, &lo, &hi);
-  EXPECT_DOUBLE_EQ(lo, 17.0 * 0.85 - o.range_margin_mm);
-  EXPECT_DOUBLE_EQ(hi, 26.5 * 1.15 + o.range_margin_mm);
+  EXPECT_DOUBLE_EQ(lo, 17.0 * 0.85 - o.graph.range_margin_mm);
+  EXPECT_DOUBLE_EQ(hi, 26.5 * 1.15 + o.graph.range_margin_mm);
   // Not tracked: the range alone.
   EXPECT_TRUE(lengths.Fits(j1j2, 15.0, 0));
   EXPECT_FALSE(lengths.Fits(j1j2, 13.0, 0));
@@ -236,10 +253,10 @@ TEST(SegmentLengths, FollowsALengthAndJudgesByIt) {
   lengths.Update(j1j2, 22.0, 0);
   EXPECT_TRUE(lengths.track(j1j2).valid);
   EXPECT_DOUBLE_EQ(lengths.Expected(j1j2, 1), 22.0);
-  EXPECT_NEAR(lengths.Tolerance(j1j2, 1), o.length_tolerance_mm + o.length_growth_mm, 1e-12);
+  EXPECT_NEAR(lengths.Tolerance(j1j2, 1), o.lengths.tolerance_mm + o.lengths.growth_mm, 1e-12);
   // A length that keeps still narrows the tolerance down to its floor.
   for (int f = 1; f <= 200; ++f) lengths.Update(j1j2, 22.0, f);
-  EXPECT_NEAR(lengths.Tolerance(j1j2, 201), o.length_tolerance_min_mm + o.length_growth_mm, 1e-9);
+  EXPECT_NEAR(lengths.Tolerance(j1j2, 201), o.lengths.tolerance_min_mm + o.lengths.growth_mm, 1e-9);
   EXPECT_TRUE(lengths.Fits(j1j2, 22.8, 201));
   EXPECT_FALSE(lengths.Fits(j1j2, 23.0, 201));
   // One beyond the tolerance is not trusted: nothing changes.
@@ -284,17 +301,18 @@ TEST(TrackGates, ByPredictionErrorAndGap) {
   const TrackGates gates(o);
   MarkerTrack t;
   t.err2 = 0;
-  EXPECT_DOUBLE_EQ(gates.Track(t, 1), o.gate_min_mm);
+  EXPECT_DOUBLE_EQ(gates.Track(t, 1), o.gate.min_mm);
   t.err2 = 100;
-  EXPECT_DOUBLE_EQ(gates.Track(t, 1), o.gate_max_mm);
-  EXPECT_DOUBLE_EQ(gates.Track(t, 3), o.gate_max_mm + 2 * o.gate_growth_mm);
+  EXPECT_DOUBLE_EQ(gates.Track(t, 1), o.gate.max_mm);
+  EXPECT_DOUBLE_EQ(gates.Track(t, 3), o.gate.max_mm + 2 * o.gate.growth_mm);
   t.err2 = 0.25;  // RMS 0.5 mm: 6 sigmas, 3 mm
   EXPECT_DOUBLE_EQ(gates.Track(t, 1), 3.0);
-  EXPECT_DOUBLE_EQ(gates.InitialErr2(), std::pow(o.gate_max_mm / o.gate_sigmas, 2));
-  EXPECT_DOUBLE_EQ(gates.Accept(10), o.accept_radius_mm + 10 * o.accept_growth_mm);
-  EXPECT_DOUBLE_EQ(gates.Accept(100000), o.accept_max_mm);
-  EXPECT_DOUBLE_EQ(gates.Reacquire(8), o.reacquire_gate_mm + 8 * o.reacquire_growth_mm);
-  EXPECT_DOUBLE_EQ(gates.Reacquire(100000), o.reacquire_max_mm);
+  EXPECT_DOUBLE_EQ(gates.InitialErr2(), std::pow(o.gate.max_mm / o.gate.sigmas, 2));
+  EXPECT_DOUBLE_EQ(gates.Accept(10),
+                   o.reacquire.accept_radius_mm + 10 * o.reacquire.accept_growth_mm);
+  EXPECT_DOUBLE_EQ(gates.Accept(100000), o.reacquire.accept_max_mm);
+  EXPECT_DOUBLE_EQ(gates.Reacquire(8), o.reacquire.gate_mm + 8 * o.reacquire.growth_mm);
+  EXPECT_DOUBLE_EQ(gates.Reacquire(100000), o.reacquire.max_mm);
 }
 
 // The nine labels at frame 0, and where a rigid motion puts them later.
@@ -344,7 +362,7 @@ LabellingFrame MovedFrame(const Hand& h, int64_t now, uint64_t measured = 0x1fe)
 TEST(TrackPredictor, ConstantVelocityWhileCoasting) {
   const MarkerSet s = TwoFinger();
   const MarkerTrackerOptions o;
-  const MarkerGraph g(s, o.angle_margin_deg);
+  const MarkerGraph g(s, o.graph.angle_margin_deg);
   const TrackPredictor predictor(g, o);
   const Hand h = AHand();
   const auto tracks = TracksAt0(h, {1, -2, 0.5});
@@ -356,7 +374,7 @@ TEST(TrackPredictor, ConstantVelocityWhileCoasting) {
 TEST(TrackPredictor, MovesWithItsNeighboursAfterAGap) {
   const MarkerSet s = TwoFinger();
   const MarkerTrackerOptions o;
-  const MarkerGraph g(s, o.angle_margin_deg);
+  const MarkerGraph g(s, o.graph.angle_margin_deg);
   const TrackPredictor predictor(g, o);
   const Hand h = AHand();
   const auto tracks = TracksAt0(h, {1, 0, 0});
@@ -373,7 +391,7 @@ TEST(TrackPredictor, MovesWithItsNeighboursAfterAGap) {
   ASSERT_TRUE(predictor.Predict(tracks, 0, MovedFrame(h, 20, off_chain), &p));
   EXPECT_LT((p - truth).norm(), 1e-9);
   // Missing too long, or never seen: no prediction.
-  EXPECT_FALSE(predictor.Predict(tracks, 0, MovedFrame(h, o.predict_frames + 1), &p));
+  EXPECT_FALSE(predictor.Predict(tracks, 0, MovedFrame(h, o.predict.neighbour_frames + 1), &p));
   std::vector<MarkerTrack> unseen = tracks;
   unseen[0].alive = false;
   EXPECT_FALSE(predictor.Predict(unseen, 0, MovedFrame(h, 2), &p));

@@ -474,7 +474,7 @@ TEST(MarkerTracker, KeptDistancesPlaceAFingertipTheLengthsCannot) {
   const MarkerSet set = TwoFinger();
   const Sequence motion = FreeMotionSeed5(60);
   MarkerTrackerOptions off;
-  off.rigid_z = 1e9;
+  off.rigidity.z = 1e9;
   for (double noise : {0.03, 0.1}) {
     std::vector<int> firsts;
     for (int trial = 0; trial < 10; ++trial) {
@@ -526,7 +526,7 @@ int WithReflection(const Sequence& motion, uint64_t seed, bool moving,
 TEST(MarkerTracker, KeptDistancesWithAReflection) {
   const Sequence motion = FreeMotionSeed5(60);
   MarkerTrackerOptions no_drift;
-  no_drift.drift_mm = 1e9;
+  no_drift.rigidity.drift_mm = 1e9;
   for (int trial = 0; trial < 5; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
     int wrong = 0;
@@ -657,7 +657,7 @@ TEST(MarkerTracker, FrameWith200Points) {
   EXPECT_EQ(WrongLabels(out, s.points[399], s.truth[399], set), 0);
   EXPECT_GE(out.measured(), 7);
 
-  // From scratch: the search is bounded by search_budget and names nothing it is unsure of.
+  // From scratch: the search is bounded by search.budget and names nothing it is unsure of.
   MarkerTracker fresh(set);
   for (int f = 100; f < 104; ++f) {
     const std::vector<Point3D> pts = crowd(s.points[f]);
@@ -743,8 +743,8 @@ TEST(MarkerTracker, GapFillingIsFlagged) {
   so.frames = 2400;
   const Sequence s = MakeSequence(rig, so);
   MarkerTrackerOptions fill;
-  fill.fill_gaps = true;
-  fill.fill_max_frames = 12;
+  fill.fill.enabled = true;
+  fill.fill.max_frames = 12;
   MarkerTracker plain(set), filling(set, fill);
   LabelledFrame a, b;
   int filled = 0;
@@ -872,9 +872,9 @@ segments:
 
 TEST(MarkerTracker, RejectsBadOptionsAndSets) {
   MarkerTrackerOptions o;
-  o.gate_min_mm = 10;
-  o.gate_max_mm = 5;
-  EXPECT_NE(o.Check().find("gate_min_mm"), std::string::npos);
+  o.gate.min_mm = 10;
+  o.gate.max_mm = 5;
+  EXPECT_NE(o.Check().find("gate.min_mm"), std::string::npos);
   EXPECT_THROW(MarkerTracker(TwoFinger(), o), InputError);
   MarkerSet bad = TwoFinger();
   bad.segments[0].min_mm = 100;

@@ -8,8 +8,8 @@ namespace yubi {
 SegmentLengths::SegmentLengths(const MarkerSet& set, const MarkerTrackerOptions& options)
     : o_(options), tracks_(set.segments.size()) {
   for (const MarkerSet::Segment& seg : set.segments) {
-    lo_.push_back(seg.min_mm * set.scale_min - o_.range_margin_mm);
-    hi_.push_back(seg.max_mm * set.scale_max + o_.range_margin_mm);
+    lo_.push_back(seg.min_mm * set.scale_min - o_.graph.range_margin_mm);
+    hi_.push_back(seg.max_mm * set.scale_max + o_.graph.range_margin_mm);
   }
 }
 
@@ -22,14 +22,14 @@ void SegmentLengths::Update(int s, double d, int64_t now) {
   if (!st.valid) {
     st.ref = d;
     st.rate = 0;
-    const double r = o_.length_tolerance_mm / o_.length_sigmas;
+    const double r = o_.lengths.tolerance_mm / o_.lengths.sigmas;
     st.innov2 = r * r;  // starts at the widest tolerance
   } else {
     const int64_t age = now - st.frame;
     const double e = d - Expected(s, now);
     if (std::abs(e) > Tolerance(s, now)) return;  // not trusted
     st.ref = Expected(s, now) + 0.5 * e;
-    st.rate = age <= o_.coast_frames ? st.rate + 0.1 * e / static_cast<double>(age) : 0.0;
+    st.rate = age <= o_.predict.coast_frames ? st.rate + 0.1 * e / static_cast<double>(age) : 0.0;
     st.innov2 = 0.95 * st.innov2 + 0.05 * e * e;
   }
   st.valid = true;

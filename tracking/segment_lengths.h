@@ -22,9 +22,9 @@ struct LengthTrack {
 };
 
 // Segment-length tracking: every segment's length followed from frame to frame, and how far a
-// measured length may be from it (length_sigmas times the RMS of the recent differences, clamped
-// to [length_tolerance_min_mm, length_tolerance_mm], plus length_growth_mm per frame since it was
-// last measured; always within the marker set's range over its scale range).
+// measured length may be from it (lengths.sigmas times the RMS of the recent differences, clamped
+// to [lengths.tolerance_min_mm, lengths.tolerance_mm], plus lengths.growth_mm per frame since it
+// was last measured; always within the marker set's range over its scale range).
 class SegmentLengths {
  public:
   SegmentLengths(const MarkerSet& set, const MarkerTrackerOptions& options);
@@ -38,13 +38,14 @@ class SegmentLengths {
   // per-frame tracker asks for them many times a frame).
   double Expected(int s, int64_t now) const {
     const LengthTrack& t = tracks_[s];
-    return t.ref + t.rate * static_cast<double>(std::min<int64_t>(now - t.frame, o_.coast_frames));
+    return t.ref +
+           t.rate * static_cast<double>(std::min<int64_t>(now - t.frame, o_.predict.coast_frames));
   }
   double Tolerance(int s, int64_t now) const {
     const LengthTrack& t = tracks_[s];
-    return std::clamp(o_.length_sigmas * std::sqrt(t.innov2), o_.length_tolerance_min_mm,
-                      o_.length_tolerance_mm) +
-           o_.length_growth_mm * static_cast<double>(now - t.frame);
+    return std::clamp(o_.lengths.sigmas * std::sqrt(t.innov2), o_.lengths.tolerance_min_mm,
+                      o_.lengths.tolerance_mm) +
+           o_.lengths.growth_mm * static_cast<double>(now - t.frame);
   }
   // The marker set's range for segment s over its whole scale range, with the range margin.
   void Range(int s, double* lo, double* hi) const {

@@ -11,8 +11,8 @@ bool TrackPredictor::Predict(const std::vector<MarkerTrack>& tracks, int l,
   const MarkerTrack& t = tracks[l];
   if (!t.alive) return false;
   const int64_t gap = frame.now - t.last_frame;
-  if (gap > o_.predict_frames) return false;
-  if (gap <= o_.coast_frames) {
+  if (gap > o_.predict.neighbour_frames) return false;
+  if (gap <= o_.predict.coast_frames) {
     *out = t.pos + t.vel * static_cast<double>(gap);
     return true;
   }

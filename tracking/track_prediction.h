@@ -31,26 +31,27 @@ struct MarkerTrack {
 class TrackGates {
  public:
   explicit TrackGates(const MarkerTrackerOptions& options) : o_(options) {}
-  // Around the constant-velocity prediction: gate_sigmas times the RMS prediction error, clamped
-  // to [gate_min_mm, gate_max_mm], plus gate_growth_mm per frame missing beyond the first.
+  // Around the constant-velocity prediction: gate.sigmas times the RMS prediction error, clamped
+  // to [gate.min_mm, gate.max_mm], plus gate.growth_mm per frame missing beyond the first.
   double Track(const MarkerTrack& t, int64_t gap) const {
-    return std::clamp(o_.gate_sigmas * std::sqrt(t.err2), o_.gate_min_mm, o_.gate_max_mm) +
-           o_.gate_growth_mm * static_cast<double>(gap - 1);
+    return std::clamp(o_.gate.sigmas * std::sqrt(t.err2), o_.gate.min_mm, o_.gate.max_mm) +
+           o_.gate.growth_mm * static_cast<double>(gap - 1);
   }
-  // The squared prediction error a new track starts with (its gate at gate_max_mm).
+  // The squared prediction error a new track starts with (its gate at gate.max_mm).
   double InitialErr2() const {
-    const double r = o_.gate_max_mm / o_.gate_sigmas;
+    const double r = o_.gate.max_mm / o_.gate.sigmas;
     return r * r;
   }
   // Where a label missing for longer than coast_frames is first looked for, and named at once.
   double Accept(int64_t gap) const {
-    return std::min(o_.accept_radius_mm + o_.accept_growth_mm * static_cast<double>(gap),
-                    o_.accept_max_mm);
+    return std::min(
+        o_.reacquire.accept_radius_mm + o_.reacquire.accept_growth_mm * static_cast<double>(gap),
+        o_.reacquire.accept_max_mm);
   }
   // The search's gate around the position predicted from the label's neighbours.
   double Reacquire(int64_t gap) const {
-    return std::min(o_.reacquire_gate_mm + o_.reacquire_growth_mm * static_cast<double>(gap),
-                    o_.reacquire_max_mm);
+    return std::min(o_.reacquire.gate_mm + o_.reacquire.growth_mm * static_cast<double>(gap),
+                    o_.reacquire.max_mm);
   }
 
  private:
@@ -60,7 +61,7 @@ class TrackGates {
 // Where a label should be in the frame being labelled: at constant velocity up to coast_frames
 // missing; then moved as its labelled neighbours moved since it was last seen (the frame of the
 // segment next to it where one is known, else a weighted rigid fit of the labels measured then and
-// now, nearer labels counting more); not at all after predict_frames.
+// now, nearer labels counting more); not at all after predict.neighbour_frames.
 class TrackPredictor {
  public:
   TrackPredictor(const MarkerGraph& graph, const MarkerTrackerOptions& options)

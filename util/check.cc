@@ -30,6 +30,18 @@ std::string NonNegative(std::string_view name, double value) {
   return std::string(name) + " must not be negative (is " + Number(value) + ")";
 }
 
+std::string NotAbove(std::string_view name, double value, std::string_view limit_name,
+                     double limit) {
+  if (value <= limit) return "";
+  return std::string(name) + " must not exceed " + std::string(limit_name) + " (" + Number(value) +
+         " > " + Number(limit) + ")";
+}
+
+std::string AtLeast(std::string_view name, double value, double lo) {
+  if (value >= lo) return "";
+  return std::string(name) + " must be at least " + Number(lo) + " (is " + Number(value) + ")";
+}
+
 std::string First(std::initializer_list<std::string> problems) {
   for (const std::string& p : problems)
     if (!p.empty()) return p;

@@ -18,6 +18,11 @@ std::string Range(std::string_view name, double value, double lo, double hi);
 std::string Positive(std::string_view name, double value);
 // "" when value >= 0; else "<name> must not be negative (is value)".
 std::string NonNegative(std::string_view name, double value);
+// "" when value <= limit; else "<name> must not exceed <limit_name> (value > limit)".
+std::string NotAbove(std::string_view name, double value, std::string_view limit_name,
+                     double limit);
+// "" when value >= lo; else "<name> must be at least lo (is value)".
+std::string AtLeast(std::string_view name, double value, double lo);
 // "" when `ok`; else the message.
 inline std::string That(bool ok, std::string_view message) {
   return ok ? std::string() : std::string(message);
