@@ -116,7 +116,7 @@ void RunLabel(const LabelArgs& a) {
   SelectFrames(a.frames, a.markers, &rec.frames);
   CheckLabelsOfCapture(rec, set, a);
   OfflineLabellingOptions o;
-  o.tracker.fill_gaps = a.fill_gaps;
+  o.tracker.fill.enabled = a.fill_gaps;
   OfflineLabellingReport report;
   MarkerRecording out;
   out.frames = LabelCapture(rec.frames, set, o, &report);
