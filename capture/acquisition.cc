@@ -55,6 +55,10 @@ std::string AcquisitionThread::SizeMismatch(int width, int height) const {
 Status AcquisitionThread::Prepare() {
   Status s = camera_->Open();
   if (s) s = camera_->Configure(options_.settings);
+  if (s) {
+    std::lock_guard<std::mutex> lock(actual_mu_);
+    actual_ = camera_->actual();
+  }
   if (s && camera_->actual().width > 0 && camera_->actual().height > 0) {
     const std::string why = SizeMismatch(camera_->actual().width, camera_->actual().height);
     if (!why.empty()) s = Status::Error(why);
@@ -89,11 +93,99 @@ void AcquisitionThread::Stop() {
 
 Status AcquisitionThread::Trigger() { return camera_->Trigger(); }
 
+CameraSettings AcquisitionThread::actual() const {
+  std::lock_guard<std::mutex> lock(actual_mu_);
+  return actual_;
+}
+
+Status AcquisitionThread::Control(Command command, double exposure_us, double gain_db,
+                                  int timeout_ms) {
+  std::lock_guard<std::mutex> one(control_mu_);
+  if (!running_) return Status::Error(name_ + ": the camera's thread is not running");
+  if (command == Command::kSettings) {
+    CameraSettings s = options_.settings;
+    if (exposure_us > 0) s.exposure_us = exposure_us;
+    if (gain_db >= 0) s.gain_db = gain_db;
+    if (const std::string why = s.Check(); !why.empty()) return Status::Error(name_ + ": " + why);
+  }
+  auto p = std::make_shared<Pending>();
+  p->command = command;
+  p->exposure_us = exposure_us;
+  p->gain_db = gain_db;
+  std::unique_lock<std::mutex> lock(pending_mu_);
+  pending_ = p;
+  has_pending_ = true;
+  if (!pending_cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+                            [&] { return p->done || !running_; })) {
+    pending_.reset();  // the thread will not see it now
+    has_pending_ = false;
+    return Status::Error(name_ + ": the camera did not answer within " +
+                         std::to_string(timeout_ms) + " ms");
+  }
+  if (!p->done) return Status::Error(name_ + ": the camera's thread ended");
+  return p->result;
+}
+
+void AcquisitionThread::RunControl() {
+  std::shared_ptr<Pending> p;
+  {
+    std::lock_guard<std::mutex> lock(pending_mu_);
+    p = std::move(pending_);
+    has_pending_ = false;
+  }
+  if (!p) return;
+  Status r;
+  switch (p->command) {
+    case Command::kStop:
+      if (camera_->state() == CameraState::kStreaming) r = camera_->Stop();
+      if (r) {
+        paused_ = true;
+        fps_ = 0;  // (the rate window is not updated while stopped)
+      }
+      break;
+    case Command::kStart:
+      if (camera_->state() == CameraState::kStopped) r = camera_->Start();
+      if (r) paused_ = false;
+      break;
+    case Command::kSettings: {
+      CameraSettings s = options_.settings;
+      if (p->exposure_us > 0) s.exposure_us = p->exposure_us;
+      if (p->gain_db >= 0) s.gain_db = p->gain_db;
+      const bool streaming = camera_->state() == CameraState::kStreaming;
+      if (streaming) r = camera_->Stop();
+      if (r) r = camera_->Configure(s);
+      if (r) {
+        options_.settings = s;  // a camera reopened after a loss gets these too
+        std::lock_guard<std::mutex> lock(actual_mu_);
+        actual_ = camera_->actual();
+      }
+      // Streaming again as before, with the old settings if the new ones were refused.
+      if (streaming && camera_->state() != CameraState::kStreaming) {
+        if (camera_->state() == CameraState::kOpen) (void)camera_->Configure(options_.settings);
+        const Status started = camera_->Start();
+        if (r && !started) r = started;
+      }
+      break;
+    }
+  }
+  state_ = static_cast<int>(camera_->state());
+  if (!r) SetError(r.message);
+  std::lock_guard<std::mutex> lock(pending_mu_);
+  p->result = std::move(r);
+  p->done = true;
+  pending_cv_.notify_all();
+}
+
 void AcquisitionThread::Run() {
   Frame frame;
   int64_t window_start = MonotonicNs();
   uint64_t window_frames = 0;
   while (!stop_) {
+    if (has_pending_) RunControl();
+    if (paused_ && camera_->state() == CameraState::kStopped) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      continue;
+    }
     if (camera_->state() == CameraState::kLost) {
       // Try to get the camera back, without spinning.
       std::this_thread::sleep_for(std::chrono::milliseconds(options_.reopen_interval_ms));
@@ -156,7 +248,11 @@ void AcquisitionThread::Run() {
       window_frames = 0;
     }
   }
-  running_ = false;
+  {
+    std::lock_guard<std::mutex> lock(pending_mu_);
+    running_ = false;
+  }
+  pending_cv_.notify_all();
 }
 
 CameraStats AcquisitionThread::stats() const {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -69,6 +70,18 @@ class AcquisitionThread {
   void Stop();
   // Software trigger, forwarded to the camera.
   Status Trigger();
+  // Changes a running camera from another thread (the control requests): the camera's own thread
+  // carries it out between two grabs, since a camera is driven from one thread only. kStop stops
+  // the camera and the thread idles (the camera's state shows `stopped`) until kStart; kSettings
+  // applies new exposure and gain (the other settings are the rig's and stay), stopping and
+  // starting a streaming camera around Configure. Waits up to timeout_ms for the camera's thread.
+  // Returns the camera's answer, or an error naming the camera when the thread does not run or
+  // does not answer in time.
+  enum class Command { kStart, kStop, kSettings };
+  Status Control(Command command, double exposure_us = 0, double gain_db = -1,
+                 int timeout_ms = 3000);
+  // The settings in force (as the device took them after the last Configure).
+  CameraSettings actual() const;
   // True while the thread runs (false after Stop, or after a finite source ended).
   bool running() const { return running_.load(); }
   bool ended() const { return ended_.load(); }
@@ -99,6 +112,23 @@ class AcquisitionThread {
   std::atomic<double> fps_{0};
   mutable std::mutex error_mu_;
   std::string error_;
+
+  // A Control() request waiting for the camera's thread, and its answer.
+  void RunControl();
+  struct Pending {
+    Command command = Command::kStart;
+    double exposure_us = 0, gain_db = -1;
+    bool done = false;
+    Status result;
+  };
+  std::mutex control_mu_;  // one request at a time
+  std::mutex pending_mu_;
+  std::condition_variable pending_cv_;
+  std::shared_ptr<Pending> pending_;  // under pending_mu_
+  std::atomic<bool> has_pending_{false};
+  bool paused_ = false;  // stopped by kStop (camera's thread only)
+  mutable std::mutex actual_mu_;
+  CameraSettings actual_;  // a copy of camera_->actual() after each Configure (under actual_mu_)
 };
 
 }  // namespace yubi

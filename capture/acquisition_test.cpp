@@ -288,6 +288,45 @@ TEST(Acquisition, SoftwareTriggersWhileTheThreadGrabs) {
   EXPECT_EQ(after.message, "cam0: Trigger not allowed while closed");
 }
 
+TEST(Acquisition, ARunningCameraIsStoppedStartedAndSetFromAnotherThread) {
+  std::vector<Step> script;
+  for (uint64_t k = 0; k < 30; ++k) script.push_back(Step::FrameAt(k, k * kMs));
+  Rig rig({script});
+  rig.StartAll();
+  AcquisitionThread& t = *rig.threads[0];
+  rig.Step({5});
+  using Command = AcquisitionThread::Command;
+  // Stopped: the camera's thread no longer grabs, whatever the camera has.
+  Status s = t.Control(Command::kStop);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(t.stats().state, CameraState::kStopped);
+  rig.cams[0]->Release(5);
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));  // (three idle grab timeouts)
+  EXPECT_EQ(rig.cams[0]->delivered(), 5u);
+  // Started again: the frames held back come.
+  s = t.Control(Command::kStart);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(t.stats().state, CameraState::kStreaming);
+  ASSERT_TRUE(rig.cams[0]->WaitHandled(10));
+  EXPECT_EQ(t.stats().frames, 10u);
+  // New exposure and gain while it streams: the device's values, and it streams on.
+  s = t.Control(Command::kSettings, 1500, 4);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_DOUBLE_EQ(t.actual().exposure_us, 1500);
+  EXPECT_DOUBLE_EQ(t.actual().gain_db, 4);
+  EXPECT_EQ(t.stats().state, CameraState::kStreaming);
+  rig.cams[0]->Release(5);
+  ASSERT_TRUE(rig.cams[0]->WaitHandled(15));
+  EXPECT_EQ(t.stats().frames, 15u);
+  // Settings out of range are refused before they reach the camera, which keeps its own.
+  s = t.Control(Command::kSettings, 2e8);
+  EXPECT_EQ(s.message, "cam0: exposure_us must be in [0, 100000000] (is 200000000)");
+  EXPECT_DOUBLE_EQ(t.actual().exposure_us, 1500);
+  t.Stop();
+  s = t.Control(Command::kStart);
+  EXPECT_EQ(s.message, "cam0: the camera's thread is not running");
+}
+
 TEST(Acquisition, FreeRunningCamerasAreGroupedByTheirDeviceTimestamps) {
   // Two unsynchronised cameras with counters of their own, 0.3 ms apart; camera 1 skips one frame.
   constexpr int64_t kPeriod = 8333333;

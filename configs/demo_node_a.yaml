@@ -25,3 +25,4 @@ synthetic:
     positions_mm: [0, 120, 300]
 server:
   pub: "tcp://127.0.0.1:7730"
+  ctl: "tcp://127.0.0.1:7732"  # the session's control requests for this node's cameras

@@ -10,5 +10,5 @@ marker_set: markersets/two_finger.yaml
 model: subjects/default.model.yaml
 fps: 120
 nodes:
-  - {name: demo_node_a, endpoint: "tcp://127.0.0.1:7730"}
-  - {name: demo_node_b, endpoint: "tcp://127.0.0.1:7731"}
+  - {name: demo_node_a, endpoint: "tcp://127.0.0.1:7730", control: "tcp://127.0.0.1:7732"}
+  - {name: demo_node_b, endpoint: "tcp://127.0.0.1:7731", control: "tcp://127.0.0.1:7733"}

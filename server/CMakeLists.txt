@@ -31,4 +31,7 @@ yubi_add_test(NAME server/viewer_test SRCS viewer_test.cpp LINK_LIBS yubi_server
 target_sources(yubi_server PRIVATE node_wire.cc node.cc)
 target_link_libraries(yubi_server PRIVATE PkgConfig::MSGPACK)
 yubi_add_test(NAME server/node_test SRCS node_test.cpp LINK_LIBS yubi_server PkgConfig::ZMQ)
+# Control reaching a node: a session and a node of synthetic cameras in one process, over loopback.
+yubi_add_test(NAME server/node_control_test SRCS node_control_test.cpp
+  LINK_LIBS yubi_server PkgConfig::ZMQ LABELS e2e)
 yubi_add_bench(SRCS node_bench.cpp LINK_LIBS yubi_server)

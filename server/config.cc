@@ -132,6 +132,7 @@ void ReadServer(const YamlNode& n, ServerConfig* s) {
   n.CheckKeys({"pub", "ctl", "curve_secret_key", "curve_client_keys", "status_interval_s"});
   s->pub = n.Get("pub", s->pub);
   s->ctl = n.Get("ctl", s->ctl);
+  s->ctl_given = n.Has("ctl");
   if (s->pub == s->ctl) n["ctl"].Fail("the control endpoint must differ from the stream endpoint");
   s->curve_secret_key = n.Get("curve_secret_key", std::string());
   if (!s->curve_secret_key.empty() && s->curve_secret_key.size() != 40)
@@ -154,7 +155,7 @@ void ReadNodes(const YamlNode& nodes, Config* c) {
   std::set<std::string> names, endpoints;
   for (size_t i = 0; i < nodes.size(); ++i) {
     const YamlNode n = nodes[i];
-    n.CheckKeys({"name", "endpoint", "curve_server_key"});
+    n.CheckKeys({"name", "endpoint", "curve_server_key", "control"});
     NodeConfig nc;
     nc.name = n["name"].AsString();
     if (nc.name.empty()) n["name"].Fail("a node needs a name");
@@ -170,6 +171,16 @@ void ReadNodes(const YamlNode& nodes, Config* c) {
     if (!IsLoopback(nc.endpoint) && nc.curve_server_key.empty())
       n["endpoint"].Fail("node '" + nc.name + "' is beyond loopback: give its curve_server_key " +
                          "(the node's public key) and server.curve_secret_key");
+    nc.control = n.Get("control", std::string());
+    if (!nc.control.empty()) {
+      if (nc.control.rfind("tcp://", 0) != 0 && nc.control.rfind("ipc://", 0) != 0)
+        n["control"].Fail("a node's control endpoint is tcp://HOST:PORT or ipc://PATH");
+      if (nc.control == nc.endpoint)
+        n["control"].Fail("the node's control endpoint must differ from its endpoint");
+      if (!IsLoopback(nc.control) && nc.curve_server_key.empty())
+        n["control"].Fail("node '" + nc.name + "' is controlled beyond loopback: give its " +
+                          "curve_server_key (the node's public key)");
+    }
     c->nodes.push_back(nc);
   }
 }

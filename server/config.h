@@ -29,6 +29,8 @@ struct CameraConfig {
 struct ServerConfig {
   std::string pub = "tcp://127.0.0.1:7720";
   std::string ctl = "tcp://127.0.0.1:7721";
+  bool ctl_given =
+      false;  // the config names `ctl` (a camera node binds a control endpoint only then)
   std::string curve_secret_key;                // Z85 (40 chars); empty: no CURVE
   std::vector<std::string> curve_client_keys;  // Z85 public keys allowed to connect
   double status_interval_s = 1.0;
@@ -39,6 +41,7 @@ struct NodeConfig {
   std::string name;
   std::string endpoint;          // the node's PUB (its `yubi node --pub`)
   std::string curve_server_key;  // the node's CURVE public key (Z85); needed beyond loopback
+  std::string control;           // the node's control endpoint (its config's server.ctl); "": none
 };
 
 // A session config (configs/demo.yaml):

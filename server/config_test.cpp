@@ -43,6 +43,7 @@ TEST(Config, NodesPairLoadsAndBadNodesAreNamed) {
   ASSERT_EQ(c.nodes.size(), 2u);
   EXPECT_EQ(c.nodes[1].name, "demo_node_b");
   EXPECT_EQ(c.nodes[1].endpoint, "tcp://127.0.0.1:7731");
+  EXPECT_EQ(c.nodes[1].control, "tcp://127.0.0.1:7733");
   const Config a = Config::Load(kConfigs + "/demo_node_a.yaml");
   ASSERT_EQ(a.cameras.size(), 3u);
   EXPECT_EQ(a.cameras[2].name, "cam2");
@@ -57,6 +58,13 @@ TEST(Config, NodesPairLoadsAndBadNodesAreNamed) {
             std::string::npos);
   EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"udp://x\"}\n")
                 .find("a node endpoint is tcp://HOST:PORT or ipc://PATH"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://127.0.0.1:1\", control: \"x\"}\n")
+                .find("a node's control endpoint is tcp://HOST:PORT or ipc://PATH"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://127.0.0.1:1\", control: " +
+                      "\"tcp://127.0.0.1:1\"}\n")
+                .find("the node's control endpoint must differ from its endpoint"),
             std::string::npos);
   const std::string key(40, 'a');
   EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://10.0.0.2:7730\", curve_server_key: " +

@@ -1,6 +1,7 @@
 #include "server/control.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "util/error.h"
@@ -37,6 +38,8 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
   if (cmd == "record-start") {
     if (!req.contains("dir") || !req["dir"].is_string() || req["dir"].get<std::string>().empty())
       return Error("record-start needs \"dir\": the folder to record into");
+    if (req.contains("video") && !req["video"].is_boolean())
+      return Error("record-start: \"video\" must be true or false");
     const bool video = req.value("video", false);
     std::string dir;
     try {
@@ -44,7 +47,19 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
     } catch (const std::exception& e) {
       return Error(e.what());
     }
-    return Dump(json{{"ok", true}, {"dir", dir}, {"video", video}});
+    json reply{{"ok", true}, {"dir", dir}, {"video", video}};
+    // Camera nodes record their own cameras' video on their own computers, in a folder of the
+    // session's recording named by the node (each node's reply says where, or why not).
+    if (video) {
+      const auto nodes = handler->AskNodes([&](const std::string& node) {
+        return Dump(json{{"cmd", "record-start"},
+                         {"dir", (std::filesystem::path(dir) / node).string()},
+                         {"video", true}});
+      });
+      for (const auto& [node, answer] : nodes)
+        reply["nodes"][node] = json::parse(answer, nullptr, /*allow_exceptions=*/false);
+    }
+    return Dump(reply);
   }
   if (cmd == "record-stop") {
     std::optional<RecordingStatus> r;
@@ -54,7 +69,20 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
       return Error(std::string("recording could not be finished: ") + e.what());
     }
     if (!r) return Error("not recording");
-    return RecordStopJson(*r);
+    std::string out = RecordStopJson(*r);
+    const auto nodes = handler->AskNodes([](const std::string&) {
+      return Dump(json{{"cmd", "record-stop"}});
+    });
+    if (nodes.empty()) return out;
+    json reply = json::parse(out);
+    for (const auto& [node, answer] : nodes) {
+      json a = json::parse(answer, nullptr, /*allow_exceptions=*/false);
+      // A node that was not recording (no video was asked) is left out.
+      if (a.is_object() && !a.value("ok", false) && a.value("error", "") == "not recording")
+        continue;
+      reply["nodes"][node] = a;
+    }
+    return Dump(reply);
   }
   if (cmd == "shutdown") {
     handler->Shutdown();
@@ -76,8 +104,44 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
     }
     return Dump(json{{"ok", true}, {"paused", handler->paused()}, {"frame", frame}});
   }
+  if (cmd == "camera-set" || cmd == "camera-start" || cmd == "camera-stop") {
+    if (!req.contains("camera") || !req["camera"].is_string() ||
+        req["camera"].get<std::string>().empty())
+      return Error(cmd + " needs \"camera\": the camera's name in the rig");
+    CameraRequest r;
+    r.camera = req["camera"].get<std::string>();
+    r.action = cmd == "camera-start"  ? CameraRequest::Action::kStart
+               : cmd == "camera-stop" ? CameraRequest::Action::kStop
+                                      : CameraRequest::Action::kSet;
+    if (r.action == CameraRequest::Action::kSet) {
+      if (req.contains("exposure_us")) {
+        if (!req["exposure_us"].is_number() || !(req["exposure_us"].get<double>() > 0) ||
+            req["exposure_us"].get<double>() > 1e7)
+          return Error("camera-set: \"exposure_us\" must be a number of microseconds in (0, 1e7]");
+        r.exposure_us = req["exposure_us"].get<double>();
+      }
+      if (req.contains("gain_db")) {
+        if (!req["gain_db"].is_number() || !(req["gain_db"].get<double>() >= 0) ||
+            req["gain_db"].get<double>() > 100)
+          return Error("camera-set: \"gain_db\" must be a number of dB in [0, 100]");
+        r.gain_db = req["gain_db"].get<double>();
+      }
+      if (r.exposure_us <= 0 && r.gain_db < 0)
+        return Error("camera-set needs \"exposure_us\" or \"gain_db\"");
+    }
+    const CameraReply a = handler->ControlCamera(r);
+    if (!a.ok) return Error(a.error);
+    json reply{{"ok", true},
+               {"camera", r.camera},
+               {"state", a.state},
+               {"exposure_us", a.exposure_us},
+               {"gain_db", a.gain_db}};
+    if (!a.node.empty()) reply["node"] = a.node;
+    return Dump(reply);
+  }
   return Error("unknown command '" + cmd +
-               "' (expected status, record-start, record-stop, shutdown, pause, resume, step)");
+               "' (expected status, record-start, record-stop, shutdown, pause, resume, step, "
+               "camera-set, camera-start, camera-stop)");
 }
 
 std::string BindError(const std::string& endpoint, const zmq::error_t& e) {

@@ -10,6 +10,7 @@
 #include <zmq.hpp>
 
 #include "server/config.h"
+#include "server/frame_source.h"
 #include "server/stream_json.h"
 
 namespace yubi {
@@ -31,6 +32,19 @@ class ControlHandler {
   virtual int64_t Pause(bool pause) { throw std::runtime_error("pause needs a replay (--source)"); }
   virtual int64_t Step(int frames) { throw std::runtime_error("step needs a replay (--source)"); }
   virtual bool paused() { return false; }
+  // camera-set, camera-start, camera-stop: carried out where the camera runs (its thread here, or
+  // its camera node). Never throws: a failure is the reply's error.
+  virtual CameraReply ControlCamera(const CameraRequest& request) {
+    CameraReply r;
+    r.error = "this service has no cameras to control";
+    return r;
+  }
+  // A session with camera nodes: sends make(node) to every node with a control endpoint, and
+  // returns each node's name and JSON reply (record-start / record-stop with video).
+  virtual std::vector<std::pair<std::string, std::string>> AskNodes(
+      const std::function<std::string(const std::string& node)>& make) {
+    return {};
+  }
 };
 
 // The reply to one single-frame request of any bytes, with the request's effects. Never throws:

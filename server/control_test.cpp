@@ -102,7 +102,15 @@ TEST(ControlRequests, MalformedRequestsAreRefusedByWhatIsWrong) {
   EXPECT_EQ(Error(&s, R"({"cmd":7})"), "malformed request: expected {\"cmd\": \"...\"}");
   EXPECT_EQ(Error(&s, R"({"cmd":"reboot"})"),
             "unknown command 'reboot' (expected status, record-start, record-stop, shutdown, "
-            "pause, resume, step)");
+            "pause, resume, step, camera-set, camera-start, camera-stop)");
+  // A service without cameras of its own to control (the handler's default) says so; the request
+  // is checked before it reaches the handler.
+  EXPECT_EQ(Error(&s, R"({"cmd":"camera-stop","camera":"cam0"})"),
+            "this service has no cameras to control");
+  EXPECT_EQ(Error(&s, R"({"cmd":"camera-set","camera":"cam0","gain_db":"high"})"),
+            "camera-set: \"gain_db\" must be a number of dB in [0, 100]");
+  EXPECT_EQ(Error(&s, R"({"cmd":"record-start","dir":"x","video":"yes"})"),
+            "record-start: \"video\" must be true or false");
   // Pause and step are a replay's: a live session says so.
   EXPECT_EQ(Error(&s, R"({"cmd":"pause"})"), "pause needs a replay (--source)");
   EXPECT_EQ(Error(&s, R"({"cmd":"step"})"), "step needs a replay (--source)");

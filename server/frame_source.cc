@@ -13,8 +13,9 @@ namespace {
 // The cameras of a config (or a recording's, replayed) through detection and frame-set sync.
 class PipelineSource : public FrameSetSource {
  public:
-  PipelineSource(const Config& config, CameraSources sources, const CapturePipelineOptions& options)
-      : fps_(config.fps), pipeline_(config, std::move(sources), options) {}
+  PipelineSource(const Config& config, CameraSources sources, const CapturePipelineOptions& options,
+                 bool replay)
+      : fps_(config.fps), replay_(replay), pipeline_(config, std::move(sources), options) {}
 
   std::vector<std::string> Start() override { return pipeline_.Start(); }
   void Stop() override { pipeline_.Stop(); }
@@ -34,9 +35,28 @@ class PipelineSource : public FrameSetSource {
     s.dropped_sets = pipeline_.dropped_sets();
     return s;
   }
+  CameraReply ControlCamera(const CameraRequest& request) override {
+    if (replay_) return FrameSetSource::ControlCamera(request);
+    using Command = AcquisitionThread::Command;
+    const Command command = request.action == CameraRequest::Action::kStart  ? Command::kStart
+                            : request.action == CameraRequest::Action::kStop ? Command::kStop
+                                                                             : Command::kSettings;
+    CameraState state = CameraState::kClosed;
+    CameraSettings actual;
+    const Status st = pipeline_.ControlCamera(request.camera, command, request.exposure_us,
+                                              request.gain_db, &state, &actual);
+    CameraReply r;
+    r.ok = st.ok;
+    r.error = st.message;
+    r.state = CameraStateName(state);
+    r.exposure_us = actual.exposure_us;
+    r.gain_db = actual.gain_db;
+    return r;
+  }
 
  private:
   double fps_;
+  bool replay_;
   CapturePipeline pipeline_;
 };
 
@@ -88,7 +108,8 @@ std::unique_ptr<FrameSetSource> OpenFrameSetSource(const Config& session,
     sources.synthetic_epoch_ns = options.synthetic_epoch_ns;
     sources.synthetic_world_frames = options.synthetic_world_frames;
   }
-  return std::make_unique<PipelineSource>(config, std::move(sources), options.pipeline);
+  return std::make_unique<PipelineSource>(config, std::move(sources), options.pipeline,
+                                          !options.recording.empty());
 }
 
 }  // namespace yubi

@@ -2,8 +2,10 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calibration/rig.h"
@@ -44,6 +46,25 @@ struct SourceStatus {
   std::vector<std::string> camera_node;  // [camera]: its node's name, "" for this computer's
 };
 
+// A control request for one of a source's cameras (docs/protocol.md: camera-set, camera-start,
+// camera-stop), carried out where the camera runs: on this computer's camera thread, or on its
+// camera node.
+struct CameraRequest {
+  enum class Action { kSet, kStart, kStop } action = Action::kSet;
+  std::string camera;
+  double exposure_us = 0;  // kSet: > 0 to change it
+  double gain_db = -1;     // kSet: >= 0 to change it
+};
+
+// The answer: the camera's state and settings after the request, or why it was not carried out.
+struct CameraReply {
+  bool ok = false;
+  std::string error;
+  std::string node;                      // the camera's node, "" for this computer's
+  std::string state;                     // closed, open, configured, streaming, stopped, lost
+  double exposure_us = 0, gain_db = -1;  // as the device took them (0 / -1: not known)
+};
+
 // Where a session's frame sets come from: its cameras (live, synthetic, or a recording's cameras
 // replayed) through detection and frame-set sync today, remote camera nodes later. The service
 // drives one source from its frame loop: Start, Poll until finished() or shutdown, Stop. Every
@@ -63,6 +84,20 @@ class FrameSetSource {
   virtual double fps() const = 0;
   virtual int cameras() const = 0;
   virtual SourceStatus status() const = 0;
+  // Carries out a control request for one camera (any thread; it may wait for the camera's thread
+  // or its node). A source whose cameras cannot be controlled (a recording) says so.
+  virtual CameraReply ControlCamera(const CameraRequest& request) {
+    CameraReply r;
+    r.error = "the cameras of a replay cannot be controlled";
+    return r;
+  }
+  // Camera nodes only: sends `make(node)`, a control request (JSON), to every node with a control
+  // endpoint and returns each node's name and reply (JSON; an unreachable node's is an error
+  // reply), in the config's order.
+  virtual std::vector<std::pair<std::string, std::string>> AskNodes(
+      const std::function<std::string(const std::string& node)>& make) {
+    return {};
+  }
 };
 
 struct FrameSetSourceOptions {

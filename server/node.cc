@@ -9,12 +9,15 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <zmq.hpp>
 
 #include "server/control.h"
 #include "server/node_wire.h"
 #include "server/pipeline.h"
+#include "server/recorder.h"
+#include "server/sinks.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -60,6 +63,66 @@ int64_t SharedSyntheticWorldFrames(double fps) {
 // ---------------------------------------------------------------------------------------------
 // The node.
 
+namespace {
+
+// A node's control endpoint (its config's server.ctl): the session's requests for the node's
+// cameras (camera-set, camera-start, camera-stop), a recording of the node's own cameras on this
+// computer (record-start with video, record-stop), status and shutdown, in the control protocol
+// of docs/protocol.md.
+struct NodeControl : ControlHandler {
+  NodeControl(std::string name, const Config& config, FrameSetSource* source,
+              CapturePipelineOptions pipeline, int video_every, std::atomic<bool>* stop)
+      : name_(std::move(name)),
+        source_(source),
+        stop_(stop),
+        recorder([=](const std::string& dir, bool video) {
+          LiveRecorderOptions ro;
+          ro.video = video;
+          ro.video_every = video_every;
+          ro.markers = false;  // the node labels nothing
+          ro.kind = "node";
+          ro.config_path = config.path;
+          ro.image_every = pipeline.image_every;
+          ro.region_margin = pipeline.region_margin;
+          ro.regions_margin_px = std::max(4, config.detection.margin);
+          return std::make_unique<LiveRecorder>(dir, source->rig(), config.fps,
+                                                config.marker_set_name, ro);
+        }) {}
+
+  std::string Status() override {
+    nlohmann::json j;
+    j["node"] = name_;
+    j["cameras"] = nlohmann::json::array();
+    for (const CameraStats& c : source_->status().cameras)
+      j["cameras"].push_back({{"name", c.name},
+                              {"state", CameraStateName(c.state)},
+                              {"frames", c.frames},
+                              {"fps", c.fps},
+                              {"error", c.error}});
+    const auto rec = recorder.status();
+    j["recording"] = rec ? nlohmann::json(rec->dir) : nlohmann::json(nullptr);
+    return j.dump();
+  }
+  std::string RecordStart(const std::string& dir, bool video) override {
+    return recorder.Start(dir, video);
+  }
+  std::optional<RecordingStatus> RecordStop() override { return recorder.Stop(); }
+  void Shutdown() override { *stop_ = true; }
+  CameraReply ControlCamera(const CameraRequest& request) override {
+    CameraReply r = source_->ControlCamera(request);
+    r.node = name_;
+    return r;
+  }
+  bool recording() const { return recorder.status().has_value(); }
+
+  std::string name_;
+  FrameSetSource* source_;
+  std::atomic<bool>* stop_;
+  RecorderSink recorder;
+};
+
+}  // namespace
+
 CameraNode::CameraNode(Config config, CameraNodeOptions options)
     : config_(std::move(config)), options_(std::move(options)) {}
 
@@ -93,12 +156,41 @@ int CameraNode::Run() {
   FrameSetSourceOptions so;
   so.synthetic_epoch_ns = SharedSyntheticEpochNs();
   so.synthetic_world_frames = SharedSyntheticWorldFrames(config_.fps);
+  const bool controlled = config_.server.ctl_given || !options_.ctl.empty();
+  if (!options_.ctl.empty()) config_.server.ctl = options_.ctl;
+  if (controlled) {
+    if (config_.server.ctl == config_.server.pub)
+      throw InputError(config_.path + ": server: the control endpoint must differ from pub (" +
+                       config_.server.pub + ")");
+    if (!IsLoopbackEndpoint(config_.server.ctl) && !curve)
+      throw InputError(config_.path + ": server: control on " + config_.server.ctl +
+                       " beyond loopback needs CURVE keys (server.curve_secret_key)");
+    // The session may ask for a recording of the node's video: the cameras copy the images the
+    // recorder's video keeps (none until then).
+    so.pipeline.keep_images = true;
+    so.pipeline.image_every = std::make_shared<std::atomic<int>>(0);
+    so.pipeline.region_margin = std::make_shared<std::atomic<int>>(0);
+  }
   std::unique_ptr<FrameSetSource> source = OpenFrameSetSource(config_, so);
   const auto failures = source->Start();
   for (const auto& f : failures) std::fprintf(stderr, "yubi node: camera failed: %s\n", f.c_str());
   if (static_cast<int>(failures.size()) == source->cameras()) {
     source->Stop();
     throw InputError("no camera could be started");
+  }
+  std::unique_ptr<NodeControl> handler;
+  std::unique_ptr<ControlServer> control;
+  if (controlled) {
+    handler = std::make_unique<NodeControl>(options_.name, config_, source.get(), so.pipeline,
+                                            options_.record_video_every, &stop_);
+    try {
+      control = std::make_unique<ControlServer>(
+          &ctx, config_.server,
+          [h = handler.get()](const std::string& r) { return AnswerControlRequest(r, h); });
+    } catch (...) {
+      source->Stop();
+      throw;
+    }
   }
   const Rig& rig = source->rig();
   const bool tty = !options_.quiet && isatty(STDERR_FILENO);
@@ -119,6 +211,7 @@ int CameraNode::Run() {
   while (!stop_) {
     sets.clear();
     source->Poll(20000000, &sets);
+    const bool recording = handler && handler->recording();
     for (FrameSet& set : sets) {
       // The node's monotonic clock to its (PTP-disciplined) wall clock.
       const int64_t to_clock = RealtimeNs() - MonotonicNs();
@@ -131,7 +224,11 @@ int CameraNode::Run() {
         cf.frame_id = r.frame_id;
         cf.device_timestamp_ns = r.device_timestamp_ns;
         cf.grab_clock_ns = r.arrival_ns + to_clock;
-        cf.blobs = std::move(r.blobs);
+        // A recording on the node keeps the set (its observations too).
+        if (recording)
+          cf.blobs = r.blobs;
+        else
+          cf.blobs = std::move(r.blobs);
         msg.cameras.push_back(std::move(cf));
       }
       msg.seq = sent;
@@ -141,6 +238,11 @@ int CameraNode::Run() {
       const std::string payload = EncodeNodeFrame(msg);
       ++sent;  // a message the socket turns away is a gap the session sees
       if (send(payload)) bytes += payload.size();
+      if (recording) {
+        TrackedFrameSet t;
+        t.set = &set;
+        handler->recorder.Consume(t);
+      }
       if (options_.frames > 0 && ++frames >= options_.frames) stop_ = true;
     }
     const int64_t now = MonotonicNs();
@@ -168,6 +270,8 @@ int CameraNode::Run() {
     }
   }
   if (tty) std::fprintf(stderr, "\n");
+  control.reset();                              // no request reaches the cameras from here on
+  if (handler) (void)handler->recorder.Stop();  // finalises a recording in progress
   source->Stop();
   return 0;
 }
@@ -188,6 +292,9 @@ class NodeSource : public FrameSetSource {
   double fps() const override { return fps_; }
   int cameras() const override { return static_cast<int>(rig_.cameras.size()); }
   SourceStatus status() const override;
+  CameraReply ControlCamera(const CameraRequest& request) override;
+  std::vector<std::pair<std::string, std::string>> AskNodes(
+      const std::function<std::string(const std::string& node)>& make) override;
 
  private:
   struct Link {
@@ -213,8 +320,12 @@ class NodeSource : public FrameSetSource {
   void OnFrame(Link* link, NodeFrame& f, int64_t now);
   void Error(Link* link, const std::string& what);
   void UpdateLiveness(int64_t now);
+  // One control request to the node's control endpoint and its reply (an error reply when the
+  // node has no control endpoint or does not answer within timeout_ms).
+  std::string Ask(const Link& link, const std::string& request, int timeout_ms) const;
 
   Config config_;
+  std::string public_key_;  // the session's CURVE public key (with CURVE)
   double fps_;
   Rig rig_;
   std::unique_ptr<FrameSetSource> local_;  // this computer's cameras, or null
@@ -276,6 +387,7 @@ NodeSource::NodeSource(const Config& config, const FrameSetSourceOptions& option
       throw InputError(config.path + ": server: curve_secret_key is not a Z85 CURVE key");
     public_key = pk;
   }
+  public_key_ = public_key;
   links_.resize(config.nodes.size());
   for (size_t i = 0; i < config.nodes.size(); ++i) {
     Link& l = links_[i];
@@ -317,6 +429,88 @@ std::vector<std::string> NodeSource::Start() {
 
 void NodeSource::Stop() {
   if (local_) local_->Stop();
+}
+
+std::string NodeSource::Ask(const Link& link, const std::string& request, int timeout_ms) const {
+  const auto error = [&](const std::string& what) {
+    return nlohmann::json{{"ok", false}, {"error", "node '" + link.config.name + "': " + what}}
+        .dump();
+  };
+  if (link.config.control.empty())
+    return error("no control endpoint (nodes[].control in the session's config)");
+  try {
+    // A REQ socket per request: one that timed out cannot be used again.
+    zmq::socket_t req(const_cast<zmq::context_t&>(ctx_), zmq::socket_type::req);
+    req.set(zmq::sockopt::linger, 0);
+    req.set(zmq::sockopt::sndtimeo, timeout_ms);
+    req.set(zmq::sockopt::rcvtimeo, timeout_ms);
+    req.set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);
+    if (!link.config.curve_server_key.empty()) {
+      req.set(zmq::sockopt::curve_serverkey, link.config.curve_server_key);
+      req.set(zmq::sockopt::curve_publickey, public_key_);
+      req.set(zmq::sockopt::curve_secretkey, config_.server.curve_secret_key);
+    }
+    req.connect(link.config.control);
+    if (!req.send(zmq::buffer(request), zmq::send_flags::none))
+      return error("its control endpoint " + link.config.control + " took no request");
+    zmq::message_t reply;
+    if (!req.recv(reply, zmq::recv_flags::none))
+      return error("no answer from " + link.config.control + " within " +
+                   std::to_string(timeout_ms) + " ms");
+    return reply.to_string();
+  } catch (const zmq::error_t& e) {
+    return error(link.config.control + ": " + e.what());
+  }
+}
+
+std::vector<std::pair<std::string, std::string>> NodeSource::AskNodes(
+    const std::function<std::string(const std::string& node)>& make) {
+  std::vector<std::pair<std::string, std::string>> replies;
+  for (const Link& l : links_)
+    if (!l.config.control.empty())
+      replies.emplace_back(l.config.name, Ask(l, make(l.config.name), 5000));
+  return replies;
+}
+
+CameraReply NodeSource::ControlCamera(const CameraRequest& request) {
+  CameraReply r;
+  const auto it = camera_index_.find(request.camera);
+  if (it == camera_index_.end()) {
+    r.error = "no camera '" + request.camera + "' in the session's rig";
+    return r;
+  }
+  int owner;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    owner = owner_[it->second];
+  }
+  if (owner == -2) return local_->ControlCamera(request);
+  if (owner < 0) {
+    r.error = "camera '" + request.camera + "': no node has sent it yet";
+    return r;
+  }
+  const Link& link = links_[owner];
+  r.node = link.config.name;
+  nlohmann::json q = {{"cmd", request.action == CameraRequest::Action::kStart  ? "camera-start"
+                              : request.action == CameraRequest::Action::kStop ? "camera-stop"
+                                                                               : "camera-set"},
+                      {"camera", request.camera}};
+  if (request.exposure_us > 0) q["exposure_us"] = request.exposure_us;
+  if (request.gain_db >= 0) q["gain_db"] = request.gain_db;
+  const std::string answer = Ask(link, q.dump(), 5000);
+  try {
+    const nlohmann::json a = nlohmann::json::parse(answer);
+    r.ok = a.value("ok", false);
+    r.error = a.value("error", std::string());
+    r.state = a.value("state", std::string());
+    r.exposure_us = a.value("exposure_us", 0.0);
+    r.gain_db = a.value("gain_db", -1.0);
+  } catch (const nlohmann::json::exception& e) {
+    r.ok = false;
+    r.error =
+        "node '" + link.config.name + "' answered with what is not a control reply: " + e.what();
+  }
+  return r;
 }
 
 void NodeSource::Error(Link* link, const std::string& what) {

@@ -18,8 +18,11 @@ namespace yubi {
 struct CameraNodeOptions {
   std::string name;    // as the node names itself in its messages (default: the config's file stem)
   std::string pub;     // overrides the config's server.pub
+  std::string ctl;     // the node's control endpoint (overrides server.ctl; "": the config's, if it
+                       // names one; none otherwise)
   int64_t frames = 0;  // stop after this many frame sets (0: until stopped)
-  bool quiet = false;  // no status line
+  int record_video_every = 0;  // a recording's video keeps every k-th frame (0: from the budget)
+  bool quiet = false;          // no status line
 };
 
 // A camera node: the config's cameras through detection, published on server.pub (a CURVE server

@@ -305,6 +305,21 @@ uint64_t CapturePipeline::dropped_sets() const {
   return (gate_ ? gate_->dropped() : 0) + stale_dropped_.load(std::memory_order_relaxed);
 }
 
+Status CapturePipeline::ControlCamera(const std::string& camera, AcquisitionThread::Command command,
+                                      double exposure_us, double gain_db, CameraState* state,
+                                      CameraSettings* actual) {
+  for (const auto& t : threads_) {
+    if (t->name() != camera) continue;
+    Status s = t->Control(command, exposure_us, gain_db);
+    *state = t->stats().state;
+    *actual = t->actual();
+    return s;
+  }
+  std::string have;
+  for (const auto& t : threads_) have += (have.empty() ? "" : ", ") + t->name();
+  return Status::Error("no camera '" + camera + "' here (the cameras are: " + have + ")");
+}
+
 std::vector<CameraStats> CapturePipeline::stats() const {
   std::vector<CameraStats> s;
   for (const auto& t : threads_) s.push_back(t->stats());

@@ -60,6 +60,12 @@ class CapturePipeline {
   // True once every camera of a finite source has ended and everything was handed out.
   bool finished() const;
   std::vector<CameraStats> stats() const;
+  // A control request for the camera of that name (CameraRequest in server/frame_source.h, whose
+  // fields these are): kStart, kStop or new exposure / gain, carried out on its thread. Returns
+  // the camera's state and settings after it in `state`, `exposure_us`, `gain_db`, or why not.
+  Status ControlCamera(const std::string& camera, AcquisitionThread::Command command,
+                       double exposure_us, double gain_db, CameraState* state,
+                       CameraSettings* actual);
   // What each camera's detection saw and turned away, summed since Start.
   struct DetectionTotals {
     int threshold = 0;  // the last frame's threshold, background and noise σ

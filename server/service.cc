@@ -109,9 +109,18 @@ struct Service::Impl : ControlHandler {
     return status_json;
   }
   std::string RecordStart(const std::string& dir, bool video) override {
-    if (video && !options.record_video)
+    // A session whose cameras are all on camera nodes records no video itself: the nodes do.
+    const bool own_cameras = !config.cameras.empty() || !options.source.empty();
+    if (video && own_cameras && !options.record_video)
       throw InputError("video recording needs the service started with --record-video");
-    return recorder.Start(dir, video);
+    return recorder.Start(dir, video && own_cameras);
+  }
+  CameraReply ControlCamera(const CameraRequest& request) override {
+    return source->ControlCamera(request);
+  }
+  std::vector<std::pair<std::string, std::string>> AskNodes(
+      const std::function<std::string(const std::string& node)>& make) override {
+    return source->AskNodes(make);
   }
   std::optional<RecordingStatus> RecordStop() override { return recorder.Stop(); }
   void Shutdown() override { stop = true; }

@@ -1,6 +1,7 @@
 // yubi serve: the live service. yubi sub / yubi ctl: its command-line clients.
 #include <cstdio>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "client/yubi_client.h"
 #include "server/service.h"
@@ -108,9 +109,29 @@ void RunCtl(const ClientArgs& a) {
               (video ? ",\"video\":true" : "") + "}";
   } else if (cmd == "status" || cmd == "record-stop" || cmd == "shutdown") {
     request = "{\"cmd\":\"" + cmd + "\"}";
+  } else if (cmd == "camera-start" || cmd == "camera-stop" || cmd == "camera-set") {
+    // camera-set CAMERA [exposure_us=US] [gain_db=DB]
+    if (a.command.size() < 2) throw InputError("ctl: " + cmd + " needs the camera's name");
+    nlohmann::json q = {{"cmd", cmd}, {"camera", a.command[1]}};
+    for (size_t i = 2; i < a.command.size() && cmd == "camera-set"; ++i) {
+      const std::string& kv = a.command[i];
+      const size_t eq = kv.find('=');
+      const std::string key = kv.substr(0, eq);
+      if (eq == std::string::npos || (key != "exposure_us" && key != "gain_db"))
+        throw InputError("ctl: camera-set takes exposure_us=US and gain_db=DB, not '" + kv + "'");
+      try {
+        size_t used = 0;
+        q[key] = std::stod(kv.substr(eq + 1), &used);
+        if (used != kv.size() - eq - 1) throw std::invalid_argument(kv);
+      } catch (const std::exception&) {
+        throw InputError("ctl: camera-set: '" + kv + "' is not a number");
+      }
+    }
+    request = q.dump();
   } else {
     throw InputError("ctl: unknown command '" + cmd +
-                     "' (expected status, record-start DIR, record-stop, shutdown)");
+                     "' (expected status, record-start DIR, record-stop, shutdown, camera-set "
+                     "CAMERA exposure_us=US gain_db=DB, camera-start CAMERA, camera-stop CAMERA)");
   }
   client::Controller ctl(a.endpoint, Keys(a));
   const std::string reply =
@@ -192,7 +213,8 @@ void AddCtlCommand(CLI::App& app) {
   args->endpoint = "tcp://127.0.0.1:7721";
   CLI::App* cmd = app.add_subcommand(
       "ctl",
-      "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown");
+      "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown | "
+      "camera-set CAMERA [exposure_us=US] [gain_db=DB] | camera-start CAMERA | camera-stop CAMERA");
   cmd->add_option("--endpoint", args->endpoint, "Control endpoint")->capture_default_str();
   cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for the reply")
       ->check(CLI::Range(0.0, 1e6));
