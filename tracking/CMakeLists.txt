@@ -23,7 +23,10 @@ yubi_add_test(NAME tracking/reconstruction_test SRCS reconstruction_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_bench(SRCS reconstruction_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/marker_set_test SRCS marker_set_test.cpp LINK_LIBS yubi_tracking)
-yubi_add_test(NAME tracking/labeler_test SRCS labeler_test.cpp LINK_LIBS yubi_tracking yubi_sim)
+# Minutes of simulated hand motion per scenario: left out of the sanitizer job, where the
+# labeller's code runs in labeler_parts_test, reduced_set_test and offline_labelling_test.
+yubi_add_test(NAME tracking/labeler_test SRCS labeler_test.cpp LINK_LIBS yubi_tracking yubi_sim
+  NOT_SANITIZED)
 # The labeller's parts (assignment, marker graph, label search, lengths, prediction, loose points).
 yubi_add_test(NAME tracking/labeler_parts_test SRCS labeler_parts_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_bench(SRCS labeler_bench.cpp LINK_LIBS yubi_tracking yubi_sim)
