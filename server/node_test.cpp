@@ -5,6 +5,8 @@
 #include <time.h>
 
 #include <chrono>
+#include <cstring>
+#include <limits>
 #include <random>
 #include <thread>
 #include <zmq.hpp>
@@ -152,6 +154,36 @@ TEST(NodeWire, GarbageIsRefusedWithWhereAndWhat) {
   const size_t k = renamed.find("frame");
   renamed.replace(k, 5, "fraMe");
   EXPECT_EQ(Decode(renamed), "kind: unknown message kind 'fraMe' (expected frame or status)");
+}
+
+// A MessagePack float64.
+std::string Float64(double v) {
+  uint64_t u;
+  std::memcpy(&u, &v, sizeof u);
+  std::string b(1, '\xcb');
+  for (int i = 7; i >= 0; --i) b += static_cast<char>(u >> (8 * i));
+  return b;
+}
+
+TEST(NodeWire, BlobValuesAreFloat32s) {
+  NodeFrame f = SampleFrame();
+  f.cameras.resize(1);
+  f.cameras[0].blobs.resize(1);
+  const std::string bytes = EncodeNodeFrame(f);
+  // The message ends with the blob: [x, y, area, peak, roundness, flags], a fixarray of five
+  // float32s (0xca and 4 bytes) and a fixint. Its y written as a float64 instead:
+  const size_t y = bytes.size() - 21;
+  ASSERT_EQ(static_cast<uint8_t>(bytes[y - 6]), 0x96);
+  ASSERT_EQ(static_cast<uint8_t>(bytes[y]), 0xca);
+  auto with_y = [&](double v) { return std::string(bytes).replace(y, 5, Float64(v)); };
+  NodeMessage m;
+  std::string error;
+  const std::string largest = with_y(std::numeric_limits<float>::max());
+  ASSERT_TRUE(DecodeNodeMessage(largest.data(), largest.size(), &m, &error)) << error;
+  EXPECT_EQ(m.frame.cameras[0].blobs[0].y, std::numeric_limits<float>::max());
+  // Beyond a float32's range it would read as infinity, which no node sends.
+  EXPECT_EQ(Decode(with_y(3.5e38)), "cameras[0].blobs[0].y: beyond a float32's range");
+  EXPECT_EQ(Decode(with_y(-1e300)), "cameras[0].blobs[0].y: beyond a float32's range");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 #include <msgpack.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 namespace yubi {
@@ -94,6 +95,16 @@ struct Reader {
     if (!std::isfinite(*v)) return Fail(where, "not a finite number");
     return true;
   }
+  // A blob's value: a number that a float32 holds (a float64 beyond its range would read as
+  // infinity).
+  bool Float32(const msgpack_object& o, const std::string& where, float* v) {
+    double d = 0;
+    if (!Number(o, where, &d)) return false;
+    if (std::fabs(d) > std::numeric_limits<float>::max())
+      return Fail(where, "beyond a float32's range");
+    *v = static_cast<float>(d);
+    return true;
+  }
   bool Str(const msgpack_object& o, const std::string& where, std::string* s,
            size_t max = kMaxName) {
     if (o.type != MSGPACK_OBJECT_STR) return Fail(where, "expected a string");
@@ -123,7 +134,7 @@ bool ReadBlobFast(const msgpack_object& o, Observation* b) {
   const msgpack_object* v = o.via.array.ptr;
   double x[5];
   for (int i = 0; i < 5; ++i)
-    if (!NumberOf(v[i], &x[i])) return false;
+    if (!NumberOf(v[i], &x[i]) || std::fabs(x[i]) > std::numeric_limits<float>::max()) return false;
   if (v[5].type != MSGPACK_OBJECT_POSITIVE_INTEGER || v[5].via.u64 > 255) return false;
   b->x = static_cast<float>(x[0]);
   b->y = static_cast<float>(x[1]);
@@ -138,18 +149,13 @@ bool ReadBlob(Reader& r, const msgpack_object& o, const std::string& where, Obse
   const msgpack_object* v;
   size_t n;
   if (!r.Array(o, where, 6, 6, &v, &n)) return false;
-  double x = 0, y = 0, area = 0, peak = 0, roundness = 0;
   int64_t flags = 0;
-  if (!r.Number(v[0], where + ".x", &x) || !r.Number(v[1], where + ".y", &y) ||
-      !r.Number(v[2], where + ".area", &area) || !r.Number(v[3], where + ".peak", &peak) ||
-      !r.Number(v[4], where + ".roundness", &roundness) || !r.Int(v[5], where + ".flags", &flags))
+  if (!r.Float32(v[0], where + ".x", &b->x) || !r.Float32(v[1], where + ".y", &b->y) ||
+      !r.Float32(v[2], where + ".area", &b->area) || !r.Float32(v[3], where + ".peak", &b->peak) ||
+      !r.Float32(v[4], where + ".roundness", &b->roundness) ||
+      !r.Int(v[5], where + ".flags", &flags))
     return false;
   if (flags < 0 || flags > 255) return r.Fail(where + ".flags", "not 0-255");
-  b->x = static_cast<float>(x);
-  b->y = static_cast<float>(y);
-  b->area = static_cast<float>(area);
-  b->peak = static_cast<float>(peak);
-  b->roundness = static_cast<float>(roundness);
   b->flags = static_cast<uint8_t>(flags);
   return true;
 }
