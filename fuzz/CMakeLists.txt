@@ -11,7 +11,7 @@ set(_yubi_fuzz_instrumented
   tracking/marker_files.cc tracking/c3d_reader.cc tracking/trc.cc tracking/qtm_tsv.cc
   model/model.cc
   sim/hand.cc sim/world.cc
-  server/config.cc server/service.cc)
+  server/config.cc server/service.cc server/node_wire.cc)
 foreach(src ${_yubi_fuzz_instrumented})
   get_filename_component(dir ${src} DIRECTORY)
   set_property(SOURCE ${PROJECT_SOURCE_DIR}/${src} DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}
@@ -54,6 +54,7 @@ yubi_add_fuzzer(trc marker_files_fuzz.cc LINK_LIBS yubi_tracking DEFINITIONS YUB
 yubi_add_fuzzer(qtm_tsv marker_files_fuzz.cc LINK_LIBS yubi_tracking
                 DEFINITIONS YUBI_FUZZ_MARKER_KIND=3)
 yubi_add_fuzzer(control control_fuzz.cc LINK_LIBS yubi_server nlohmann_json::nlohmann_json)
+yubi_add_fuzzer(node_wire node_wire_fuzz.cc LINK_LIBS yubi_server)
 
 get_property(_yubi_fuzzers GLOBAL PROPERTY YUBI_FUZZ_TARGET_LIST)
 add_custom_target(fuzz-targets DEPENDS ${_yubi_fuzzers})

@@ -8,7 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build-asan}
 seconds=${2:-20}
-targets=(rig marker_set subject model config recording markers_csv c3d trc qtm_tsv control)
+targets=(rig marker_set subject model config recording markers_csv c3d trc qtm_tsv control
+  node_wire)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 artifacts="$build/fuzz/artifacts"
