@@ -19,12 +19,19 @@ namespace yubi {
 // again after a gap.
 struct OfflineLabellingOptions {
   MarkerTrackerOptions tracker;
+  // Label the capture backwards too: a point the forward pass left unlabelled takes the label the
+  // backward pass gave it, when the forward pass gave that label to no point of the frame (a
+  // marker named late, after a gap or before the first labelling settled, is named from the
+  // other side). Where the passes disagree the forward one stands.
+  bool both_ways = true;
 };
 
 struct OfflineLabellingReport {
   int64_t frames = 0;
   int64_t points = 0;             // measured points labelled or not
   int64_t points_unlabelled = 0;  // of those, left without a label
+  int64_t named_backwards = 0;    // labels the backward pass gave that the forward one had not
+  int64_t disagreements = 0;      // points the passes gave different labels (forward kept)
   // The input carried labels of the set: the figures below marked (compared) are filled.
   bool compared = false;
   struct Marker {

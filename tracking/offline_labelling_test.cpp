@@ -237,6 +237,25 @@ TEST(OfflineLabelling, RealGloveCapture) {
   int64_t gaps = 0;
   for (const auto& m : r.markers) gaps += m.reappearances;
   EXPECT_GT(gaps, 13);  // real gaps were there to recover from
+  // Forwards only (as the live service labels): the backward pass only adds labels, and here
+  // every one it adds is right.
+  OfflineLabellingOptions forward;
+  forward.both_ways = false;
+  OfflineLabellingReport f;
+  LabelCapture(test, set, forward, &f);
+  std::printf("forwards only: %s", f.ToText().c_str());
+  EXPECT_EQ(f.named_backwards, 0);
+  EXPECT_GT(r.named_backwards, 0);
+  int64_t right_both = 0, right_fwd = 0, wrong_both = 0, wrong_fwd = 0;
+  for (size_t m = 0; m < r.markers.size(); ++m) {
+    right_both += r.markers[m].right;
+    right_fwd += f.markers[m].right;
+    wrong_both += r.markers[m].wrong + r.markers[m].given_elsewhere;
+    wrong_fwd += f.markers[m].wrong + f.markers[m].given_elsewhere;
+  }
+  EXPECT_EQ(right_both, right_fwd + r.named_backwards);
+  EXPECT_EQ(wrong_both, wrong_fwd);
+  EXPECT_GE(f.accuracy(), 0.995);
 }
 
 }  // namespace

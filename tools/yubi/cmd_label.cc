@@ -88,6 +88,7 @@ void RunLearn(const LearnArgs& a) {
 struct LabelArgs {
   std::string markers, marker_set, out, frames;
   bool fill_gaps = false;
+  bool forward_only = false;
 };
 
 // A labelled capture must carry every label of the set it is compared with: a label it lacks is
@@ -117,6 +118,7 @@ void RunLabel(const LabelArgs& a) {
   CheckLabelsOfCapture(rec, set, a);
   OfflineLabellingOptions o;
   o.tracker.fill.enabled = a.fill_gaps;
+  o.both_ways = !a.forward_only;
   OfflineLabellingReport report;
   MarkerRecording out;
   out.frames = LabelCapture(rec.frames, set, o, &report);
@@ -180,6 +182,9 @@ void AddLabelCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Marker file to write (.csv, .c3d, .trc)")->required();
   cmd->add_option("--frames", args->frames, "FIRST-LAST: label these frames of the file (from 1)");
+  cmd->add_flag("--forward-only", args->forward_only,
+                "Label in frame order only, as the live service does (by default the capture is "
+                "labelled backwards too, and the backward pass names what the forward one left)");
   cmd->add_flag("--fill-gaps", args->fill_gaps,
                 "Write a hidden marker's predicted position for short gaps (flagged filled)");
   cmd->callback([args] { RunLabel(*args); });
