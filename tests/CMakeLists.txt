@@ -34,8 +34,9 @@ set_tests_properties(tests/reduced_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
 # The live viewer in headless Chromium (skipped without it), and its WebSocket under bad input.
 yubi_add_test(NAME tests/viewer_e2e_test SRCS viewer_e2e_test.cpp LINK_LIBS yubi_calibration)
 set_tests_properties(tests/viewer_e2e_test PROPERTIES LABELS e2e TIMEOUT 180)
-# Camera nodes, each in a network namespace of its own joined by a veth link: as root, and only
-# inside a private network namespace of the test's own.
+# Camera nodes, each in a network namespace of its own joined by a veth link (packet loss with
+# nftables, delay through tests/link_relay.py, GigE fake cameras inside a node's namespace): as
+# root, and only inside a private network namespace of the test's own.
 if(YUBI_BUILD_TESTS)
   add_executable(test_tests_node_serve_test node_serve_test.cpp)
   target_link_libraries(test_tests_node_serve_test PRIVATE yubi_server yubi_client yubi_sim yubi_calibration

@@ -25,7 +25,7 @@ PACKAGES=(
   python3-zmq
   libwebsockets-dev libjs-three
   chromium python3-websocket
-  iproute2 util-linux
+  iproute2 util-linux nftables
 )
 
 missing=()
