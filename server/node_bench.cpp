@@ -83,7 +83,7 @@ void BM_NodeSourceAssemble(benchmark::State& state) {
     pubs.back()->set(zmq::sockopt::sndhwm, 100000);
     pubs.back()->bind("tcp://127.0.0.1:*");
     config.nodes.push_back(
-        {"n" + std::to_string(n), pubs.back()->get(zmq::sockopt::last_endpoint), ""});
+        {"n" + std::to_string(n), pubs.back()->get(zmq::sockopt::last_endpoint), "", ""});
   }
   auto source = OpenNodeSource(config, FrameSetSourceOptions());
   (void)source->Start();
