@@ -236,6 +236,7 @@ void AcquisitionThread::Run() {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
         break;
       case GrabStatus::kEnd:
+        if (!camera_->end_error().empty()) SetError(camera_->end_error());
         ended_ = true;
         stop_ = true;
         break;

@@ -102,8 +102,12 @@ class Camera {
 
   CameraState state() const { return state_.load(std::memory_order_acquire); }
   const std::string& name() const { return name_; }
-  // What the device actually delivers after Configure (size, format, rate).
+  // What the device actually delivers after Configure (size, format, rate). Read it on the
+  // thread that drives the camera (AcquisitionThread::actual() is the copy other threads read).
   const CameraSettings& actual() const { return actual_; }
+  // Why a finite source ended before its end (a damaged recording), "" when it ran to its end.
+  // Read after Grab returned kEnd, on the thread that drives the camera.
+  const std::string& end_error() const { return end_error_; }
   // The index this camera has in the session (put into Frame::camera).
   int index() const { return index_; }
   void set_index(int i) { index_ = i; }
@@ -137,6 +141,7 @@ class Camera {
   std::string name_;
   CameraSettings actual_;
   int index_ = 0;
+  std::string end_error_;  // set by a finite backend before it returns kEnd early
 
  private:
   // Checks that the camera is in one of the given states; the error names the call and the state.

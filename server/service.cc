@@ -434,6 +434,12 @@ int Service::Run() {
   m.source->Stop();
   m.recorder.Stop();  // finalises a recording in progress
   m.CloseSockets();
+  // A replay that a damaged recording cut short (read without --allow-incomplete) fails, once
+  // everything it did replay was handed out and recorded.
+  if (!m.options.source.empty())
+    for (const CameraStats& c : m.source->status().cameras)
+      if (c.error.find("replay ended early") != std::string::npos)
+        throw InputError(c.error + " (replay the rest with --allow-incomplete)");
   return 0;
 }
 

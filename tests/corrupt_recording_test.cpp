@@ -80,8 +80,11 @@ TEST_F(CorruptRecording, BytesOverwrittenInAVideoNameTheFrameAndTheRestIsTracked
             std::string::npos)
       << out;
   out = Serve(rec, "", &code);
+  EXPECT_EQ(code, 2) << out;  // the replay was cut short: it fails, saying how to read the rest
   EXPECT_NE(out.find("cam2: replay ends: " + video.string() + ": frame "), std::string::npos)
       << out;
+  EXPECT_NE(out.find("cam2: replay ended early: "), std::string::npos) << out;
+  EXPECT_NE(out.find("(replay the rest with --allow-incomplete)"), std::string::npos) << out;
   EXPECT_NE(out.find("the image of frame " + frame + " of camera 'cam2'"), std::string::npos)
       << out;
 }

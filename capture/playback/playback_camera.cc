@@ -89,7 +89,8 @@ GrabStatus PlaybackCamera::DoGrab(int timeout_ms, Frame* frame) {
         try {
           // A frame whose regions did not reach the disk (a crash) is not replayed.
           row.ok = row.ok && RegionsFor(row);
-        } catch (const std::exception&) {
+        } catch (const std::exception& e) {
+          end_error_ = name_ + ": replay ended early: " + e.what();
           return GrabStatus::kEnd;  // damaged regions end the replay of this camera
         }
       }
@@ -103,6 +104,7 @@ GrabStatus PlaybackCamera::DoGrab(int timeout_ms, Frame* frame) {
         // A damaged or cut video ends the replay of this camera (read as it is, the recording
         // skips its damaged images instead), said with the file and frame.
         std::fprintf(stderr, "%s: replay ends: %s\n", name_.c_str(), e.what());
+        end_error_ = name_ + ": replay ended early: " + e.what();
         return GrabStatus::kEnd;
       }
     }
