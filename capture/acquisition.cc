@@ -98,15 +98,21 @@ CameraSettings AcquisitionThread::actual() const {
   return actual_;
 }
 
+CameraSettings AcquisitionThread::WithControl(double exposure_us, double gain_db) const {
+  std::lock_guard<std::mutex> lock(actual_mu_);
+  CameraSettings s = options_.settings;
+  if (exposure_us > 0) s.exposure_us = exposure_us;
+  if (gain_db >= 0) s.gain_db = gain_db;
+  return s;
+}
+
 Status AcquisitionThread::Control(Command command, double exposure_us, double gain_db,
                                   int timeout_ms) {
   std::lock_guard<std::mutex> one(control_mu_);
   if (!running_) return Status::Error(name_ + ": the camera's thread is not running");
   if (command == Command::kSettings) {
-    CameraSettings s = options_.settings;
-    if (exposure_us > 0) s.exposure_us = exposure_us;
-    if (gain_db >= 0) s.gain_db = gain_db;
-    if (const std::string why = s.Check(); !why.empty()) return Status::Error(name_ + ": " + why);
+    if (const std::string why = WithControl(exposure_us, gain_db).Check(); !why.empty())
+      return Status::Error(name_ + ": " + why);
   }
   auto p = std::make_shared<Pending>();
   p->command = command;
@@ -115,14 +121,18 @@ Status AcquisitionThread::Control(Command command, double exposure_us, double ga
   std::unique_lock<std::mutex> lock(pending_mu_);
   pending_ = p;
   has_pending_ = true;
-  if (!pending_cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
-                            [&] { return p->done || !running_; })) {
-    pending_.reset();  // the thread will not see it now
+  const bool answered = pending_cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+                                             [&] { return p->done || !running_; });
+  if (!p->done) {
+    // Not taken yet: it never will be. Taken: the camera's thread may still carry it out.
+    const bool taken = pending_ != p;
+    pending_.reset();
     has_pending_ = false;
+    if (answered) return Status::Error(name_ + ": the camera's thread ended");
     return Status::Error(name_ + ": the camera did not answer within " +
-                         std::to_string(timeout_ms) + " ms");
+                         std::to_string(timeout_ms) + " ms" +
+                         (taken ? " (the change may still be made)" : ""));
   }
-  if (!p->done) return Status::Error(name_ + ": the camera's thread ended");
   return p->result;
 }
 
@@ -135,34 +145,46 @@ void AcquisitionThread::RunControl() {
   }
   if (!p) return;
   Status r;
+  // Streams the camera from whatever state a stop, a refused Configure or a reopen left it in.
+  const auto stream = [&] {
+    Status st;
+    if (camera_->state() == CameraState::kOpen) st = camera_->Configure(WithControl(0, -1));
+    if (st &&
+        (camera_->state() == CameraState::kConfigured || camera_->state() == CameraState::kStopped))
+      st = camera_->Start();
+    if (st && camera_->state() != CameraState::kStreaming)
+      st = Status::Error(name_ + ": cannot stream while " + CameraStateName(camera_->state()));
+    return st;
+  };
   switch (p->command) {
     case Command::kStop:
       if (camera_->state() == CameraState::kStreaming) r = camera_->Stop();
       if (r) {
-        paused_ = true;
-        fps_ = 0;  // (the rate window is not updated while stopped)
+        paused_ = true;  // a lost camera, once back, is not started either
+        fps_ = 0;        // (the rate window is not updated while stopped)
       }
       break;
     case Command::kStart:
-      if (camera_->state() == CameraState::kStopped) r = camera_->Start();
+      if (camera_->state() == CameraState::kLost) {
+        paused_ = false;  // streams as soon as it is back
+        break;
+      }
+      r = stream();
       if (r) paused_ = false;
       break;
     case Command::kSettings: {
-      CameraSettings s = options_.settings;
-      if (p->exposure_us > 0) s.exposure_us = p->exposure_us;
-      if (p->gain_db >= 0) s.gain_db = p->gain_db;
+      const CameraSettings s = WithControl(p->exposure_us, p->gain_db);
       const bool streaming = camera_->state() == CameraState::kStreaming;
       if (streaming) r = camera_->Stop();
       if (r) r = camera_->Configure(s);
       if (r) {
-        options_.settings = s;  // a camera reopened after a loss gets these too
         std::lock_guard<std::mutex> lock(actual_mu_);
+        options_.settings = s;  // a camera reopened after a loss gets these too
         actual_ = camera_->actual();
       }
       // Streaming again as before, with the old settings if the new ones were refused.
       if (streaming && camera_->state() != CameraState::kStreaming) {
-        if (camera_->state() == CameraState::kOpen) (void)camera_->Configure(options_.settings);
-        const Status started = camera_->Start();
+        const Status started = stream();
         if (r && !started) r = started;
       }
       break;
@@ -182,7 +204,9 @@ void AcquisitionThread::Run() {
   uint64_t window_frames = 0;
   while (!stop_) {
     if (has_pending_) RunControl();
-    if (paused_ && camera_->state() == CameraState::kStopped) {
+    // Stopped by a control request: idle until started (a lost camera is still got back).
+    if (paused_ && camera_->state() != CameraState::kStreaming &&
+        camera_->state() != CameraState::kLost) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       continue;
     }
@@ -191,7 +215,7 @@ void AcquisitionThread::Run() {
       std::this_thread::sleep_for(std::chrono::milliseconds(options_.reopen_interval_ms));
       if (stop_) break;
       Status s = camera_->Reopen();
-      if (s) s = camera_->Start();
+      if (s && !paused_) s = camera_->Start();
       if (!s) SetError(s.message);
       state_ = static_cast<int>(camera_->state());
       continue;

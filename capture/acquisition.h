@@ -79,7 +79,7 @@ class AcquisitionThread {
   // does not answer in time.
   enum class Command { kStart, kStop, kSettings };
   Status Control(Command command, double exposure_us = 0, double gain_db = -1,
-                 int timeout_ms = 3000);
+                 int timeout_ms = 2000);
   // The settings in force (as the device took them after the last Configure).
   CameraSettings actual() const;
   // True while the thread runs (false after Stop, or after a finite source ended).
@@ -115,6 +115,8 @@ class AcquisitionThread {
 
   // A Control() request waiting for the camera's thread, and its answer.
   void RunControl();
+  // The settings with a control request's exposure and gain (options_.settings, under actual_mu_).
+  CameraSettings WithControl(double exposure_us, double gain_db) const;
   struct Pending {
     Command command = Command::kStart;
     double exposure_us = 0, gain_db = -1;
@@ -126,9 +128,9 @@ class AcquisitionThread {
   std::condition_variable pending_cv_;
   std::shared_ptr<Pending> pending_;  // under pending_mu_
   std::atomic<bool> has_pending_{false};
-  bool paused_ = false;  // stopped by kStop (camera's thread only)
-  mutable std::mutex actual_mu_;
-  CameraSettings actual_;  // a copy of camera_->actual() after each Configure (under actual_mu_)
+  bool paused_ = false;           // stopped by kStop (camera's thread only)
+  mutable std::mutex actual_mu_;  // actual_, and options_.settings once the thread runs
+  CameraSettings actual_;         // a copy of camera_->actual() after each Configure
 };
 
 }  // namespace yubi

@@ -318,10 +318,22 @@ TEST(Acquisition, ARunningCameraIsStoppedStartedAndSetFromAnotherThread) {
   rig.cams[0]->Release(5);
   ASSERT_TRUE(rig.cams[0]->WaitHandled(15));
   EXPECT_EQ(t.stats().frames, 15u);
+  // Set while stopped (Configure leaves it configured), then started: it streams again.
+  ASSERT_TRUE(t.Control(Command::kStop));
+  s = t.Control(Command::kSettings, 900);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(t.stats().state, CameraState::kConfigured);
+  s = t.Control(Command::kStart);
+  ASSERT_TRUE(s) << s.message;
+  EXPECT_EQ(t.stats().state, CameraState::kStreaming);
+  EXPECT_DOUBLE_EQ(t.actual().exposure_us, 900);
+  rig.cams[0]->Release(5);
+  ASSERT_TRUE(rig.cams[0]->WaitHandled(20));
+  EXPECT_EQ(t.stats().frames, 20u);
   // Settings out of range are refused before they reach the camera, which keeps its own.
   s = t.Control(Command::kSettings, 2e8);
   EXPECT_EQ(s.message, "cam0: exposure_us must be in [0, 100000000] (is 200000000)");
-  EXPECT_DOUBLE_EQ(t.actual().exposure_us, 1500);
+  EXPECT_DOUBLE_EQ(t.actual().exposure_us, 900);
   t.Stop();
   s = t.Control(Command::kStart);
   EXPECT_EQ(s.message, "cam0: the camera's thread is not running");

@@ -19,6 +19,15 @@ std::string Dump(const nlohmann::json& j) {
 
 std::string Error(const std::string& e) { return Dump({{"ok", false}, {"error", e}}); }
 
+// A camera node's reply as a JSON object; what is not one becomes an error reply naming the node.
+nlohmann::json NodeReply(const std::string& node, const std::string& answer) {
+  nlohmann::json a = nlohmann::json::parse(answer, nullptr, /*allow_exceptions=*/false);
+  if (a.is_discarded() || !a.is_object())
+    return {{"ok", false},
+            {"error", "node '" + node + "' answered with what is not a JSON object"}};
+  return a;
+}
+
 std::string Handle(const std::string& request, ControlHandler* handler) {
   using nlohmann::json;
   json req;
@@ -51,35 +60,39 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
     // Camera nodes record their own cameras' video on their own computers, in a folder of the
     // session's recording named by the node (each node's reply says where, or why not).
     if (video) {
-      const auto nodes = handler->AskNodes([&](const std::string& node) {
-        return Dump(json{{"cmd", "record-start"},
-                         {"dir", (std::filesystem::path(dir) / node).string()},
-                         {"video", true}});
-      });
-      for (const auto& [node, answer] : nodes)
-        reply["nodes"][node] = json::parse(answer, nullptr, /*allow_exceptions=*/false);
+      const auto nodes = handler->AskNodes(
+          [&](const std::string& node) {
+            return Dump(json{{"cmd", "record-start"},
+                             {"dir", (std::filesystem::path(dir) / node).string()},
+                             {"video", true}});
+          },
+          ControlHandler::kNodeRecordTimeoutMs);
+      for (const auto& [node, answer] : nodes) reply["nodes"][node] = NodeReply(node, answer);
     }
     return Dump(reply);
   }
   if (cmd == "record-stop") {
+    // The nodes are asked whatever became of the session's own recording, so that theirs never
+    // go on unstopped.
     std::optional<RecordingStatus> r;
+    std::string own_error;
     try {
       r = handler->RecordStop();
+      if (!r) own_error = "not recording";
     } catch (const std::exception& e) {
-      return Error(std::string("recording could not be finished: ") + e.what());
+      own_error = std::string("recording could not be finished: ") + e.what();
     }
-    if (!r) return Error("not recording");
-    std::string out = RecordStopJson(*r);
-    const auto nodes = handler->AskNodes([](const std::string&) {
-      return Dump(json{{"cmd", "record-stop"}});
-    });
-    if (nodes.empty()) return out;
-    json reply = json::parse(out);
+    const auto nodes = handler->AskNodes(
+        [](const std::string&) {
+          return Dump(json{{"cmd", "record-stop"}});
+        },
+        ControlHandler::kNodeRecordTimeoutMs);
+    json reply = own_error.empty() ? json::parse(RecordStopJson(*r))
+                                   : json{{"ok", false}, {"error", own_error}};
     for (const auto& [node, answer] : nodes) {
-      json a = json::parse(answer, nullptr, /*allow_exceptions=*/false);
+      json a = NodeReply(node, answer);
       // A node that was not recording (no video was asked) is left out.
-      if (a.is_object() && !a.value("ok", false) && a.value("error", "") == "not recording")
-        continue;
+      if (!a.value("ok", false) && a.value("error", "") == "not recording") continue;
       reply["nodes"][node] = a;
     }
     return Dump(reply);
@@ -130,7 +143,11 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
         return Error("camera-set needs \"exposure_us\" or \"gain_db\"");
     }
     const CameraReply a = handler->ControlCamera(r);
-    if (!a.ok) return Error(a.error);
+    if (!a.ok) {
+      json e{{"ok", false}, {"error", a.error}};
+      if (!a.node.empty()) e["node"] = a.node;  // where it failed
+      return Dump(e);
+    }
     json reply{{"ok", true},
                {"camera", r.camera},
                {"state", a.state},

@@ -39,10 +39,12 @@ class ControlHandler {
     r.error = "this service has no cameras to control";
     return r;
   }
-  // A session with camera nodes: sends make(node) to every node with a control endpoint, and
-  // returns each node's name and JSON reply (record-start / record-stop with video).
+  // A session with camera nodes: sends make(node) to every node with a control endpoint (all at
+  // once), and returns each node's name and JSON reply, or an error reply for a node that does not
+  // answer within timeout_ms (record-start / record-stop with video).
+  static constexpr int kNodeRecordTimeoutMs = 60000;  // a node's video may take a while to finish
   virtual std::vector<std::pair<std::string, std::string>> AskNodes(
-      const std::function<std::string(const std::string& node)>& make) {
+      const std::function<std::string(const std::string& node)>& make, int timeout_ms) {
     return {};
   }
 };

@@ -94,6 +94,50 @@ TEST(ControlRequests, EachCommandDoesWhatItSays) {
   EXPECT_TRUE(s.shutdown);
 }
 
+// A session with camera nodes: what the nodes answer comes back under "nodes", whatever it is.
+class FakeNodesService : public FakeService {
+ public:
+  std::vector<std::pair<std::string, std::string>> AskNodes(
+      const std::function<std::string(const std::string& node)>& make, int timeout_ms) override {
+    std::vector<std::pair<std::string, std::string>> r;
+    for (const std::string node : {"left", "right"}) {
+      asked.push_back(make(node));
+      r.emplace_back(node, node == "left" ? R"({"ok":true,"dir":"d"})" : "garbage, not JSON");
+    }
+    return r;
+  }
+  CameraReply ControlCamera(const CameraRequest& request) override {
+    CameraReply a;
+    a.node = "left";
+    a.error = "no camera '" + request.camera + "' here";
+    return a;
+  }
+  std::vector<std::string> asked;
+};
+
+TEST(ControlRequests, NodesAreAskedAndTheirAnswersComeBackAsJson) {
+  FakeNodesService s;
+  json j = Ask(&s, R"({"cmd":"record-start","dir":"take","video":true})");
+  ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
+  ASSERT_EQ(s.asked.size(), 2u);
+  EXPECT_EQ(json::parse(s.asked[0]),
+            json({{"cmd", "record-start"}, {"dir", "take/left"}, {"video", true}}));
+  EXPECT_EQ(j["nodes"]["left"]["dir"], "d");
+  EXPECT_EQ(j["nodes"]["right"]["error"], "node 'right' answered with what is not a JSON object");
+  // Not recording here: the nodes are still asked to stop theirs.
+  s.recording.clear();
+  s.asked.clear();
+  j = Ask(&s, R"({"cmd":"record-stop"})");
+  EXPECT_FALSE(j["ok"].get<bool>());
+  EXPECT_EQ(j["error"], "not recording");
+  EXPECT_EQ(s.asked.size(), 2u);
+  EXPECT_TRUE(j["nodes"]["left"]["ok"].get<bool>());
+  // A camera error names the node that answered it.
+  j = Ask(&s, R"({"cmd":"camera-stop","camera":"cam3"})");
+  EXPECT_EQ(j["error"], "no camera 'cam3' here");
+  EXPECT_EQ(j["node"], "left");
+}
+
 TEST(ControlRequests, MalformedRequestsAreRefusedByWhatIsWrong) {
   FakeService s;
   EXPECT_NE(Error(&s, "status").find("malformed request (not JSON)"), std::string::npos);

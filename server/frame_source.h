@@ -88,14 +88,14 @@ class FrameSetSource {
   // or its node). A source whose cameras cannot be controlled (a recording) says so.
   virtual CameraReply ControlCamera(const CameraRequest& request) {
     CameraReply r;
-    r.error = "the cameras of a replay cannot be controlled";
+    r.error = "camera '" + request.camera + "': the cameras of a replay cannot be controlled";
     return r;
   }
   // Camera nodes only: sends `make(node)`, a control request (JSON), to every node with a control
   // endpoint and returns each node's name and reply (JSON; an unreachable node's is an error
   // reply), in the config's order.
   virtual std::vector<std::pair<std::string, std::string>> AskNodes(
-      const std::function<std::string(const std::string& node)>& make) {
+      const std::function<std::string(const std::string& node)>& make, int timeout_ms) {
     return {};
   }
 };

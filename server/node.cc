@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -22,6 +23,11 @@
 
 namespace yubi {
 namespace {
+
+// How long the session waits for a node's answer to a camera request: longer than the node waits
+// for its camera's thread (2 s), shorter than `yubi ctl` waits for the session (10 s). (Recording
+// requests: ControlHandler::kNodeRecordTimeoutMs.)
+constexpr int kNodeControlTimeoutMs = 3000;
 
 int64_t RealtimeNs() {
   timespec ts;
@@ -89,19 +95,29 @@ struct NodeControl : ControlHandler {
                                                 config.marker_set_name, ro);
         }) {}
 
+  // The node's last status (its loop's snapshot, about every status_interval_s): the source's
+  // counters are the loop's to read.
   std::string Status() override {
     nlohmann::json j;
-    j["node"] = name_;
-    j["cameras"] = nlohmann::json::array();
-    for (const CameraStats& c : source_->status().cameras)
-      j["cameras"].push_back({{"name", c.name},
-                              {"state", CameraStateName(c.state)},
-                              {"frames", c.frames},
-                              {"fps", c.fps},
-                              {"error", c.error}});
+    {
+      std::lock_guard<std::mutex> lock(status_mu_);
+      j["node"] = name_;
+      j["frames_sent"] = status_.frames_sent;
+      j["cameras"] = nlohmann::json::array();
+      for (const NodeCameraStatus& c : status_.cameras)
+        j["cameras"].push_back({{"name", c.name},
+                                {"state", c.state},
+                                {"frames", c.frames},
+                                {"fps", c.fps},
+                                {"error", c.error}});
+    }
     const auto rec = recorder.status();
     j["recording"] = rec ? nlohmann::json(rec->dir) : nlohmann::json(nullptr);
     return j.dump();
+  }
+  void SetStatus(const NodeStatus& s) {
+    std::lock_guard<std::mutex> lock(status_mu_);
+    status_ = s;
   }
   std::string RecordStart(const std::string& dir, bool video) override {
     return recorder.Start(dir, video);
@@ -119,6 +135,8 @@ struct NodeControl : ControlHandler {
   FrameSetSource* source_;
   std::atomic<bool>* stop_;
   RecorderSink recorder;
+  std::mutex status_mu_;
+  NodeStatus status_;  // under status_mu_
 };
 
 }  // namespace
@@ -259,6 +277,7 @@ int CameraNode::Run() {
         streaming += s.state == CameraState::kStreaming;
       }
       (void)send(EncodeNodeStatus(st));
+      if (handler) handler->SetStatus(st);
       if (tty) {
         std::fprintf(stderr, "\rnode %s | cameras %d/%d | sets %llu | %.0f bytes/set | %s  ",
                      options_.name.c_str(), streaming, source->cameras(),
@@ -270,8 +289,14 @@ int CameraNode::Run() {
     }
   }
   if (tty) std::fprintf(stderr, "\n");
-  control.reset();                              // no request reaches the cameras from here on
-  if (handler) (void)handler->recorder.Stop();  // finalises a recording in progress
+  control.reset();  // no request reaches the cameras from here on
+  if (handler) {
+    try {
+      (void)handler->recorder.Stop();  // finalises a recording in progress
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "yubi node: the recording could not be finished: %s\n", e.what());
+    }
+  }
   source->Stop();
   return 0;
 }
@@ -294,7 +319,7 @@ class NodeSource : public FrameSetSource {
   SourceStatus status() const override;
   CameraReply ControlCamera(const CameraRequest& request) override;
   std::vector<std::pair<std::string, std::string>> AskNodes(
-      const std::function<std::string(const std::string& node)>& make) override;
+      const std::function<std::string(const std::string& node)>& make, int timeout_ms) override;
 
  private:
   struct Link {
@@ -464,11 +489,17 @@ std::string NodeSource::Ask(const Link& link, const std::string& request, int ti
 }
 
 std::vector<std::pair<std::string, std::string>> NodeSource::AskNodes(
-    const std::function<std::string(const std::string& node)>& make) {
-  std::vector<std::pair<std::string, std::string>> replies;
+    const std::function<std::string(const std::string& node)>& make, int timeout_ms) {
+  // Every node at once: an unreachable one costs its timeout once, not once per node.
+  std::vector<std::pair<std::string, std::future<std::string>>> asked;
   for (const Link& l : links_)
     if (!l.config.control.empty())
-      replies.emplace_back(l.config.name, Ask(l, make(l.config.name), 5000));
+      asked.emplace_back(l.config.name, std::async(std::launch::async,
+                                                   [this, &l, timeout_ms, q = make(l.config.name)] {
+                                                     return Ask(l, q, timeout_ms);
+                                                   }));
+  std::vector<std::pair<std::string, std::string>> replies;
+  for (auto& [name, f] : asked) replies.emplace_back(name, f.get());
   return replies;
 }
 
@@ -497,7 +528,7 @@ CameraReply NodeSource::ControlCamera(const CameraRequest& request) {
                       {"camera", request.camera}};
   if (request.exposure_us > 0) q["exposure_us"] = request.exposure_us;
   if (request.gain_db >= 0) q["gain_db"] = request.gain_db;
-  const std::string answer = Ask(link, q.dump(), 5000);
+  const std::string answer = Ask(link, q.dump(), kNodeControlTimeoutMs);
   try {
     const nlohmann::json a = nlohmann::json::parse(answer);
     r.ok = a.value("ok", false);

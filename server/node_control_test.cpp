@@ -43,7 +43,8 @@ class NodeControl : public ::testing::Test {
                            "  - {name: cam1, backend: synthetic}\n"
                            "synthetic: {motion: free, seed: 3}\n"
                            "server: {pub: \"" +
-                           node_pub_ + "\", ctl: \"" + node_ctl_ + "\"}\n");
+                           node_pub_ + "\", ctl: \"" + node_ctl_ +
+                           "\", status_interval_s: 0.05}\n");
     Write("session.yaml", common +
                               "marker_set: " + (configs / "markersets/two_finger.yaml").string() +
                               "\nnodes:\n  - {name: a, endpoint: \"" + node_pub_ +
@@ -126,6 +127,9 @@ TEST_F(NodeControl, ExposureStopStartAndVideoReachTheNode) {
   r = Ask(ctl_, R"({"cmd": "camera-stop", "camera": "cam1"})");
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
   EXPECT_EQ(r["state"], "stopped");
+  // (The node's status is its loop's snapshot, every 50 ms here.)
+  for (int i = 0; i < 100 && NodeCamera("cam1").second != "stopped"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const auto [stopped1, state1] = NodeCamera("cam1");
   const auto [running0, state0] = NodeCamera("cam0");
   EXPECT_EQ(state1, "stopped");

@@ -113,14 +113,20 @@ struct Service::Impl : ControlHandler {
     const bool own_cameras = !config.cameras.empty() || !options.source.empty();
     if (video && own_cameras && !options.record_video)
       throw InputError("video recording needs the service started with --record-video");
+    if (video && !own_cameras &&
+        std::none_of(config.nodes.begin(), config.nodes.end(),
+                     [](const NodeConfig& n) { return !n.control.empty(); }))
+      throw InputError(
+          "video recording: the session's cameras are all on camera nodes, and none has a "
+          "control endpoint (nodes[].control) to record its video");
     return recorder.Start(dir, video && own_cameras);
   }
   CameraReply ControlCamera(const CameraRequest& request) override {
     return source->ControlCamera(request);
   }
   std::vector<std::pair<std::string, std::string>> AskNodes(
-      const std::function<std::string(const std::string& node)>& make) override {
-    return source->AskNodes(make);
+      const std::function<std::string(const std::string& node)>& make, int timeout_ms) override {
+    return source->AskNodes(make, timeout_ms);
   }
   std::optional<RecordingStatus> RecordStop() override { return recorder.Stop(); }
   void Shutdown() override { stop = true; }

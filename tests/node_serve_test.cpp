@@ -10,6 +10,7 @@
 #include <net/if.h>
 
 #include <zmq.h>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -149,6 +150,8 @@ class NodeProcess : public NsProcess {
 class LinkRelay {
  public:
   LinkRelay(const std::string& listen, const std::string& target) {
+    // A relay that died (its port taken) makes writes to it fail, not kill the test.
+    std::signal(SIGPIPE, SIG_IGN);
     relay_ = popen(("exec /usr/bin/python3 " + std::string(YUBI_SOURCE_DIR) +
                     "/tests/link_relay.py " + listen + " " + target)
                        .c_str(),

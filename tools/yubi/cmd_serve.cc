@@ -135,7 +135,10 @@ void RunCtl(const ClientArgs& a) {
   }
   client::Controller ctl(a.endpoint, Keys(a));
   const std::string reply =
-      ctl.Request(request, a.timeout_s > 0 ? static_cast<int>(a.timeout_s * 1000) : 3000);
+      ctl.Request(request, a.timeout_s > 0 ? static_cast<int>(a.timeout_s * 1000)
+                           // Finishing a recording (and the nodes' videos) may take a while.
+                           : cmd.rfind("record-", 0) == 0 ? 90000
+                                                          : 10000);
   std::printf("%s\n", reply.c_str());
   if (reply.find("\"ok\":false") != std::string::npos)
     throw std::runtime_error("the service refused: " + reply);
@@ -216,7 +219,8 @@ void AddCtlCommand(CLI::App& app) {
       "Talk to a running service: status | record-start DIR [video] | record-stop | shutdown | "
       "camera-set CAMERA [exposure_us=US] [gain_db=DB] | camera-start CAMERA | camera-stop CAMERA");
   cmd->add_option("--endpoint", args->endpoint, "Control endpoint")->capture_default_str();
-  cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for the reply")
+  cmd->add_option("--timeout", args->timeout_s,
+                  "Seconds to wait for the reply (default 10; 90 for record-start and record-stop)")
       ->check(CLI::Range(0.0, 1e6));
   AddKeys(cmd, args.get());
   cmd->add_option("command", args->command, "The command and its argument");
