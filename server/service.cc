@@ -121,12 +121,21 @@ struct Service::Impl : ControlHandler {
           "control endpoint (nodes[].control) to record its video");
     return recorder.Start(dir, video && own_cameras);
   }
+  // (A request may come before the source is made, or without one: control requests alone.)
+  FrameSetSource* Source() const {
+    std::lock_guard<std::mutex> lock(source_mu);
+    return source.get();
+  }
   CameraReply ControlCamera(const CameraRequest& request) override {
-    return source->ControlCamera(request);
+    if (FrameSetSource* s = Source()) return s->ControlCamera(request);
+    CameraReply r;
+    r.error = "camera '" + request.camera + "': the service has no cameras yet";
+    return r;
   }
   std::vector<std::pair<std::string, std::string>> AskNodes(
       const std::function<std::string(const std::string& node)>& make, int timeout_ms) override {
-    return source->AskNodes(make, timeout_ms);
+    FrameSetSource* s = Source();
+    return s ? s->AskNodes(make, timeout_ms) : std::vector<std::pair<std::string, std::string>>{};
   }
   std::optional<RecordingStatus> RecordStop() override { return recorder.Stop(); }
   void Shutdown() override { stop = true; }
