@@ -10,6 +10,7 @@
 #include <net/if.h>
 
 #include <zmq.h>
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -540,7 +541,10 @@ TEST(NodeServe, GigECamerasInANodesNamespaceStreamIntoTheSessionsSets) {
   ASSERT_TRUE(s.contains("nodes") && s["nodes"]["g"]["live"] == true)
       << s.dump() << "\n"
       << serve.Log() << g.Log() << cam0.Log();
-  EXPECT_EQ(s["nodes"]["g"]["cameras"], json({"gige0", "gige1"})) << s.dump();
+  // (In the order the node first sent them.)
+  std::vector<std::string> g_cameras = s["nodes"]["g"]["cameras"];
+  std::sort(g_cameras.begin(), g_cameras.end());
+  EXPECT_EQ(g_cameras, (std::vector<std::string>{"gige0", "gige1"})) << s.dump();
   for (const char* c : {"gige0", "gige1"}) {
     EXPECT_EQ(s["cameras"][c]["node"], "g");
     EXPECT_EQ(s["cameras"][c]["state"], "streaming") << s.dump() << g.Log();

@@ -168,9 +168,10 @@ def main():
         check(int(cdp.eval("document.getElementById('h-streaming').textContent")) ==
               status["cameras_streaming"], "health: cameras streaming")
         shown = int(cdp.eval("document.getElementById('h-frames').textContent"))
-        # The panel shows the status of up to a second ago; ctl's is now.
+        # The panel and ctl each show a status of up to a second ago, taken apart: within about
+        # two seconds' frames of each other, either way.
         lag = status["pipeline"]["frames"] - shown
-        check(lag == 0 if a.replay else 0 <= lag <= 2.5 * max(1, status["pipeline"]["fps"]),
+        check(lag == 0 if a.replay else abs(lag) <= 2.5 * max(1, status["pipeline"]["fps"]),
               f"health: frame sets {shown} vs ctl {status['pipeline']['frames']}")
         check(int(cdp.eval("document.getElementById('h-incomplete').textContent")) ==
               page_status["pipeline"]["incomplete_sets"], "health: incomplete sets shown as sent")
