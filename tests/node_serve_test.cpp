@@ -318,6 +318,14 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldRideOutALossyLinkAndAKilledNodeRejo
           "\"], status_interval_s: 0.05}\n",
       "session.yaml", 60);
 
+  // The nodes' synthetic cameras show the world's motion a minute at a time, aligned to the wall
+  // clock: at each minute the hand jumps back to the start of its motion and is labelled again
+  // from scratch. The accuracy check below is kept clear of that jump: the nodes start early in a
+  // minute, and the check is done within its first 40 s.
+  {
+    const auto second = [] { return std::time(nullptr) % 60; };
+    while (second() > 5) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
   NodeProcess a(ip, net_a.name, cfg_a, dir / "a.log");
   auto b = std::make_unique<NodeProcess>(ip, net_b.name, cfg_b, dir / "b.log");
   testing::ServeProcess serve({"--config", cfg}, 17560);
