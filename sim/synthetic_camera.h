@@ -31,10 +31,19 @@ struct SyntheticCameraOptions {
   // Unset or <0: the first Start().
   std::shared_ptr<const std::atomic<int64_t>> epoch;
   int64_t epoch_ns = -1;  // a fixed epoch, when `epoch` is not given
-  // >0: frame k shows the world's frame k mod this (its id and time stay k's): cameras whose frame
-  // ids count from a shared clock (camera nodes) show a motion that starts again every so often.
+  // >0: frame k shows the world's frame CycledWorldFrame(k, this) (its id and time stay k's):
+  // cameras whose frame ids count from a shared clock (camera nodes) show a bounded motion.
   int64_t world_frames = 0;
 };
+
+// The world frame a camera shows at frame `frame` when the world's motion is `period` frames long:
+// the motion played forwards, then backwards, and again, so that the hand never jumps (a jump
+// back to the start would have every labeller find the hand again from scratch).
+inline int64_t CycledWorldFrame(int64_t frame, int64_t period) {
+  if (period <= 0) return frame;
+  const int64_t r = frame % (2 * period);
+  return r < period ? r : 2 * period - 1 - r;
+}
 
 // A camera of the synthetic world: renders its view of every frame on its own thread, into a fixed
 // pool of buffers, and delivers the frames the world does not drop (frame ids then skip, as a real
@@ -59,9 +68,7 @@ class SyntheticCamera : public Camera {
 
  private:
   double Elapsed() const;  // seconds since the first Start (the fault clock)
-  int64_t WorldFrame(int64_t frame) const {
-    return options_.world_frames > 0 ? frame % options_.world_frames : frame;
-  }
+  int64_t WorldFrame(int64_t frame) const { return CycledWorldFrame(frame, options_.world_frames); }
 
   std::shared_ptr<const SyntheticWorld> world_;
   int cam_;

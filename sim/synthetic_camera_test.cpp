@@ -126,6 +126,16 @@ TEST(SyntheticCamera, RepeatedFaultsComeBackEveryPeriod) {
   EXPECT_GT(frames_between, 50);  // 0.6 s of the 0.9 s at 120 Hz
 }
 
+TEST(SyntheticCamera, ACycledWorldPlaysForwardsThenBackwardsWithoutAJump) {
+  const int64_t n = 5;
+  std::vector<int64_t> shown;
+  for (int64_t k = 0; k < 22; ++k) shown.push_back(CycledWorldFrame(k, n));
+  EXPECT_EQ(shown, (std::vector<int64_t>{0, 1, 2, 3, 4, 4, 3, 2, 1, 0, 0,
+                                         1, 2, 3, 4, 4, 3, 2, 1, 0, 0, 1}));
+  for (size_t k = 1; k < shown.size(); ++k) EXPECT_LE(std::abs(shown[k] - shown[k - 1]), 1);
+  EXPECT_EQ(CycledWorldFrame(123, 0), 123);  // no period: the world's own frames
+}
+
 TEST(SyntheticCamera, TimeOffsetShiftsExposureAndTimestamps) {
   SimOptions o;
   o.motion.kind = MotionKind::kWand;

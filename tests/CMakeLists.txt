@@ -47,5 +47,5 @@ if(YUBI_BUILD_TESTS)
   set_target_properties(test_tests_node_serve_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME tests/node_serve_test COMMAND unshare -n sh -c
     "ip link set lo up && exec $<TARGET_FILE:test_tests_node_serve_test>")
-  set_tests_properties(tests/node_serve_test PROPERTIES LABELS e2e TIMEOUT 180)
+  set_tests_properties(tests/node_serve_test PROPERTIES LABELS e2e TIMEOUT 120)
 endif()

@@ -14,7 +14,6 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -23,6 +22,7 @@
 
 #include "client/yubi_client.h"
 #include "server/node.h"
+#include "sim/synthetic_camera.h"
 #include "sim/world.h"
 #include "tests/serve_util.h"
 #include "util/testing/network.h"
@@ -318,14 +318,6 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldRideOutALossyLinkAndAKilledNodeRejo
           "\"], status_interval_s: 0.05}\n",
       "session.yaml", 60);
 
-  // The nodes' synthetic cameras show the world's motion a minute at a time, aligned to the wall
-  // clock: at each minute the hand jumps back to the start of its motion and is labelled again
-  // from scratch. The accuracy check below is kept clear of that jump: the nodes start early in a
-  // minute, and the check is done within its first 40 s.
-  {
-    const auto second = [] { return std::time(nullptr) % 60; };
-    while (second() > 5) std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  }
   NodeProcess a(ip, net_a.name, cfg_a, dir / "a.log");
   auto b = std::make_unique<NodeProcess>(ip, net_b.name, cfg_b, dir / "b.log");
   testing::ServeProcess serve({"--config", cfg}, 17560);
@@ -363,8 +355,9 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldRideOutALossyLinkAndAKilledNodeRejo
     const json f = json::parse(text);
     if (f["cameras"]["present"] != 6) continue;
     ++whole;
-    // Node cameras show the world's frame (id mod a minute of frames).
-    const FrameTruth t = truth.Truth(f["frame"].get<int64_t>() % SharedSyntheticWorldFrames(60));
+    // Node cameras show a minute of the world's motion forwards, then backwards.
+    const FrameTruth t =
+        truth.Truth(CycledWorldFrame(f["frame"].get<int64_t>(), SharedSyntheticWorldFrames(60)));
     for (const json& m : f["markers"]) {
       if (m["source"] != "measured") continue;
       for (const SceneMarker& sm : t.scene.markers) {

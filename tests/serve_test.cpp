@@ -325,7 +325,10 @@ TEST_F(Serve, StalledSubscriberDoesNotSlowThePipeline) {
   const json st = Ctl(serve.ctl(), R"({"cmd":"status"})");
   const int64_t f1 = st["pipeline"]["frames"];
   EXPECT_NEAR(double(f1 - f0), 240.0, 30.0);  // still 120 frame sets a second
-  EXPECT_LT(st["pipeline"]["latency_us"]["p99"].get<int64_t>(), 5000);
+  // A publisher that waited for the reader would hold every set for the whole stall (seconds). The
+  // bound is six frame periods: wide enough for a loaded machine, far below a stall. How fast the
+  // pipeline is belongs to the benchmarks, not here.
+  EXPECT_LT(st["pipeline"]["latency_us"]["p99"].get<int64_t>(), 50000);
   int zero = 0;
   zmq_setsockopt(s, ZMQ_LINGER, &zero, sizeof(zero));
   zmq_close(s);  // and vanishes
