@@ -1,10 +1,11 @@
 # The demo with the paper's reduced marker set: the simulated subject wears only the fingertips (J1,
 # J9) and the back of the hand (J4, J5, J6); the finger joints J2, J3, J7, J8 come from the
 # subject's model every frame (its positions-only part, fitted with the full set). Paths are
-# relative to this file.
+# relative to this file. The subject wears its own reduced set: its fingertips' workspaces, learnt
+# with the model, keep the labels on the fingertips.
 format: yubi.config/1
 rig: demo_rig.yaml
-marker_set: markersets/reduced.yaml
+marker_set: subjects/default.reduced.yaml
 model: subjects/default.model.yaml
 fps: 120
 cameras:

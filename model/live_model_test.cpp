@@ -180,20 +180,20 @@ TEST(LiveModel, FullSetOnAHeldOutSeed) {
     EXPECT_LE(f.flexion_rmse[static_cast<size_t>(i)], 3.0) << FlexionName(i);
 }
 
-// With only J1, J4, J5, J6, J9 worn the model's fallback gives J2, J3, J7, J8 in every frame the
-// five are labelled (about two thirds of them: occlusion, and labels the reduced set's few lengths
-// leave in dispute). The flexion of the joints next to the tips (index PIP and DIP, thumb MP and
-// IP) then comes from two modelled joints a short segment apart, and is far less exact than with
-// the full set.
+// With only J1, J4, J5, J6, J9 worn (the subject's reduced set, with its fingertips' workspaces)
+// the model's fallback gives J2, J3, J7, J8 in every frame the five are labelled (nearly nine in
+// ten: the rest is occlusion). The flexion of the joints next to the tips (index PIP and DIP, thumb
+// MP and IP) then comes from two modelled joints a short segment apart, and is far less exact than
+// with the full set.
 TEST(LiveModel, ReducedSetOnAHeldOutSeed) {
   const RegressionModel model = RegressionModel::Load(Configs() + "/subjects/default.model.yaml");
-  const MarkerSet set = MarkerSet::Load(Configs() + "/markersets/reduced.yaml");
+  const MarkerSet set = MarkerSet::Load(Configs() + "/subjects/default.reduced.yaml");
   const LiveFigures f =
       RunLive(model, set, LiveSequence(7, 60 * 120, {"J1", "J4", "J5", "J6", "J9"}));
   Print("reduced set, free motion seed 7, 60 s", f);
   EXPECT_EQ(f.fallback, f.model_n[0]);
   for (size_t i = 0; i < 4; ++i) {
-    EXPECT_GT(f.model_n[i], 4000) << "J" << kModelled[i];
+    EXPECT_GT(f.model_n[i], 6000) << "J" << kModelled[i];
     EXPECT_LE(f.model_rmse[i], 4.0) << "J" << kModelled[i];
   }
   const double bound_deg[kNumFlexions] = {3, 5, 5, 3, 8, 13};  // index MP PIP DIP, thumb CM MP IP

@@ -33,7 +33,7 @@ TEST(ReducedSetServe, FiveMeasuredMarkersAndFourModelJointsEveryFrame) {
   const std::string cfg = (dir / "config.yaml").string();
   std::ofstream(cfg) << "format: yubi.config/1\n"
                      << "rig: rig.yaml\n"
-                     << "marker_set: " << Configs() << "/markersets/reduced.yaml\n"
+                     << "marker_set: " << Configs() << "/subjects/default.reduced.yaml\n"
                      << "model: " << Configs() << "/subjects/default.model.yaml\n"
                      << "fps: 120\n"
                      << "detection: {threshold: 40, min_area: 1}\n"

@@ -1,7 +1,7 @@
 yubi_add_library(NAME yubi_tracking
   SRCS markers_csv.cc c3d_writer.cc c3d_reader.cc trc.cc qtm_tsv.cc marker_files.cc blob_detector.cc reconstruction.cc evaluation.cc triangulation_baseline.cc frame_tracker.cc
        marker_set.cc marker_set_learn.cc assignment.cc marker_graph.cc label_search.cc
-       segment_lengths.cc track_prediction.cc loose_points.cc labeler_options.cc labeler.cc subject_calibration.cc
+       segment_lengths.cc workspace.cc track_prediction.cc loose_points.cc labeler_options.cc labeler.cc subject_calibration.cc
        offline_labelling.cc recording_observations.cc calibration_input.cc
   PUBLIC_LINK_LIBS yubi_capture yubi_calibration yubi_util Eigen3::Eigen
   PRIVATE_LINK_LIBS opencv_core opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json)
@@ -39,5 +39,6 @@ yubi_add_test(NAME tracking/time_alignment_test SRCS time_alignment_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)
 yubi_add_test(NAME tracking/recording_observations_test SRCS recording_observations_test.cpp
   LINK_LIBS yubi_tracking)
+yubi_add_test(NAME tracking/workspace_test SRCS workspace_test.cpp LINK_LIBS yubi_tracking)
 yubi_add_test(NAME tracking/reduced_set_test SRCS reduced_set_test.cpp
   LINK_LIBS yubi_tracking yubi_sim)

@@ -84,6 +84,16 @@ void LabelSearch::Run(int tag) {
         if (!AllFixedBut(an, l)) continue;
         ok = AngleOk(an, Pos(an.at, l, r.point), Pos(an.a, l, r.point), Pos(an.b, l, r.point));
       }
+      if (ok && workspaces) {
+        // A free end whose frame is fixed: only the points in its workspace.
+        const int w = workspaces->Of(l);
+        if (w >= 0) {
+          const int* fr = workspaces->get(w).frame;
+          if (fixed[fr[0]] >= 0 && fixed[fr[1]] >= 0 && fixed[fr[2]] >= 0)
+            ok = workspaces->Inside(w, pts[r.point], pts[fixed[fr[0]]], pts[fixed[fr[1]]],
+                                    pts[fixed[fr[2]]]);
+        }
+      }
       if (ok) c.push_back({r.point, cost, r.predicted});
     }
     std::sort(c.begin(), c.end(),
@@ -314,8 +324,25 @@ inline double LabelSearch::EndPenalty() {
   return pen;
 }
 
+inline bool LabelSearch::InWorkspaces() const {
+  if (!workspaces) return true;
+  const auto& pts = *pts_;
+  for (int w = 0; w < workspaces->size(); ++w) {
+    const MarkerSet::Workspace& ws = workspaces->get(w);
+    const int e = assign_[ws.marker], o = assign_[ws.frame[0]], x = assign_[ws.frame[1]],
+              p = assign_[ws.frame[2]];
+    if (e < 0 || o < 0 || x < 0 || p < 0) continue;
+    if (fixed[ws.marker] >= 0 && fixed[ws.frame[0]] >= 0 && fixed[ws.frame[1]] >= 0 &&
+        fixed[ws.frame[2]] >= 0)
+      continue;  // nothing of it searched
+    if (!workspaces->Inside(w, pts[e], pts[o], pts[x], pts[p])) return false;
+  }
+  return true;
+}
+
 inline void LabelSearch::Record(double cost) {
   const int k = g_.k;
+  if (!InWorkspaces()) return;
   cost += EndPenalty();
   if (best_ >= 0 && cost >= sol_cost_[best_] + margin_) return;
   int slot = n_sol_;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "tracking/marker_graph.h"
+#include "tracking/workspace.h"
 
 namespace yubi {
 
@@ -48,6 +49,9 @@ class LabelSearch {
   // end_clearance mm) costs end_penalty more; 0 clearance: no such cost.
   std::vector<int> ends;
   double end_clearance = 0, end_penalty = 0;
+  // The marker set's workspaces (none: null): a solution that places a free end outside its
+  // workspace, seen from where it places that workspace's frame, is not kept.
+  const Workspaces* workspaces = nullptr;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded
   // frame, not for one limited by prediction gates).
@@ -112,6 +116,9 @@ class LabelSearch {
   double EndPenalty();
 
   void Record(double cost);
+
+  // Whether every workspace whose end and frame this solution places holds its end (assign_).
+  bool InWorkspaces() const;
 
   // Keeps the solutions marked in keep_ (the best among them), in order, at the front of the list.
   void Compact();

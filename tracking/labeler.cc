@@ -12,6 +12,7 @@
 #include "tracking/marker_graph.h"
 #include "tracking/segment_lengths.h"
 #include "tracking/track_prediction.h"
+#include "tracking/workspace.h"
 #include "util/error.h"
 
 namespace yubi {
@@ -43,6 +44,7 @@ struct MarkerTracker::Impl {
   MarkerSet set;
   MarkerTrackerOptions o;
   MarkerGraph g;
+  Workspaces workspaces;
   TrackGates gates;
   TrackPredictor predictor;
   std::vector<double> scales;  // tried at initialisation, nearest to 1 first
@@ -107,6 +109,7 @@ struct MarkerTracker::Impl {
       : set(std::move(s)),
         o(opt),
         g(set, opt.graph.angle_margin_deg),
+        workspaces(set),
         gates(o),
         predictor(g, o),
         ses(set, o),
@@ -134,6 +137,19 @@ struct MarkerTracker::Impl {
     search.ends = g.ends;
     search.end_clearance = set.end_clearance_mm * set.scale_max;
     search.end_penalty = o.search.missing_cost + o.search.ambiguity_margin;
+    if (!workspaces.empty()) search.workspaces = &workspaces;
+  }
+
+  // Whether label l has a workspace whose frame is labelled this frame; `inside`: whether its point
+  // p is in it.
+  bool WorkspaceJudges(int l, int p, bool* inside, double extra_mm = 0) const {
+    const int w = workspaces.Of(l);
+    if (w < 0) return false;
+    const int* fr = workspaces.get(w).frame;
+    const int o = f.label_point[fr[0]], x = f.label_point[fr[1]], y = f.label_point[fr[2]];
+    if (o < 0 || x < 0 || y < 0) return false;
+    *inside = workspaces.Inside(w, f.pts[p], f.pts[o], f.pts[x], f.pts[y], extra_mm);
+    return true;
   }
 
   void Reset() {
@@ -337,6 +353,16 @@ struct MarkerTracker::Impl {
     for (int l = 0; l < k; ++l) {
       if (f.label_point[l] < 0 || tmp.bad[l] == 0 || tmp.bad[l] < tmp.good[l]) continue;
       (*repair)[l] = 1;
+    }
+    // A free end outside its workspace. One that follows its own track may go as far again
+    // beyond it (a capture shows only part of where a fingertip can go): it had to be inside to be
+    // found.
+    for (int l = 0; l < k; ++l) {
+      const int w = workspaces.Of(l);
+      if (w < 0 || f.label_point[l] < 0 || (*repair)[l]) continue;
+      bool inside = true;
+      const double extra = fs.continuous[l] ? workspaces.get(w).radius_mm : 0.0;
+      if (WorkspaceJudges(l, f.label_point[l], &inside, extra) && !inside) (*repair)[l] = 1;
     }
     // A label whose neighbours are all missing has no length to check it, and a wrong one (a
     // reflection that took a hidden fingertip's label) keeps those neighbours from coming back, for

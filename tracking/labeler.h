@@ -41,6 +41,10 @@ namespace yubi {
 // next frame follows it, so a reflection present for a single frame is never named; the first
 // labelling stands only if the next frame follows all of it. Positions are reported only where
 // measured, unless gap filling is enabled; filled positions are flagged.
+// A marker set with workspaces (MarkerSet::Workspace: where one person's fingertips can be, seen
+// from the back of the hand) has every step keep a fingertip's label inside its workspace (twice
+// its radius for a label that follows its track), and the fingertip's lengths to the hand judged by
+// their ranges alone (workspace.h).
 //
 // The parts, each in its own file: the marker graph with its length and angle constraints
 // (marker_graph.h), track prediction and gates (track_prediction.h), the assignment solver

@@ -30,6 +30,7 @@ enum class Part {
   kAngleRange,      // index: angle
   kScale,
   kDiameter,
+  kWorkspace,  // index: workspace
 };
 using FailFn = std::function<void(Part part, int index, int sub, const std::string& problem)>;
 
@@ -206,8 +207,60 @@ bool CheckStructure(const MarkerSet& s, const FailFn& fail) {
   return true;
 }
 
+bool CheckWorkspaces(const MarkerSet& s, const FailFn& fail) {
+  const int n = s.size();
+  for (size_t w = 0; w < s.workspaces.size(); ++w) {
+    const MarkerSet::Workspace& ws = s.workspaces[w];
+    const int i = static_cast<int>(w);
+    auto in = [n](int m) { return m >= 0 && m < n; };
+    if (!in(ws.marker)) {
+      fail(Part::kWorkspace, i, 0, "unknown marker");
+      return false;
+    }
+    for (size_t v = 0; v < w; ++v)
+      if (s.workspaces[v].marker == ws.marker) {
+        fail(Part::kWorkspace, i, 0,
+             "marker '" + s.label(ws.marker) + "' is given a second workspace");
+        return false;
+      }
+    for (int a = 0; a < 3; ++a) {
+      if (!in(ws.frame[a])) {
+        fail(Part::kWorkspace, i, 0, "frame: unknown marker");
+        return false;
+      }
+      if (ws.frame[a] == ws.marker) {
+        fail(Part::kWorkspace, i, 0,
+             "frame: '" + s.label(ws.marker) +
+                 "' cannot be in the frame its workspace is seen from");
+        return false;
+      }
+      for (int b = 0; b < a; ++b)
+        if (ws.frame[a] == ws.frame[b]) {
+          fail(Part::kWorkspace, i, 0,
+               "frame: needs three different markers, '" + s.label(ws.frame[a]) + "' is twice");
+          return false;
+        }
+    }
+    if (!(ws.radius_mm > 0 && ws.radius_mm <= 100)) {
+      fail(Part::kWorkspace, i, 0, "radius_mm must be in (0, 100]");
+      return false;
+    }
+    if (ws.points.empty()) {
+      fail(Part::kWorkspace, i, 0, "has no points");
+      return false;
+    }
+    for (const auto& p : ws.points)
+      for (float c : p)
+        if (!std::isfinite(c) || std::abs(c) > 10000) {
+          fail(Part::kWorkspace, i, 0, "a point is not a finite position within 10 m");
+          return false;
+        }
+  }
+  return true;
+}
+
 bool CheckSet(const MarkerSet& s, const FailFn& fail) {
-  return CheckMarkers(s, fail) && CheckStructure(s, fail);
+  return CheckMarkers(s, fail) && CheckStructure(s, fail) && CheckWorkspaces(s, fail);
 }
 
 // Shortest text of v rounded to `decimals` places: lengths are kept to 0.01 mm.
@@ -275,6 +328,9 @@ bool MarkerSet::IsValid(std::string* error) const {
       case Part::kDiameter:
         os << "marker_diameter_mm: ";
         break;
+      case Part::kWorkspace:
+        os << "workspaces[" << index << "]: ";
+        break;
     }
     msg = os.str() + problem;
   });
@@ -284,7 +340,7 @@ bool MarkerSet::IsValid(std::string* error) const {
 
 MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
   root.CheckKeys({"format", "name", "marker_diameter_mm", "scale_range", "end_clearance_mm",
-                  "subject", "markers", "chains", "segments", "angles"});
+                  "subject", "markers", "chains", "segments", "angles", "workspaces"});
   const YamlNode format = root["format"];
   if (format.AsString() != kFormat)
     format.Fail("expected format " + std::string(kFormat) + ", got '" + format.AsString() + "'");
@@ -373,6 +429,31 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
       s.angles.push_back(angle);
     }
   }
+  std::vector<YamlNode> workspace_nodes;
+  if (root.Has("workspaces")) {
+    const YamlNode list = root["workspaces"];
+    list.RequireSequence();
+    for (size_t w = 0; w < list.size(); ++w) {
+      const YamlNode wn = list[w];
+      wn.CheckKeys({"label", "frame", "radius_mm", "points"});
+      wn["frame"].RequireSequence(3);
+      const YamlNode pts = wn["points"];
+      pts.RequireSequence();
+      if (pts.size() == 0) pts.Fail("a workspace needs at least one point");
+      workspace_nodes.push_back(wn);
+      Workspace ws;
+      ws.radius_mm = wn.Get("radius_mm", 6.0, 0.01, 100.0);
+      ws.points.reserve(pts.size());
+      for (size_t i = 0; i < pts.size(); ++i) {
+        const std::vector<double> v = pts[i].AsDoubles(3);
+        for (double c : v)
+          if (std::abs(c) > 10000) pts[i].Fail("a point more than 10 m from the frame's origin");
+        ws.points.push_back(
+            {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])});
+      }
+      s.workspaces.push_back(std::move(ws));
+    }
+  }
   auto fail = [&](Part part, int index, int sub, const std::string& problem) {
     switch (part) {
       case Part::kMarkerLabel:
@@ -410,6 +491,8 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
       case Part::kDiameter:
         if (root.Has("marker_diameter_mm")) root["marker_diameter_mm"].Fail(problem);
         root.Fail(problem);
+      case Part::kWorkspace:
+        workspace_nodes[index].Fail(problem);
     }
     root.Fail(problem);
   };
@@ -429,6 +512,11 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
     s.angles[a].b = resolve(angle_nodes[a]["between"][1]);
   }
   CheckStructure(s, fail);
+  for (size_t w = 0; w < workspace_nodes.size(); ++w) {
+    s.workspaces[w].marker = resolve(workspace_nodes[w]["label"]);
+    for (int a = 0; a < 3; ++a) s.workspaces[w].frame[a] = resolve(workspace_nodes[w]["frame"][a]);
+  }
+  CheckWorkspaces(s, fail);
   return s;
 }
 
@@ -477,6 +565,17 @@ std::string MarkerSet::ToYamlString() const {
       os << "  - {at: " << quote(markers[a.at].label) << ", between: [" << quote(markers[a.a].label)
          << ", " << quote(markers[a.b].label) << "], min_deg: " << Round(a.min_deg, 1)
          << ", max_deg: " << Round(a.max_deg, 1) << "}\n";
+  }
+  if (!workspaces.empty()) {
+    os << "workspaces:\n";
+    for (const Workspace& w : workspaces) {
+      os << "  - label: " << quote(markers[w.marker].label) << "\n    frame: [";
+      for (int a = 0; a < 3; ++a) os << (a ? ", " : "") << quote(markers[w.frame[a]].label);
+      os << "]\n    radius_mm: " << Round(w.radius_mm) << "\n    points:\n";
+      for (const auto& p : w.points)
+        os << "      - [" << Round(p[0], 1) << ", " << Round(p[1], 1) << ", " << Round(p[2], 1)
+           << "]\n";
+    }
   }
   return os.str();
 }

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -50,6 +51,20 @@ class MarkerSet {
     int a = -1, b = -1;  // their other ends
     double min_deg = 0, max_deg = 180;
   };
+  // Where a free end (a fingertip) can be, seen from the back of the hand: the positions it took
+  // in a capture of the subject's range of motion, in the frame of three markers that keep their
+  // shape (origin `frame[0]`, x axis towards `frame[1]`, xy plane through `frame[2]`; mm, at this
+  // subject's size: a workspace is one person's and is not scaled). The labeller gives the label
+  // only to a point within radius_mm of one of them while the frame's markers are labelled (one
+  // it follows from frame to frame, within twice that), and judges the lengths from the end to the
+  // frame's markers by the set's ranges alone: they change as fast as the finger flexes, which
+  // the tracked lengths cannot follow. Learnt by LearnWorkspace (workspace.h).
+  struct Workspace {
+    int marker = -1;
+    int frame[3] = {-1, -1, -1};
+    double radius_mm = 6;
+    std::vector<std::array<float, 3>> points;
+  };
   struct SubjectInfo {   // set when the lengths were learnt from one person
     std::string name;    // free text, e.g. the subject's id
     int64_t frames = 0;  // frames of the capture that were used
@@ -65,6 +80,7 @@ class MarkerSet {
   std::vector<Chain> chains;
   std::vector<Segment> segments;
   std::vector<Angle> angles;
+  std::vector<Workspace> workspaces;
   // For a set whose limbs carry markers only at their ends (a fingertip and the back of the hand):
   // a free end (the first or last marker of a chain that is on no other chain, such as a
   // fingertip) is the last point of its limb, so a point with other points on two opposite sides
@@ -80,7 +96,9 @@ class MarkerSet {
   // a chain that visits a marker twice or that closes a cycle with the other chains, a chain
   // neighbour pair without a segment, a segment given twice, min_mm > max_mm, a nominal outside
   // [min_mm, max_mm], non-positive lengths, a marker in no chain or segment, or an angle between
-  // markers that are not joined by segments to its `at` marker, or outside [0, 180] degrees.
+  // markers that are not joined by segments to its `at` marker, or outside [0, 180] degrees, or a
+  // workspace of an unknown label, of a label given two, whose frame repeats a marker or contains
+  // its own, or with no points.
   static MarkerSet FromYaml(const YamlNode& root);
   static MarkerSet Load(const std::string& path);
   // Writes the format FromYaml reads (lengths rounded to 0.01 mm); throws InputError when the file

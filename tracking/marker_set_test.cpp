@@ -225,6 +225,77 @@ TEST(MarkerSet, OtherBadInput) {
   }
 }
 
+// A workspace for the tip A, seen from B, C, D.
+constexpr const char* kWorkspace = R"(workspaces:
+  - label: A
+    frame: [C, B, D]
+    radius_mm: 5
+    points:
+      - [10, 2, 0]
+      - [12, 3, 1.5]
+)";
+
+TEST(MarkerSet, WorkspacesLoadSaveAndBack) {
+  const MarkerSet s = Parse(std::string(kSmall) + kWorkspace);
+  ASSERT_EQ(s.workspaces.size(), 1u);
+  const MarkerSet::Workspace& w = s.workspaces[0];
+  EXPECT_EQ(s.label(w.marker), "A");
+  EXPECT_EQ(s.label(w.frame[0]), "C");
+  EXPECT_EQ(s.label(w.frame[1]), "B");
+  EXPECT_EQ(s.label(w.frame[2]), "D");
+  EXPECT_DOUBLE_EQ(w.radius_mm, 5);
+  ASSERT_EQ(w.points.size(), 2u);
+  EXPECT_FLOAT_EQ(w.points[1][2], 1.5f);
+  const MarkerSet back = MarkerSet::FromYaml(YamlNode::LoadString(s.ToYamlString(), "back.yaml"));
+  ASSERT_EQ(back.workspaces.size(), 1u);
+  EXPECT_EQ(back.workspaces[0].points, w.points);
+  EXPECT_EQ(back.workspaces[0].frame[2], w.frame[2]);
+}
+
+TEST(MarkerSet, BadWorkspacesAreNamed) {
+  struct Case {
+    const char* from;
+    const char* to;
+    const char* key;
+    const char* problem;
+  };
+  const Case cases[] = {
+      {"label: A\n", "label: Q\n", "workspaces[0].label", "unknown label"},
+      {"[C, B, D]", "[C, B, A]", "workspaces[0]", "cannot be in the frame"},
+      {"[C, B, D]", "[C, B, B]", "workspaces[0]", "three different"},
+      {"[C, B, D]", "[C, B]", "workspaces[0].frame", "3 values"},
+      {"radius_mm: 5", "radius_mm: 0", "workspaces[0].radius_mm", "0.01"},
+      {"      - [12, 3, 1.5]", "      - [12, 3]", "workspaces[0].points[1]", "3"},
+      {"      - [12, 3, 1.5]", "      - [12, 3, 1e9]", "workspaces[0].points[1]", "10 m"},
+      {"points:\n      - [10, 2, 0]\n      - [12, 3, 1.5]\n", "points: []\n",
+       "workspaces[0].points", "at least one point"},
+  };
+  for (const Case& c : cases) {
+    std::string text = std::string(kSmall) + kWorkspace;
+    const size_t at = text.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    text.replace(at, std::string(c.from).size(), c.to);
+    std::string e;
+    try {
+      Parse(text);
+      ADD_FAILURE() << "no error for " << c.to;
+    } catch (const InputError& err) {
+      e = err.what();
+    }
+    EXPECT_NE(e.find(c.key), std::string::npos) << c.to << " → " << e;
+    EXPECT_NE(e.find(c.problem), std::string::npos) << c.to << " → " << e;
+  }
+  // Two workspaces for one marker.
+  std::string twice = std::string(kSmall) + kWorkspace;
+  twice += "  - {label: A, frame: [C, B, D], points: [[1, 2, 3]]}\n";
+  try {
+    Parse(twice);
+    ADD_FAILURE() << "no error for a second workspace";
+  } catch (const InputError& err) {
+    EXPECT_NE(std::string(err.what()).find("second workspace"), std::string::npos) << err.what();
+  }
+}
+
 TEST(MarkerSet, MarkerOutsideEveryChainAndSegment) {
   std::string text = kSmall;
   text.replace(text.find("chains:"), 0, "  - {label: E, name: lonely}\n");

@@ -1,6 +1,8 @@
 // The reduced marker set (configs/markersets/reduced.yaml: the fingertips J1, J9 and the back of
 // the hand J4, J5, J6) labelled on its own, with stray reflections, and with the finger joint
-// markers it does not have also in view: those are points of no label, as a stray is.
+// markers it does not have also in view: those are points of no label, as a stray is. The
+// subject's own reduced set (configs/subjects/default.reduced.yaml) adds where its fingertips can
+// be, learnt from a range-of-motion capture of other seeds (101-103) than the ones labelled here.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -129,6 +131,10 @@ MarkerSet Reduced() {
   return MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/markersets/reduced.yaml");
 }
 
+MarkerSet SubjectReduced() {
+  return MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/subjects/default.reduced.yaml");
+}
+
 struct Case {
   MotionKind motion;
   uint64_t seed;
@@ -137,18 +143,26 @@ struct Case {
 class ReducedSet : public ::testing::TestWithParam<Case> {};
 
 // 60 s at 120 Hz of each motion with the five markers worn, a moving stray and one-frame
-// reflections: the fingertips never swap and no wrong label lasts more than two frames. (Labels the
-// lengths cannot settle are left out, so accuracy is below the full set's.)
+// reflections: the fingertips never swap and no wrong label lasts more than two frames. With the
+// nominal set, labels the lengths cannot settle are left out (in free motion the index tip for
+// seconds at a time: its lengths to the hand change as fast as a stray's); the subject's
+// workspaces settle them, and no stray takes a label.
 TEST_P(ReducedSet, LabelsTheFiveMarkersWorn) {
   const Case c = GetParam();
   const Sequence s = MakeSequence(c.motion, c.seed, 60 * 120, /*others_seen=*/false);
   int tip_swaps = 0;
   const MarkerEvaluation e = Track(s, Reduced(), &tip_swaps);
-  Report("", c.motion, c.seed, e, tip_swaps);
+  Report("(nominal)", c.motion, c.seed, e, tip_swaps);
   EXPECT_GE(e.label_accuracy(), 0.9);
   EXPECT_LE(e.longest_wrong_run, 2);
   EXPECT_EQ(tip_swaps, 0);
   EXPECT_GT(e.strays_reconstructed, 0);
+  const MarkerEvaluation w = Track(s, SubjectReduced(), &tip_swaps);
+  Report("(subject's)", c.motion, c.seed, w, tip_swaps);
+  EXPECT_GE(w.label_accuracy(), c.motion == MotionKind::kFree ? 0.99 : 0.999);
+  EXPECT_EQ(w.labelled_wrong, 0);
+  EXPECT_EQ(w.strays_labelled, 0);
+  EXPECT_EQ(tip_swaps, 0);
 }
 
 std::vector<Case> Cases() {
@@ -183,6 +197,14 @@ TEST(ReducedSet, TheFingerJointsMarkersDoNotHideTheFingertips) {
   EXPECT_GE(on.label_accuracy(), 0.999);
   EXPECT_EQ(on.labelled_wrong, 0);
   EXPECT_EQ(on.strays_labelled, 0);
+  EXPECT_EQ(swaps, 0);
+  // The subject's workspaces take in the finger joints' markers too (a joint sits where the tip
+  // is when the finger flexes further): the end clearance still keeps them off the fingertips.
+  const MarkerEvaluation subject = Track(s, SubjectReduced(), &swaps);
+  Report("(all nine, subject's)", MotionKind::kIndexRotation, 3, subject, swaps);
+  EXPECT_GE(subject.label_accuracy(), 0.99);
+  EXPECT_EQ(subject.labelled_wrong, 0);
+  EXPECT_EQ(subject.strays_labelled, 0);
   EXPECT_EQ(swaps, 0);
 }
 

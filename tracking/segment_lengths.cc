@@ -6,11 +6,16 @@
 namespace yubi {
 
 SegmentLengths::SegmentLengths(const MarkerSet& set, const MarkerTrackerOptions& options)
-    : o_(options), tracks_(set.segments.size()) {
+    : o_(options), tracks_(set.segments.size()), untracked_(set.segments.size(), 0) {
   for (const MarkerSet::Segment& seg : set.segments) {
     lo_.push_back(seg.min_mm * set.scale_min - o_.graph.range_margin_mm);
     hi_.push_back(seg.max_mm * set.scale_max + o_.graph.range_margin_mm);
   }
+  for (const MarkerSet::Workspace& w : set.workspaces)
+    for (int m : w.frame) {
+      const int s = set.FindSegment(w.marker, m);
+      if (s >= 0) untracked_[s] = 1;
+    }
 }
 
 void SegmentLengths::Reset() {
@@ -18,6 +23,7 @@ void SegmentLengths::Reset() {
 }
 
 void SegmentLengths::Update(int s, double d, int64_t now) {
+  if (untracked_[s]) return;
   LengthTrack& st = tracks_[s];
   if (!st.valid) {
     st.ref = d;

@@ -24,7 +24,9 @@ struct LengthTrack {
 // Segment-length tracking: every segment's length followed from frame to frame, and how far a
 // measured length may be from it (lengths.sigmas times the RMS of the recent differences, clamped
 // to [lengths.tolerance_min_mm, lengths.tolerance_mm], plus lengths.growth_mm per frame since it
-// was last measured; always within the marker set's range over its scale range).
+// was last measured; always within the marker set's range over its scale range). The segments
+// from a free end to the markers of its workspace's frame are not tracked: they change as fast as
+// the finger flexes, and the workspace judges the end instead.
 class SegmentLengths {
  public:
   SegmentLengths(const MarkerSet& set, const MarkerTrackerOptions& options);
@@ -53,6 +55,9 @@ class SegmentLengths {
     *hi = hi_[s];
   }
   // Whether segment s may be d long at frame `now`: within the range and near its tracked length.
+  // Whether segment s is judged by its range alone (never tracked): a segment from a free end to
+  // a marker of its workspace's frame.
+  bool untracked(int s) const { return untracked_[s] != 0; }
   bool Fits(int s, double d, int64_t now) const {
     if (d < lo_[s] || d > hi_[s]) return false;
     return !tracks_[s].valid || std::abs(d - Expected(s, now)) <= Tolerance(s, now);
@@ -66,6 +71,7 @@ class SegmentLengths {
   MarkerTrackerOptions o_;
   std::vector<double> lo_, hi_;  // [segment] Range()
   std::vector<LengthTrack> tracks_;
+  std::vector<char> untracked_;  // [segment]
 };
 
 // The noise of a measured length, from how the labelled segments' lengths change from one frame

@@ -12,6 +12,7 @@
 #include "tracking/marker_set.h"
 #include "tracking/reconstruction.h"
 #include "tracking/subject_calibration.h"
+#include "tracking/workspace.h"
 
 namespace yubi::tools {
 namespace {
@@ -25,6 +26,9 @@ struct SubjectArgs {
   std::string marker_set;
   std::string name;
   std::string rig;
+  std::string reduced_set;
+  std::string reduced_out;
+  double workspace_radius = 8.0;
   std::string frame = "hand";
   std::string angles = "unit_vector";
   double holdout = 0.3;
@@ -182,6 +186,20 @@ void RunSubject(const SubjectArgs& a) {
     throw InputError(capture + ": " + e.what());
   }
 
+  // The subject's reduced set: the nominal one with where each fingertip can be, seen from the
+  // back of the hand, as this capture shows it.
+  MarkerSet reduced;
+  if (!a.reduced_out.empty()) {
+    try {
+      reduced =
+          WithLearntWorkspaces(MarkerSet::Load(a.reduced_set), labelled, 3.0, a.workspace_radius);
+    } catch (const InputError& e) {
+      throw InputError(a.reduced_set + ": " + e.what());
+    }
+    reduced.has_subject = true;
+    reduced.subject = subject.subject;
+  }
+
   const std::string model_path = a.model_out.empty() ? DefaultModelPath(a.out) : a.model_out;
   RegressionModel& model = r.fit.model;
   model.description = "subject " + (a.name.empty() ? std::string("(unnamed)") : a.name) +
@@ -192,6 +210,7 @@ void RunSubject(const SubjectArgs& a) {
   model.fit_info.node()["verdict"] = r.verdict;
   subject.Save(a.out);
   model.Save(model_path);
+  if (!a.reduced_out.empty()) reduced.Save(a.reduced_out);
 
   std::printf("subject %s: %lld of %lld frames used, size %.3f of the nominal hand\n",
               a.name.empty() ? "(unnamed)" : a.name.c_str(),
@@ -216,6 +235,13 @@ void RunSubject(const SubjectArgs& a) {
     std::fprintf(stderr, "yubi calibrate subject: warning: %s\n", w.c_str());
   std::printf("\nverdict: %s\n", r.verdict.c_str());
   std::printf("wrote %s (segment lengths) and %s (model)\n", a.out.c_str(), model_path.c_str());
+  if (!a.reduced_out.empty()) {
+    std::printf("wrote %s (reduced set '%s'; workspaces:", a.reduced_out.c_str(),
+                reduced.name.c_str());
+    for (const MarkerSet::Workspace& w : reduced.workspaces)
+      std::printf(" %s %zu points,", reduced.label(w.marker).c_str(), w.points.size());
+    std::printf(" radius %.1f mm)\n", a.workspace_radius);
+  }
 }
 
 }  // namespace
@@ -241,6 +267,20 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--marker-set", args->marker_set, "Nominal marker set (default: the config's)")
       ->check(CLI::ExistingFile);
+  auto* reduced_set = cmd->add_option("--reduced-set", args->reduced_set,
+                                      "A reduced marker set (fingertips and the back of the hand) "
+                                      "to write for this subject too, with --reduced-out")
+                          ->check(CLI::ExistingFile);
+  auto* reduced_out =
+      cmd->add_option("--reduced-out", args->reduced_out,
+                      "Write the reduced set with where this subject's fingertips can be, seen "
+                      "from the back of the hand (its workspaces)");
+  reduced_out->needs(reduced_set);
+  reduced_set->needs(reduced_out);
+  cmd->add_option("--workspace-radius", args->workspace_radius,
+                  "How far (mm) from where a fingertip was seen the labeller still gives its label")
+      ->check(CLI::Range(0.5, 50.0))
+      ->capture_default_str();
   cmd->add_option("--name", args->name, "The subject's name or id, kept in the files");
   cmd->add_option("--rig", args->rig, "Rig (default: the recording's)")->check(CLI::ExistingFile);
   cmd->add_option("--frame", args->frame, "Model frame: hand | wrist | world")

@@ -1,0 +1,132 @@
+#include "tracking/workspace.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <unordered_set>
+
+#include "tracking/marker_graph.h"
+#include "util/error.h"
+
+namespace yubi {
+
+Workspaces::Workspaces(const MarkerSet& set) : ws_(set.workspaces) {
+  if (ws_.empty()) return;
+  of_.assign(set.size(), -1);
+  for (size_t w = 0; w < ws_.size(); ++w) {
+    of_[ws_[w].marker] = static_cast<int>(w);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
+    for (const auto& p : ws_[w].points) {
+      const Eigen::Vector3d q(p[0], p[1], p[2]);
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    lo_.push_back(lo);
+    hi_.push_back(hi);
+  }
+}
+
+bool Workspaces::ToFrame(const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
+                         const Eigen::Vector3d& axis, const Eigen::Vector3d& plane, double scale,
+                         Eigen::Vector3d* local) {
+  const Eigen::Vector3d x = axis - origin;
+  const Eigen::Vector3d z = x.cross(plane - origin);
+  const double xn = x.norm(), zn = z.norm();
+  if (!(xn > 1e-6) || !(zn > 1e-6 * xn * (plane - origin).norm()) || !(scale > 0)) return false;
+  const Eigen::Vector3d ex = x / xn, ez = z / zn, ey = ez.cross(ex);
+  const Eigen::Vector3d d = end - origin;
+  *local = Eigen::Vector3d(d.dot(ex), d.dot(ey), d.dot(ez)) / scale;
+  return local->allFinite();
+}
+
+bool Workspaces::Inside(int w, const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
+                        const Eigen::Vector3d& axis, const Eigen::Vector3d& plane,
+                        double extra_mm) const {
+  Eigen::Vector3d q;
+  if (!ToFrame(end, origin, axis, plane, 1.0, &q)) return false;
+  const MarkerSet::Workspace& ws = ws_[w];
+  const double r = ws.radius_mm + extra_mm;
+  if ((q.array() < lo_[w].array() - r).any() || (q.array() > hi_[w].array() + r).any())
+    return false;
+  const float r2 = static_cast<float>(r * r);
+  const float x = static_cast<float>(q.x()), y = static_cast<float>(q.y()),
+              z = static_cast<float>(q.z());
+  for (const auto& p : ws.points) {
+    const float dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
+    if (dx * dx + dy * dy + dz * dz <= r2) return true;
+  }
+  return false;
+}
+
+MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3d>>& positions,
+                                    int end, const int frame[3], double spacing_mm,
+                                    double radius_mm, int min_frames) {
+  MarkerSet::Workspace ws;
+  ws.marker = end;
+  for (int a = 0; a < 3; ++a) ws.frame[a] = frame[a];
+  ws.radius_mm = radius_mm;
+  if (!(spacing_mm > 0)) throw InputError("workspace: spacing must be positive");
+  std::unordered_set<int64_t> cells;
+  int used = 0;
+  for (const auto& f : positions) {
+    auto at = [&](int m) -> const Eigen::Vector3d* {
+      return m >= 0 && m < static_cast<int>(f.size()) && f[m].allFinite() ? &f[m] : nullptr;
+    };
+    const Eigen::Vector3d *e = at(end), *o = at(frame[0]), *x = at(frame[1]), *p = at(frame[2]);
+    if (!e || !o || !x || !p) continue;
+    Eigen::Vector3d q;
+    if (!Workspaces::ToFrame(*e, *o, *x, *p, 1.0, &q) || q.cwiseAbs().maxCoeff() > 10000) continue;
+    ++used;
+    const Eigen::Vector3d c = (q / spacing_mm).array().floor();
+    const int64_t key = ((static_cast<int64_t>(c.x()) + (1 << 20)) << 42) |
+                        ((static_cast<int64_t>(c.y()) + (1 << 20)) << 21) |
+                        (static_cast<int64_t>(c.z()) + (1 << 20));
+    if (cells.insert(key).second)
+      ws.points.push_back(
+          {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())});
+  }
+  if (used < min_frames)
+    throw InputError("workspace: only " + std::to_string(used) +
+                     " frames have the end and its three frame markers all seen (" +
+                     std::to_string(min_frames) + " needed)");
+  return ws;
+}
+
+MarkerSet WithLearntWorkspaces(const MarkerSet& set, const std::vector<MarkerFrame>& capture,
+                               double spacing_mm, double radius_mm) {
+  const MarkerGraph g(set, 0);
+  int frame[3];
+  int n = 0;
+  for (int m = 0; m < set.size() && n < 3; ++m)
+    if (std::find(g.ends.begin(), g.ends.end(), m) == g.ends.end()) frame[n++] = m;
+  if (n < 3 || g.ends.empty())
+    throw InputError("marker set '" + set.name +
+                     "': a workspace is seen from three markers that are not free ends (" +
+                     std::to_string(n) + " here) and needs a free end (" +
+                     std::to_string(g.ends.size()) + " here)");
+  const Eigen::Vector3d none = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  std::vector<std::vector<Eigen::Vector3d>> positions(
+      capture.size(), std::vector<Eigen::Vector3d>(set.size(), none));
+  for (size_t f = 0; f < capture.size(); ++f)
+    for (const MarkerPoint& p : capture[f].points) {
+      if (p.filled) continue;
+      const int m = set.Find(p.label);
+      if (m >= 0) positions[f][m] = p.position;
+    }
+  MarkerSet out = set;
+  out.workspaces.clear();
+  for (int end : g.ends) {
+    try {
+      out.workspaces.push_back(LearnWorkspace(positions, end, frame, spacing_mm, radius_mm));
+    } catch (const InputError& e) {
+      throw InputError("marker set '" + set.name + "', " + set.label(end) + ": " + e.what());
+    }
+  }
+  std::string error;
+  if (!out.IsValid(&error)) throw InputError("marker set '" + set.name + "': " + error);
+  return out;
+}
+
+}  // namespace yubi
