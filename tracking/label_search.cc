@@ -89,6 +89,7 @@ void LabelSearch::Run(int tag) {
         const int w = workspaces->Of(l);
         if (w >= 0) {
           const int* fr = workspaces->get(w).frame;
+          evals_ += static_cast<int64_t>(workspaces->get(w).points.size());
           if (fixed[fr[0]] >= 0 && fixed[fr[1]] >= 0 && fixed[fr[2]] >= 0)
             ok = workspaces->Inside(w, pts[r.point], pts[fixed[fr[0]]], pts[fixed[fr[1]]],
                                     pts[fixed[fr[2]]]);
@@ -324,17 +325,17 @@ inline double LabelSearch::EndPenalty() {
   return pen;
 }
 
-inline bool LabelSearch::InWorkspaces() const {
+inline bool LabelSearch::InWorkspaces() {
   if (!workspaces) return true;
   const auto& pts = *pts_;
   for (int w = 0; w < workspaces->size(); ++w) {
     const MarkerSet::Workspace& ws = workspaces->get(w);
     const int e = assign_[ws.marker], o = assign_[ws.frame[0]], x = assign_[ws.frame[1]],
               p = assign_[ws.frame[2]];
-    if (e < 0 || o < 0 || x < 0 || p < 0) continue;
-    if (fixed[ws.marker] >= 0 && fixed[ws.frame[0]] >= 0 && fixed[ws.frame[1]] >= 0 &&
-        fixed[ws.frame[2]] >= 0)
-      continue;  // nothing of it searched
+    // Only an end this search places: one already labelled (which may follow its track beyond
+    // its workspace) is judged by the labeller's Verify, not by where the frame is placed.
+    if (e < 0 || o < 0 || x < 0 || p < 0 || fixed[ws.marker] >= 0) continue;
+    evals_ += static_cast<int64_t>(ws.points.size());
     if (!workspaces->Inside(w, pts[e], pts[o], pts[x], pts[p])) return false;
   }
   return true;

@@ -50,7 +50,8 @@ class LabelSearch {
   std::vector<int> ends;
   double end_clearance = 0, end_penalty = 0;
   // The marker set's workspaces (none: null): a solution that places a free end outside its
-  // workspace, seen from where it places that workspace's frame, is not kept.
+  // workspace, seen from where that workspace's frame is, is not kept (an end already fixed is
+  // not judged here). Each check counts its points against the budget.
   const Workspaces* workspaces = nullptr;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded
@@ -118,7 +119,7 @@ class LabelSearch {
   void Record(double cost);
 
   // Whether every workspace whose end and frame this solution places holds its end (assign_).
-  bool InWorkspaces() const;
+  bool InWorkspaces();
 
   // Keeps the solutions marked in keep_ (the best among them), in order, at the front of the list.
   void Compact();

@@ -20,6 +20,9 @@ namespace {
 
 bool Finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 
+// How far beyond its workspace, in radii, a free end that follows its own track keeps its label.
+constexpr double kFollowedWorkspaceRadii = 2.0;
+
 // The longest a segment can be: how far from the hand an unlabelled point may be disputed.
 double LongestReach(const MarkerSet& set, const MarkerTrackerOptions& o) {
   double reach = 0;
@@ -354,14 +357,17 @@ struct MarkerTracker::Impl {
       if (f.label_point[l] < 0 || tmp.bad[l] == 0 || tmp.bad[l] < tmp.good[l]) continue;
       (*repair)[l] = 1;
     }
-    // A free end outside its workspace. One that follows its own track may go as far again
+    // A free end outside its workspace. One that follows its own track may go twice as far again
     // beyond it (a capture shows only part of where a fingertip can go): it had to be inside to be
-    // found.
+    // found. Not judged from a frame marker that is itself taken back.
     for (int l = 0; l < k; ++l) {
       const int w = workspaces.Of(l);
       if (w < 0 || f.label_point[l] < 0 || (*repair)[l]) continue;
+      const int* fr = workspaces.get(w).frame;
+      if ((*repair)[fr[0]] || (*repair)[fr[1]] || (*repair)[fr[2]]) continue;
       bool inside = true;
-      const double extra = fs.continuous[l] ? workspaces.get(w).radius_mm : 0.0;
+      const double extra =
+          fs.continuous[l] ? kFollowedWorkspaceRadii * workspaces.get(w).radius_mm : 0.0;
       if (WorkspaceJudges(l, f.label_point[l], &inside, extra) && !inside) (*repair)[l] = 1;
     }
     // A label whose neighbours are all missing has no length to check it, and a wrong one (a

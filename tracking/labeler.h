@@ -42,9 +42,9 @@ namespace yubi {
 // labelling stands only if the next frame follows all of it. Positions are reported only where
 // measured, unless gap filling is enabled; filled positions are flagged.
 // A marker set with workspaces (MarkerSet::Workspace: where one person's fingertips can be, seen
-// from the back of the hand) has every step keep a fingertip's label inside its workspace (twice
-// its radius for a label that follows its track), and the fingertip's lengths to the hand judged by
-// their ranges alone (workspace.h).
+// from the back of the hand) has the searches place a fingertip only inside its workspace and
+// Verify take back one outside it (three times its radius for a label that follows its track),
+// and the fingertip's lengths to the hand judged by their ranges alone (workspace.h).
 //
 // The parts, each in its own file: the marker graph with its length and angle constraints
 // (marker_graph.h), track prediction and gates (track_prediction.h), the assignment solver

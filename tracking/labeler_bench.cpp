@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "sim/world.h"
 #include "tracking/labeler.h"
@@ -12,8 +14,9 @@ namespace {
 // 60 s at 120 Hz of a motion, as reconstruction would give it: each marker seen by two or more
 // cameras at its true position plus 0.05 mm noise, the moving stray, and on 3 % of the frames one
 // or two reflections near the hand; shuffled. `extra` random points in the volume are added to
-// every frame.
-std::vector<std::vector<Point3D>> MakeFrames(MotionKind kind, int extra) {
+// every frame. `worn`: the hand's markers worn (empty: all nine).
+std::vector<std::vector<Point3D>> MakeFrames(MotionKind kind, int extra,
+                                             const std::vector<std::string>& worn = {}) {
   SimOptions o;
   o.motion.kind = kind;
   o.motion.moving_strays = 1;
@@ -28,6 +31,10 @@ std::vector<std::vector<Point3D>> MakeFrames(MotionKind kind, int extra) {
     auto& pts = frames[f];
     for (size_t m = 0; m < t.scene.markers.size(); ++m) {
       if (t.VisibleCameras(m, rig).size() < 2) continue;
+      const std::string& label = t.scene.markers[m].label;
+      if (!worn.empty() && label[0] == 'J' &&
+          std::find(worn.begin(), worn.end(), label) == worn.end())
+        continue;
       Point3D p;
       p.position =
           t.scene.markers[m].position + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
@@ -75,6 +82,26 @@ BENCHMARK(BM_TrackTwoFingerHand)
     ->Args({2, 0})
     ->Args({2, 191})
     ->Unit(benchmark::kMicrosecond);
+
+// The reduced set (the fingertips and the back of the hand) of the demo subject, with its
+// fingertips' workspaces, in free motion: the real-time path with the workspace checks. Arg:
+// extra random points per frame.
+void BM_TrackReducedSet(benchmark::State& state) {
+  const auto frames = MakeFrames(MotionKind::kFree, static_cast<int>(state.range(0)),
+                                 {"J1", "J4", "J5", "J6", "J9"});
+  const MarkerSet set =
+      MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/subjects/default.reduced.yaml");
+  MarkerTracker tracker(set);
+  LabelledFrame out;
+  int64_t frame = 0, labelled = 0;
+  for (auto _ : state) {
+    tracker.Update(frame, frames[frame % frames.size()], &out);
+    labelled += out.measured();
+    ++frame;
+  }
+  state.counters["labels/frame"] = double(labelled) / state.iterations();
+}
+BENCHMARK(BM_TrackReducedSet)->Arg(0)->Arg(191)->Unit(benchmark::kMicrosecond);
 
 // The first labelling of one frame from scratch (all scales of the nominal set), as after losing
 // the hand. Arg: extra random points.

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -207,6 +208,18 @@ bool CheckStructure(const MarkerSet& s, const FailFn& fail) {
   return true;
 }
 
+// Whether marker m is a free end: the first or last marker of a chain, and on no other chain.
+bool IsFreeEnd(const MarkerSet& s, int m) {
+  int on = 0;
+  bool end = false;
+  for (const MarkerSet::Chain& c : s.chains) {
+    if (std::find(c.markers.begin(), c.markers.end(), m) == c.markers.end()) continue;
+    ++on;
+    end = !c.markers.empty() && (c.markers.front() == m || c.markers.back() == m);
+  }
+  return on == 1 && end;
+}
+
 bool CheckWorkspaces(const MarkerSet& s, const FailFn& fail) {
   const int n = s.size();
   for (size_t w = 0; w < s.workspaces.size(); ++w) {
@@ -215,6 +228,13 @@ bool CheckWorkspaces(const MarkerSet& s, const FailFn& fail) {
     auto in = [n](int m) { return m >= 0 && m < n; };
     if (!in(ws.marker)) {
       fail(Part::kWorkspace, i, 0, "unknown marker");
+      return false;
+    }
+    if (!IsFreeEnd(s, ws.marker)) {
+      fail(Part::kWorkspace, i, 0,
+           "'" + s.label(ws.marker) +
+               "' is not a free end (the first or last marker of one chain only): only a free end "
+               "has a workspace");
       return false;
     }
     for (size_t v = 0; v < w; ++v)
@@ -234,6 +254,13 @@ bool CheckWorkspaces(const MarkerSet& s, const FailFn& fail) {
                  "' cannot be in the frame its workspace is seen from");
         return false;
       }
+      if (IsFreeEnd(s, ws.frame[a])) {
+        fail(Part::kWorkspace, i, 0,
+             "frame: '" + s.label(ws.frame[a]) +
+                 "' is a free end, which moves with its finger: a frame is three markers of the "
+                 "back of the hand");
+        return false;
+      }
       for (int b = 0; b < a; ++b)
         if (ws.frame[a] == ws.frame[b]) {
           fail(Part::kWorkspace, i, 0,
@@ -241,8 +268,8 @@ bool CheckWorkspaces(const MarkerSet& s, const FailFn& fail) {
           return false;
         }
     }
-    if (!(ws.radius_mm > 0 && ws.radius_mm <= 100)) {
-      fail(Part::kWorkspace, i, 0, "radius_mm must be in (0, 100]");
+    if (!(ws.radius_mm >= 0.1 && ws.radius_mm <= 100)) {
+      fail(Part::kWorkspace, i, 0, "radius_mm must be in [0.1, 100]");
       return false;
     }
     if (ws.points.empty()) {
@@ -442,7 +469,7 @@ MarkerSet MarkerSet::FromYaml(const YamlNode& root) {
       if (pts.size() == 0) pts.Fail("a workspace needs at least one point");
       workspace_nodes.push_back(wn);
       Workspace ws;
-      ws.radius_mm = wn.Get("radius_mm", 6.0, 0.01, 100.0);
+      ws.radius_mm = wn.Get("radius_mm", 8.0, 0.1, 100.0);
       ws.points.reserve(pts.size());
       for (size_t i = 0; i < pts.size(); ++i) {
         const std::vector<double> v = pts[i].AsDoubles(3);

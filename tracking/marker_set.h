@@ -56,13 +56,13 @@ class MarkerSet {
   // shape (origin `frame[0]`, x axis towards `frame[1]`, xy plane through `frame[2]`; mm, at this
   // subject's size: a workspace is one person's and is not scaled). The labeller gives the label
   // only to a point within radius_mm of one of them while the frame's markers are labelled (one
-  // it follows from frame to frame, within twice that), and judges the lengths from the end to the
-  // frame's markers by the set's ranges alone: they change as fast as the finger flexes, which
-  // the tracked lengths cannot follow. Learnt by LearnWorkspace (workspace.h).
+  // it follows from frame to frame, within three times that), and judges the lengths from the end
+  // to the frame's markers by the set's ranges alone: they change as fast as the finger flexes,
+  // which the tracked lengths cannot follow. Learnt by LearnWorkspace (workspace.h).
   struct Workspace {
     int marker = -1;
     int frame[3] = {-1, -1, -1};
-    double radius_mm = 6;
+    double radius_mm = 8;
     std::vector<std::array<float, 3>> points;
   };
   struct SubjectInfo {   // set when the lengths were learnt from one person

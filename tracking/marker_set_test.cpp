@@ -235,8 +235,22 @@ constexpr const char* kWorkspace = R"(workspaces:
       - [12, 3, 1.5]
 )";
 
+// kSmall shaped as the reduced set (two chains A-B-C and E-D-C whose free ends are A and E), with
+// a workspace for A seen from B, C, D.
+std::string WithWorkspace() {
+  std::string text = kSmall;
+  auto replace = [&](const std::string& from, const std::string& to) {
+    text.replace(text.find(from), from.size(), to);
+  };
+  replace("  - {label: D, name: side}\n",
+          "  - {label: D, name: side}\n  - {label: E, name: end}\n");
+  replace("labels: [D, C]}", "labels: [E, D, C]}");
+  replace("angles:", "  - {from: E, to: D, nominal_mm: 25, min_mm: 20, max_mm: 30}\nangles:");
+  return text + kWorkspace;
+}
+
 TEST(MarkerSet, WorkspacesLoadSaveAndBack) {
-  const MarkerSet s = Parse(std::string(kSmall) + kWorkspace);
+  const MarkerSet s = Parse(WithWorkspace());
   ASSERT_EQ(s.workspaces.size(), 1u);
   const MarkerSet::Workspace& w = s.workspaces[0];
   EXPECT_EQ(s.label(w.marker), "A");
@@ -261,17 +275,18 @@ TEST(MarkerSet, BadWorkspacesAreNamed) {
   };
   const Case cases[] = {
       {"label: A\n", "label: Q\n", "workspaces[0].label", "unknown label"},
+      {"label: A\n", "label: B\n", "workspaces[0]", "not a free end"},
       {"[C, B, D]", "[C, B, A]", "workspaces[0]", "cannot be in the frame"},
       {"[C, B, D]", "[C, B, B]", "workspaces[0]", "three different"},
       {"[C, B, D]", "[C, B]", "workspaces[0].frame", "3 values"},
-      {"radius_mm: 5", "radius_mm: 0", "workspaces[0].radius_mm", "0.01"},
+      {"radius_mm: 5", "radius_mm: 0", "workspaces[0].radius_mm", "0.1"},
       {"      - [12, 3, 1.5]", "      - [12, 3]", "workspaces[0].points[1]", "3"},
       {"      - [12, 3, 1.5]", "      - [12, 3, 1e9]", "workspaces[0].points[1]", "10 m"},
       {"points:\n      - [10, 2, 0]\n      - [12, 3, 1.5]\n", "points: []\n",
        "workspaces[0].points", "at least one point"},
   };
   for (const Case& c : cases) {
-    std::string text = std::string(kSmall) + kWorkspace;
+    std::string text = WithWorkspace();
     const size_t at = text.find(c.from);
     ASSERT_NE(at, std::string::npos) << c.from;
     text.replace(at, std::string(c.from).size(), c.to);
@@ -285,8 +300,16 @@ TEST(MarkerSet, BadWorkspacesAreNamed) {
     EXPECT_NE(e.find(c.key), std::string::npos) << c.to << " → " << e;
     EXPECT_NE(e.find(c.problem), std::string::npos) << c.to << " → " << e;
   }
+  // A frame marker that is a free end (D, at the end of kSmall's side chain) moves with its
+  // finger.
+  try {
+    Parse(std::string(kSmall) + kWorkspace);
+    ADD_FAILURE() << "no error for a free end in the frame";
+  } catch (const InputError& err) {
+    EXPECT_NE(std::string(err.what()).find("'D' is a free end"), std::string::npos) << err.what();
+  }
   // Two workspaces for one marker.
-  std::string twice = std::string(kSmall) + kWorkspace;
+  std::string twice = WithWorkspace();
   twice += "  - {label: A, frame: [C, B, D], points: [[1, 2, 3]]}\n";
   try {
     Parse(twice);

@@ -55,9 +55,6 @@ class SegmentLengths {
     *hi = hi_[s];
   }
   // Whether segment s may be d long at frame `now`: within the range and near its tracked length.
-  // Whether segment s is judged by its range alone (never tracked): a segment from a free end to
-  // a marker of its workspace's frame.
-  bool untracked(int s) const { return untracked_[s] != 0; }
   bool Fits(int s, double d, int64_t now) const {
     if (d < lo_[s] || d > hi_[s]) return false;
     return !tracks_[s].valid || std::abs(d - Expected(s, now)) <= Tolerance(s, now);

@@ -75,6 +75,7 @@ MarkerSet CalibrateSubject(const std::vector<std::vector<Point3D>>& frames,
         std::to_string(frames.size()) + " frames");
   const double scale = num / den;
   MarkerSet out_set = nominal;
+  out_set.workspaces.clear();  // one person's, never another's
   out_set.scale_min = 1 - options.scale_tolerance;
   out_set.scale_max = 1 + options.scale_tolerance;
   out_set.has_subject = true;

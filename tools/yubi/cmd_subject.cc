@@ -194,7 +194,7 @@ void RunSubject(const SubjectArgs& a) {
       reduced =
           WithLearntWorkspaces(MarkerSet::Load(a.reduced_set), labelled, 3.0, a.workspace_radius);
     } catch (const InputError& e) {
-      throw InputError(a.reduced_set + ": " + e.what());
+      throw InputError(capture + " with " + a.reduced_set + ": " + e.what());
     }
     reduced.has_subject = true;
     reduced.subject = subject.subject;
