@@ -89,10 +89,9 @@ void LabelSearch::Run(int tag) {
         const int w = workspaces->Of(l);
         if (w >= 0) {
           const int* fr = workspaces->get(w).frame;
-          evals_ += static_cast<int64_t>(workspaces->get(w).points.size());
           if (fixed[fr[0]] >= 0 && fixed[fr[1]] >= 0 && fixed[fr[2]] >= 0)
             ok = workspaces->Inside(w, pts[r.point], pts[fixed[fr[0]]], pts[fixed[fr[1]]],
-                                    pts[fixed[fr[2]]]);
+                                    pts[fixed[fr[2]]], 0.0, &evals_);
         }
       }
       if (ok) c.push_back({r.point, cost, r.predicted});
@@ -141,6 +140,19 @@ void LabelSearch::Run(int tag) {
     const int da = depth_of_[an.at], db = depth_of_[an.a], dc = depth_of_[an.b];
     const int nfree = (da >= 0) + (db >= 0) + (dc >= 0);
     if (nfree >= 2) angle_checks_[std::max({da, db, dc})].push_back(static_cast<int>(i));
+  }
+  // Workspaces whose end this search places: checked where the last of the end and its frame is
+  // placed (an end already fixed is judged by the caller).
+  ws_checks_.resize(std::max(ws_checks_.size(), order_.size()));
+  for (auto& c : ws_checks_) c.clear();
+  for (int w = 0; workspaces && w < workspaces->size(); ++w) {
+    const MarkerSet::Workspace& ws = workspaces->get(w);
+    if (depth_of_[ws.marker] < 0) continue;
+    if (fixed[ws.frame[0]] >= 0 && fixed[ws.frame[1]] >= 0 && fixed[ws.frame[2]] >= 0)
+      continue;  // its candidates were filtered above
+    int last = depth_of_[ws.marker];
+    for (int m : ws.frame) last = std::max(last, depth_of_[m]);
+    ws_checks_[last].push_back(w);
   }
   // A placed label needs a placed segment neighbour (nothing else measures it): checked where
   // the last of the label and its neighbours is decided.
@@ -290,6 +302,16 @@ inline void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost,
       return;
   }
   if (cost + inc + rest >= Bound()) return;
+  for (int w : ws_checks_[depth]) {
+    const MarkerSet::Workspace& ws = workspaces->get(w);
+    if (!Placed(ws.marker, l) || !Placed(ws.frame[0], l) || !Placed(ws.frame[1], l) ||
+        !Placed(ws.frame[2], l))
+      continue;  // one of them left out
+    if (!workspaces->Inside(w, Pos(ws.marker, l, c.point), Pos(ws.frame[0], l, c.point),
+                            Pos(ws.frame[1], l, c.point), Pos(ws.frame[2], l, c.point), 0.0,
+                            &evals_))
+      return;
+  }
   assign_[l] = c.point;
   predicted_[l] = c.predicted;
   if (Connected(depth)) {
@@ -325,25 +347,8 @@ inline double LabelSearch::EndPenalty() {
   return pen;
 }
 
-inline bool LabelSearch::InWorkspaces() {
-  if (!workspaces) return true;
-  const auto& pts = *pts_;
-  for (int w = 0; w < workspaces->size(); ++w) {
-    const MarkerSet::Workspace& ws = workspaces->get(w);
-    const int e = assign_[ws.marker], o = assign_[ws.frame[0]], x = assign_[ws.frame[1]],
-              p = assign_[ws.frame[2]];
-    // Only an end this search places: one already labelled (which may follow its track beyond
-    // its workspace) is judged by the labeller's Verify, not by where the frame is placed.
-    if (e < 0 || o < 0 || x < 0 || p < 0 || fixed[ws.marker] >= 0) continue;
-    evals_ += static_cast<int64_t>(ws.points.size());
-    if (!workspaces->Inside(w, pts[e], pts[o], pts[x], pts[p])) return false;
-  }
-  return true;
-}
-
 inline void LabelSearch::Record(double cost) {
   const int k = g_.k;
-  if (!InWorkspaces()) return;
   cost += EndPenalty();
   if (best_ >= 0 && cost >= sol_cost_[best_] + margin_) return;
   int slot = n_sol_;

@@ -50,8 +50,8 @@ class LabelSearch {
   std::vector<int> ends;
   double end_clearance = 0, end_penalty = 0;
   // The marker set's workspaces (none: null): a solution that places a free end outside its
-  // workspace, seen from where that workspace's frame is, is not kept (an end already fixed is
-  // not judged here). Each check counts its points against the budget.
+  // workspace, seen from where that workspace's frame is, is not followed further (an end already
+  // fixed is not judged here). Each check counts its points against the budget.
   const Workspaces* workspaces = nullptr;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded
@@ -118,9 +118,6 @@ class LabelSearch {
 
   void Record(double cost);
 
-  // Whether every workspace whose end and frame this solution places holds its end (assign_).
-  bool InWorkspaces();
-
   // Keeps the solutions marked in keep_ (the best among them), in order, at the front of the list.
   void Compact();
 
@@ -132,7 +129,7 @@ class LabelSearch {
   int tag_ = 0;
   std::vector<std::vector<LabelCandidate>> cands_;
   std::vector<int> assign_, order_, fixed_list_;
-  std::vector<std::vector<int>> checks_, angle_checks_, conn_checks_;
+  std::vector<std::vector<int>> checks_, angle_checks_, conn_checks_, ws_checks_;
   std::vector<int> depth_of_, anchor_, cand_index_;
   std::vector<std::vector<std::pair<float, int>>> shells_;  // [point] → (distance, other point)
   std::vector<double> lb_;

@@ -6,25 +6,50 @@
 #include <limits>
 #include <string>
 #include <unordered_set>
+#include <utility>
 
 #include "tracking/marker_graph.h"
 #include "util/error.h"
 
 namespace yubi {
 
+namespace {
+
+int64_t CellKey(int64_t x, int64_t y, int64_t z) {
+  constexpr int64_t kBias = int64_t{1} << 20;
+  return ((x + kBias) << 42) | ((y + kBias) << 21) | (z + kBias);
+}
+
+}  // namespace
+
 Workspaces::Workspaces(const MarkerSet& set) : ws_(set.workspaces) {
   if (ws_.empty()) return;
   of_.assign(set.size(), -1);
+  grids_.resize(ws_.size());
   for (size_t w = 0; w < ws_.size(); ++w) {
     of_[ws_[w].marker] = static_cast<int>(w);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
-    for (const auto& p : ws_[w].points) {
+    Grid& g = grids_[w];
+    g.cell = std::max(1.0, ws_[w].radius_mm);
+    g.lo = Eigen::Vector3d::Constant(1e30);
+    g.hi = -g.lo;
+    std::vector<std::pair<int64_t, int>> keyed;
+    for (size_t i = 0; i < ws_[w].points.size(); ++i) {
+      const auto& p = ws_[w].points[i];
       const Eigen::Vector3d q(p[0], p[1], p[2]);
-      lo = lo.cwiseMin(q);
-      hi = hi.cwiseMax(q);
+      g.lo = g.lo.cwiseMin(q);
+      g.hi = g.hi.cwiseMax(q);
+      const Eigen::Vector3d c = (q / g.cell).array().floor();
+      keyed.push_back({CellKey(static_cast<int64_t>(c.x()), static_cast<int64_t>(c.y()),
+                               static_cast<int64_t>(c.z())),
+                       static_cast<int>(i)});
     }
-    lo_.push_back(lo);
-    hi_.push_back(hi);
+    std::sort(keyed.begin(), keyed.end());
+    for (size_t i = 0; i < keyed.size(); ++i) {
+      const auto& p = ws_[w].points[keyed[i].second];
+      g.points.push_back(p);
+      auto [it, fresh] = g.cells.try_emplace(keyed[i].first, static_cast<int>(i), 0);
+      ++it->second.second;
+    }
   }
 }
 
@@ -42,22 +67,40 @@ bool Workspaces::ToFrame(const Eigen::Vector3d& end, const Eigen::Vector3d& orig
 }
 
 bool Workspaces::Inside(int w, const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
-                        const Eigen::Vector3d& axis, const Eigen::Vector3d& plane,
-                        double extra_mm) const {
+                        const Eigen::Vector3d& axis, const Eigen::Vector3d& plane, double extra_mm,
+                        int64_t* scanned) const {
   Eigen::Vector3d q;
   if (!ToFrame(end, origin, axis, plane, 1.0, &q)) return false;
-  const MarkerSet::Workspace& ws = ws_[w];
-  const double r = ws.radius_mm + extra_mm;
-  if ((q.array() < lo_[w].array() - r).any() || (q.array() > hi_[w].array() + r).any())
-    return false;
+  const Grid& g = grids_[w];
+  const double r = ws_[w].radius_mm + extra_mm;
+  if ((q.array() < g.lo.array() - r).any() || (q.array() > g.hi.array() + r).any()) return false;
   const float r2 = static_cast<float>(r * r);
   const float x = static_cast<float>(q.x()), y = static_cast<float>(q.y()),
               z = static_cast<float>(q.z());
-  for (const auto& p : ws.points) {
-    const float dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
-    if (dx * dx + dy * dy + dz * dz <= r2) return true;
-  }
-  return false;
+  // The cells within r of q: a point in any other is farther.
+  const Eigen::Vector3d lo = ((q.array() - r) / g.cell).floor(),
+                        hi = ((q.array() + r) / g.cell).floor();
+  int64_t n = 0;
+  bool found = false;
+  for (int64_t cx = static_cast<int64_t>(lo.x()); cx <= hi.x() && !found; ++cx)
+    for (int64_t cy = static_cast<int64_t>(lo.y()); cy <= hi.y() && !found; ++cy)
+      for (int64_t cz = static_cast<int64_t>(lo.z()); cz <= hi.z() && !found; ++cz) {
+        ++n;
+        const auto it = g.cells.find(CellKey(cx, cy, cz));
+        if (it == g.cells.end()) continue;
+        const auto [first, count] = it->second;
+        for (int i = first; i < first + count; ++i) {
+          const auto& p = g.points[static_cast<size_t>(i)];
+          const float dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
+          ++n;
+          if (dx * dx + dy * dy + dz * dz <= r2) {
+            found = true;
+            break;
+          }
+        }
+      }
+  if (scanned) *scanned += n;
+  return found;
 }
 
 MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3d>>& positions,
@@ -67,7 +110,7 @@ MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3
   ws.marker = end;
   for (int a = 0; a < 3; ++a) ws.frame[a] = frame[a];
   ws.radius_mm = radius_mm;
-  if (!(spacing_mm > 0)) throw InputError("workspace: spacing must be positive");
+  if (!(spacing_mm >= 0.1)) throw InputError("workspace: spacing must be at least 0.1 mm");
   std::unordered_set<int64_t> cells;
   int used = 0;
   for (const auto& f : positions) {
@@ -80,9 +123,8 @@ MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3
     if (!Workspaces::ToFrame(*e, *o, *x, *p, 1.0, &q) || q.cwiseAbs().maxCoeff() > 10000) continue;
     ++used;
     const Eigen::Vector3d c = (q / spacing_mm).array().floor();
-    const int64_t key = ((static_cast<int64_t>(c.x()) + (1 << 20)) << 42) |
-                        ((static_cast<int64_t>(c.y()) + (1 << 20)) << 21) |
-                        (static_cast<int64_t>(c.z()) + (1 << 20));
+    const int64_t key = CellKey(static_cast<int64_t>(c.x()), static_cast<int64_t>(c.y()),
+                                static_cast<int64_t>(c.z()));
     if (cells.insert(key).second)
       ws.points.push_back(
           {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())});

@@ -1,6 +1,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "tracking/marker_set.h"
@@ -26,9 +30,10 @@ class Workspaces {
   // Whether a point at `end` is within workspace w, given its frame markers' positions (in the
   // order of Workspace::frame). False where the frame is degenerate (its three markers in a
   // line). A workspace is one person's, learnt at that hand's size: it is never scaled.
-  // `extra_mm` widens its radius.
+  // `extra_mm` widens its radius. Adds to *scanned the cells and points it looked at (the work).
   bool Inside(int w, const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
-              const Eigen::Vector3d& axis, const Eigen::Vector3d& plane, double extra_mm = 0) const;
+              const Eigen::Vector3d& axis, const Eigen::Vector3d& plane, double extra_mm = 0,
+              int64_t* scanned = nullptr) const;
 
   // Where `end` is in the frame (mm, divided by the scale); false where the frame is degenerate.
   static bool ToFrame(const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
@@ -37,8 +42,16 @@ class Workspaces {
 
  private:
   std::vector<MarkerSet::Workspace> ws_;
-  std::vector<int> of_;                   // [marker] → workspace, or -1
-  std::vector<Eigen::Vector3d> lo_, hi_;  // [workspace] bounding box of its points
+  // A workspace's points by cubes of its radius: a point within the radius of q is in one of the
+  // cubes around q's.
+  struct Grid {
+    double cell = 1;
+    Eigen::Vector3d lo, hi;                                  // bounding box of the points
+    std::vector<std::array<float, 3>> points;                // sorted by cube
+    std::unordered_map<int64_t, std::pair<int, int>> cells;  // cube → (first point, count)
+  };
+  std::vector<int> of_;  // [marker] → workspace, or -1
+  std::vector<Grid> grids_;
 };
 
 // Learns the workspace of marker `end` from labelled frames: positions[f][m] is marker m's position
