@@ -139,10 +139,24 @@ MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3
 MarkerSet WithLearntWorkspaces(const MarkerSet& set, const std::vector<MarkerFrame>& capture,
                                double spacing_mm, double radius_mm) {
   const MarkerGraph g(set, 0);
-  int frame[3];
-  int n = 0;
-  for (int m = 0; m < set.size() && n < 3; ++m)
-    if (std::find(g.ends.begin(), g.ends.end(), m) == g.ends.end()) frame[n++] = m;
+  // The frame: the three markers that are not free ends farthest (in segments) from the nearest
+  // free end, in the set's order: the back of the hand, not a finger's joints.
+  std::vector<std::pair<int, int>> far;  // (-hops to the nearest end, marker)
+  for (int m = 0; m < set.size(); ++m) {
+    if (std::find(g.ends.begin(), g.ends.end(), m) != g.ends.end()) continue;
+    int hops = 1 << 20;
+    for (int e : g.ends) hops = std::min(hops, g.hops[static_cast<size_t>(m) * g.k + e]);
+    far.push_back({-hops, m});
+  }
+  std::stable_sort(far.begin(), far.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  far.resize(std::min<size_t>(3, far.size()));
+  std::vector<int> chosen;
+  for (const auto& [hops, m] : far) chosen.push_back(m);
+  std::sort(chosen.begin(), chosen.end());
+  const int n = static_cast<int>(chosen.size());
+  int frame[3] = {-1, -1, -1};
+  for (int i = 0; i < n; ++i) frame[i] = chosen[static_cast<size_t>(i)];
   if (n < 3 || g.ends.empty())
     throw InputError("marker set '" + set.name +
                      "': a workspace is seen from three markers that are not free ends (" +

@@ -64,9 +64,10 @@ MarkerSet::Workspace LearnWorkspace(const std::vector<std::vector<Eigen::Vector3
 
 // `set` with a workspace for each of its free ends (a chain's end on no other chain: the
 // fingertips), learnt from a labelled capture whose labels include the set's (a capture of the
-// full set, for the reduced one). The frame is the first three markers of the set that are not
-// free ends (the reduced set: J4, J5, J6). Replaces the set's workspaces. Throws InputError when
-// the set has fewer than three such markers, or a free end is too rarely seen with them.
+// full set, for the reduced one). The frame is the three markers that are not free ends farthest
+// from the nearest free end, in the set's order (the reduced set and the full set: J4, J5, J6).
+// Replaces the set's workspaces. Throws InputError when the set has fewer than three such markers,
+// or a free end is too rarely seen with them.
 MarkerSet WithLearntWorkspaces(const MarkerSet& set, const std::vector<MarkerFrame>& capture,
                                double spacing_mm = 3.0, double radius_mm = 8.0);
 

@@ -56,6 +56,45 @@ TEST(Workspace, LearntFromFramesInAnyPoseHoldsTheEndWhereItWent) {
   EXPECT_THROW(LearnWorkspace(frames, 0, frame, 3.0, 4.0), InputError);
 }
 
+// The frame is the back of the hand, for the full set as for the reduced one; a free end never seen
+// with it is named.
+TEST(Workspace, LearntForEachFreeEndFromTheBackOfTheHand) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-100, 100);
+  std::vector<MarkerFrame> capture(150);
+  for (size_t f = 0; f < capture.size(); ++f) {
+    capture[f].frame = static_cast<int64_t>(f);
+    for (int j = 1; j <= 9; ++j) {
+      MarkerPoint p;
+      p.label = "J" + std::to_string(j);
+      p.position = {u(rng), u(rng), u(rng)};
+      capture[f].points.push_back(p);
+    }
+  }
+  for (const char* file : {"markersets/two_finger.yaml", "markersets/reduced.yaml"}) {
+    const MarkerSet set = MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/" + file);
+    const MarkerSet out = WithLearntWorkspaces(set, capture);
+    ASSERT_EQ(out.workspaces.size(), 2u) << file;
+    for (const MarkerSet::Workspace& w : out.workspaces) {
+      EXPECT_TRUE(out.label(w.marker) == "J1" || out.label(w.marker) == "J9") << file;
+      EXPECT_EQ(out.label(w.frame[0]), "J4") << file;
+      EXPECT_EQ(out.label(w.frame[1]), "J5") << file;
+      EXPECT_EQ(out.label(w.frame[2]), "J6") << file;
+      EXPECT_GT(w.points.size(), 100u) << file;  // random positions: one cube each
+    }
+  }
+  for (MarkerFrame& f : capture) f.points.pop_back();  // J9 never seen
+  try {
+    WithLearntWorkspaces(
+        MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/markersets/reduced.yaml"),
+        capture);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("J9: workspace: only 0 frames"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Workspace, ASetWithoutThreeMarkersBesidesItsEndsHasNoFrame) {
   MarkerSet set;
   set.name = "pair";
