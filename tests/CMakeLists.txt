@@ -10,6 +10,7 @@ yubi_add_test(NAME tests/regions_cli_test SRCS regions_cli_test.cpp LINK_LIBS yu
 yubi_add_test(NAME tests/detect_cli_test SRCS detect_cli_test.cpp LINK_LIBS yubi_util)
 yubi_add_test(NAME tests/convert_cli_test SRCS convert_cli_test.cpp LINK_LIBS yubi_util)
 yubi_add_test(NAME tests/label_cli_test SRCS label_cli_test.cpp LINK_LIBS yubi_util)
+yubi_add_test(NAME tests/subject_cli_test SRCS subject_cli_test.cpp LINK_LIBS yubi_tracking)
 # GigE Vision over loopback: only ever inside a private network namespace of its own.
 if(YUBI_BUILD_TESTS)
   add_executable(test_tests_gige_serve_test gige_serve_test.cpp)
@@ -25,7 +26,8 @@ if(YUBI_BUILD_TESTS)
 endif()
 # The end-to-end tests run processes and sockets; the sanitizer job runs the unit tests.
 set_tests_properties(tests/serve_test tests/gige_serve_test tests/record_cli_test tests/regions_cli_test tests/synth_cli_test
-  tests/detect_cli_test tests/convert_cli_test tests/label_cli_test tests/corrupt_recording_test
+  tests/detect_cli_test tests/convert_cli_test tests/label_cli_test tests/subject_cli_test
+  tests/corrupt_recording_test
   PROPERTIES LABELS e2e)
 # The reduced marker set live through yubi serve.
 yubi_add_test(NAME tests/reduced_serve_test SRCS reduced_serve_test.cpp
