@@ -177,6 +177,9 @@ void ReadNodes(const YamlNode& nodes, Config* c) {
         n["control"].Fail("a node's control endpoint is tcp://HOST:PORT or ipc://PATH");
       if (nc.control == nc.endpoint)
         n["control"].Fail("the node's control endpoint must differ from its endpoint");
+      // One endpoint, one node and one purpose: requests for one node must not reach another.
+      if (!endpoints.insert(nc.control).second)
+        n["control"].Fail("endpoint '" + nc.control + "' is listed for two nodes");
       if (!IsLoopback(nc.control) && nc.curve_server_key.empty())
         n["control"].Fail("node '" + nc.name + "' is controlled beyond loopback: give its " +
                           "curve_server_key (the node's public key)");

@@ -66,6 +66,16 @@ TEST(Config, NodesPairLoadsAndBadNodesAreNamed) {
                       "\"tcp://127.0.0.1:1\"}\n")
                 .find("the node's control endpoint must differ from its endpoint"),
             std::string::npos);
+  // Two nodes' control endpoints, or one node's control and another's stream, the same.
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://127.0.0.1:1\", control: " +
+                      "\"tcp://127.0.0.1:3\"}\n  - {name: b, endpoint: \"tcp://127.0.0.1:2\", " +
+                      "control: \"tcp://127.0.0.1:3\"}\n")
+                .find("nodes[1].control: endpoint 'tcp://127.0.0.1:3' is listed for two nodes"),
+            std::string::npos);
+  EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://127.0.0.1:1\", control: " +
+                      "\"tcp://127.0.0.1:2\"}\n  - {name: b, endpoint: \"tcp://127.0.0.1:2\"}\n")
+                .find("nodes[1].endpoint: endpoint 'tcp://127.0.0.1:2' is listed for two nodes"),
+            std::string::npos);
   const std::string key(40, 'a');
   EXPECT_NE(LoadError(head + "  - {name: a, endpoint: \"tcp://10.0.0.2:7730\", curve_server_key: " +
                       key + "}\n")
