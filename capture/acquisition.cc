@@ -260,7 +260,10 @@ void AcquisitionThread::Run() {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
         break;
       case GrabStatus::kEnd:
-        if (!camera_->end_error().empty()) SetError(camera_->end_error());
+        if (!camera_->end_error().empty()) {
+          SetError(camera_->end_error());
+          cut_short_ = true;
+        }
         ended_ = true;
         stop_ = true;
         break;
@@ -295,6 +298,7 @@ CameraStats AcquisitionThread::stats() const {
   s.busy_ns = busy_ns_;
   std::lock_guard<std::mutex> lock(error_mu_);
   s.error = error_;
+  s.cut_short = cut_short_.load();
   return s;
 }
 

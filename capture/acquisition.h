@@ -48,6 +48,8 @@ struct CameraStats {
   double fps = 0;           // over the last second or so
   int64_t busy_ns = 0;      // time spent in the processor (total)
   std::string error;        // last error
+  // A finite source (a replay) that ended before its end (a damaged recording): `error` says why.
+  bool cut_short = false;
 };
 
 // One thread per camera: grab → process → hand on, never waiting for the consumer. A lost camera
@@ -104,6 +106,7 @@ class AcquisitionThread {
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
   std::atomic<bool> ended_{false};
+  std::atomic<bool> cut_short_{false};
 
   std::atomic<int> state_{static_cast<int>(CameraState::kClosed)};
   std::atomic<uint64_t> frames_{0}, dropped_{0}, incomplete_{0}, timeouts_{0}, lost_{0},

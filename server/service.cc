@@ -453,8 +453,7 @@ int Service::Run() {
   // everything it did replay was handed out and recorded.
   if (!m.options.source.empty())
     for (const CameraStats& c : m.source->status().cameras)
-      if (c.error.find("replay ended early") != std::string::npos)
-        throw InputError(c.error + " (replay the rest with --allow-incomplete)");
+      if (c.cut_short) throw InputError(c.error + " (replay the rest with --allow-incomplete)");
   return 0;
 }
 
