@@ -117,15 +117,11 @@ std::string Handle(const std::string& request, ControlHandler* handler) {
     }
     return Dump(json{{"ok", true}, {"paused", handler->paused()}, {"frame", frame}});
   }
-  if (cmd == "camera-set" || cmd == "camera-start" || cmd == "camera-stop") {
+  if (CameraRequest r; ParseCameraRequestCommand(cmd, &r.action)) {
     if (!req.contains("camera") || !req["camera"].is_string() ||
         req["camera"].get<std::string>().empty())
       return Error(cmd + " needs \"camera\": the camera's name in the rig");
-    CameraRequest r;
     r.camera = req["camera"].get<std::string>();
-    r.action = cmd == "camera-start"  ? CameraRequest::Action::kStart
-               : cmd == "camera-stop" ? CameraRequest::Action::kStop
-                                      : CameraRequest::Action::kSet;
     if (r.action == CameraRequest::Action::kSet) {
       if (req.contains("exposure_us")) {
         if (!req["exposure_us"].is_number() || !(req["exposure_us"].get<double>() > 0) ||

@@ -8,6 +8,28 @@
 #include "util/error.h"
 
 namespace yubi {
+
+const char* CameraRequestCommand(CameraRequest::Action action) {
+  switch (action) {
+    case CameraRequest::Action::kStart:
+      return "camera-start";
+    case CameraRequest::Action::kStop:
+      return "camera-stop";
+    case CameraRequest::Action::kSet:
+      break;
+  }
+  return "camera-set";
+}
+
+bool ParseCameraRequestCommand(std::string_view cmd, CameraRequest::Action* action) {
+  for (CameraRequest::Action a :
+       {CameraRequest::Action::kSet, CameraRequest::Action::kStart, CameraRequest::Action::kStop})
+    if (cmd == CameraRequestCommand(a)) {
+      *action = a;
+      return true;
+    }
+  return false;
+}
 namespace {
 
 // The cameras of a config (or a recording's, replayed) through detection and frame-set sync.

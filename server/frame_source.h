@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -55,6 +56,11 @@ struct CameraRequest {
   double exposure_us = 0;  // kSet: > 0 to change it
   double gain_db = -1;     // kSet: >= 0 to change it
 };
+
+// The control request's name of an action ("camera-set", "camera-start", "camera-stop"), and the
+// action of a name (false for any other).
+const char* CameraRequestCommand(CameraRequest::Action action);
+bool ParseCameraRequestCommand(std::string_view cmd, CameraRequest::Action* action);
 
 // The answer: the camera's state and settings after the request, or why it was not carried out.
 struct CameraReply {

@@ -522,10 +522,7 @@ CameraReply NodeSource::ControlCamera(const CameraRequest& request) {
   }
   const Link& link = links_[owner];
   r.node = link.config.name;
-  nlohmann::json q = {{"cmd", request.action == CameraRequest::Action::kStart  ? "camera-start"
-                              : request.action == CameraRequest::Action::kStop ? "camera-stop"
-                                                                               : "camera-set"},
-                      {"camera", request.camera}};
+  nlohmann::json q = {{"cmd", CameraRequestCommand(request.action)}, {"camera", request.camera}};
   if (request.exposure_us > 0) q["exposure_us"] = request.exposure_us;
   if (request.gain_db >= 0) q["gain_db"] = request.gain_db;
   const std::string answer = Ask(link, q.dump(), kNodeControlTimeoutMs);
