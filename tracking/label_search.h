@@ -51,7 +51,8 @@ class LabelSearch {
   double end_clearance = 0, end_penalty = 0;
   // The marker set's workspaces (none: null): a solution that places a free end outside its
   // workspace, seen from where that workspace's frame is, is not followed further (an end already
-  // fixed is not judged here). Each check counts its points against the budget.
+  // fixed is not judged here). Each check counts the cubes and points it looks at against the
+  // budget.
   const Workspaces* workspaces = nullptr;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded

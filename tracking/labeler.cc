@@ -357,19 +357,6 @@ struct MarkerTracker::Impl {
       if (f.label_point[l] < 0 || tmp.bad[l] == 0 || tmp.bad[l] < tmp.good[l]) continue;
       (*repair)[l] = 1;
     }
-    // A free end outside its workspace. One that follows its own track may go twice as far again
-    // beyond it (a capture shows only part of where a fingertip can go): it had to be inside to be
-    // found. Not judged from a frame marker that is itself taken back.
-    for (int l = 0; l < k; ++l) {
-      const int w = workspaces.Of(l);
-      if (w < 0 || f.label_point[l] < 0 || (*repair)[l]) continue;
-      const int* fr = workspaces.get(w).frame;
-      if ((*repair)[fr[0]] || (*repair)[fr[1]] || (*repair)[fr[2]]) continue;
-      bool inside = true;
-      const double extra =
-          fs.continuous[l] ? kFollowedWorkspaceRadii * workspaces.get(w).radius_mm : 0.0;
-      if (WorkspaceJudges(l, f.label_point[l], &inside, extra) && !inside) (*repair)[l] = 1;
-    }
     // A label whose neighbours are all missing has no length to check it, and a wrong one (a
     // reflection that took a hidden fingertip's label) keeps those neighbours from coming back, for
     // they would not fit it. Where a missing neighbour's marker is plainly there — an unlabelled
@@ -407,6 +394,19 @@ struct MarkerTracker::Impl {
           break;
         }
       }
+    }
+    // A free end outside its workspace. One that follows its own track may go twice as far again
+    // beyond it (a capture shows only part of where a fingertip can go): it had to be inside to be
+    // found. Judged after the steps that take back the frame's markers, and not from one of them.
+    for (int l = 0; l < k; ++l) {
+      const int w = workspaces.Of(l);
+      if (w < 0 || f.label_point[l] < 0 || (*repair)[l]) continue;
+      const int* fr = workspaces.get(w).frame;
+      if ((*repair)[fr[0]] || (*repair)[fr[1]] || (*repair)[fr[2]]) continue;
+      bool inside = true;
+      const double extra =
+          fs.continuous[l] ? kFollowedWorkspaceRadii * workspaces.get(w).radius_mm : 0.0;
+      if (WorkspaceJudges(l, f.label_point[l], &inside, extra) && !inside) (*repair)[l] = 1;
     }
     // A free end on a point between two unlabelled points (the marker set's end clearance) is in
     // the middle of a limb, where a marker the set lacks took it while the end was hidden: it is

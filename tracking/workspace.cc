@@ -69,6 +69,7 @@ bool Workspaces::ToFrame(const Eigen::Vector3d& end, const Eigen::Vector3d& orig
 bool Workspaces::Inside(int w, const Eigen::Vector3d& end, const Eigen::Vector3d& origin,
                         const Eigen::Vector3d& axis, const Eigen::Vector3d& plane, double extra_mm,
                         int64_t* scanned) const {
+  if (scanned) ++*scanned;  // the frame and the bounding box
   Eigen::Vector3d q;
   if (!ToFrame(end, origin, axis, plane, 1.0, &q)) return false;
   const Grid& g = grids_[w];
@@ -146,6 +147,7 @@ MarkerSet WithLearntWorkspaces(const MarkerSet& set, const std::vector<MarkerFra
     if (std::find(g.ends.begin(), g.ends.end(), m) != g.ends.end()) continue;
     int hops = 1 << 20;
     for (int e : g.ends) hops = std::min(hops, g.hops[static_cast<size_t>(m) * g.k + e]);
+    if (hops >= (1 << 20)) continue;  // joined to no free end: not the hand's
     far.push_back({-hops, m});
   }
   std::stable_sort(far.begin(), far.end(),

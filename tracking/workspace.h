@@ -42,8 +42,8 @@ class Workspaces {
 
  private:
   std::vector<MarkerSet::Workspace> ws_;
-  // A workspace's points by cubes of its radius: a point within the radius of q is in one of the
-  // cubes around q's.
+  // A workspace's points by cubes of its radius (at least 1 mm): a point within the radius of q is
+  // in one of the cubes around q's.
   struct Grid {
     double cell = 1;
     Eigen::Vector3d lo, hi;                                  // bounding box of the points

@@ -279,7 +279,7 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
   reduced_set->needs(reduced_out);
   cmd->add_option("--workspace-radius", args->workspace_radius,
                   "How far (mm) from where a fingertip was seen the labeller still gives its label")
-      ->check(CLI::Range(0.5, 50.0))
+      ->check(CLI::Range(0.1, 100.0))
       ->capture_default_str();
   cmd->add_option("--name", args->name, "The subject's name or id, kept in the files");
   cmd->add_option("--rig", args->rig, "Rig (default: the recording's)")->check(CLI::ExistingFile);
