@@ -11,6 +11,7 @@
 
 #include <zmq.h>
 #include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -425,9 +426,21 @@ TEST(NodeServe, NodesOverVethAssembleTheWorldRideOutALossyLinkAndAKilledNodeRejo
   EXPECT_GT(delayed.after["nodes"]["b"]["clock"]["offset_us"].get<double>(), 50000)
       << delayed.after.dump();
   EXPECT_EQ(delayed.after["nodes"]["b"]["live"], true) << delayed.after.dump();
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const Window healed = Measure(session_status, &sub, 2, 60);
-  std::printf("healed: %s\n", show(healed).c_str());
+  // The link healed: once b's clock offset reads the short link again (the frames the relay held
+  // have come, on a loaded machine a while later), the sets are whole again.
+  s = wait_for(15, [](const json& s) {
+    return std::abs(s["nodes"]["b"]["clock"]["offset_us"].get<double>()) < 5000;
+  });
+  EXPECT_LT(std::abs(s["nodes"]["b"]["clock"]["offset_us"].get<double>()), 5000) << s.dump();
+  // A loaded machine (CI runs a browser test beside this one) can hold a second's sets back: the
+  // link has healed when, within 15 s, a 2 s window is whole again.
+  Window healed;
+  for (int attempt = 0; attempt < 7; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    healed = Measure(session_status, &sub, 2, 60);
+    std::printf("healed (window %d): %s\n", attempt + 1, show(healed).c_str());
+    if (healed.whole > 0.9 && healed.incomplete_per_s < 3) break;
+  }
   EXPECT_GT(healed.whole, 0.9) << healed.Show();
   EXPECT_LT(healed.incomplete_per_s, 3) << healed.Show();
   EXPECT_GT(healed.sets_per_s, 54) << healed.Show();
