@@ -57,6 +57,20 @@ std::vector<std::vector<Point3D>> MakeFrames(MotionKind kind, int extra,
   return frames;
 }
 
+// The benchmark loop: one frame tracked per iteration. The sequence repeats: the jump back to its
+// start is one more hand to find from scratch. Counts the labels measured per frame.
+void TrackFrames(benchmark::State& state, const std::vector<std::vector<Point3D>>& frames,
+                 MarkerTracker* tracker) {
+  LabelledFrame out;
+  int64_t frame = 0, labelled = 0;
+  for (auto _ : state) {
+    tracker->Update(frame, frames[frame % frames.size()], &out);
+    labelled += out.measured();
+    ++frame;
+  }
+  state.counters["labels/frame"] = double(labelled) / state.iterations();
+}
+
 // Labelling and tracking the nine markers, frame after frame (the real-time path). Arg: motion
 // 0 grasp, 1 index rotation, 2 free; second arg: extra random points per frame.
 void BM_TrackTwoFingerHand(benchmark::State& state) {
@@ -65,15 +79,7 @@ void BM_TrackTwoFingerHand(benchmark::State& state) {
   const MarkerSet set =
       MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/markersets/two_finger.yaml");
   MarkerTracker tracker(set);
-  LabelledFrame out;
-  int64_t frame = 0, labelled = 0;
-  for (auto _ : state) {
-    // The sequence repeats: the jump back to its start is one more hand to find from scratch.
-    tracker.Update(frame, frames[frame % frames.size()], &out);
-    labelled += out.measured();
-    ++frame;
-  }
-  state.counters["labels/frame"] = double(labelled) / state.iterations();
+  TrackFrames(state, frames, &tracker);
   state.counters["initialisations"] = double(tracker.stats().initialisations);
 }
 BENCHMARK(BM_TrackTwoFingerHand)
@@ -92,14 +98,7 @@ void BM_TrackReducedSet(benchmark::State& state) {
   const MarkerSet set =
       MarkerSet::Load(std::string(YUBI_SOURCE_DIR) + "/configs/subjects/default.reduced.yaml");
   MarkerTracker tracker(set);
-  LabelledFrame out;
-  int64_t frame = 0, labelled = 0;
-  for (auto _ : state) {
-    tracker.Update(frame, frames[frame % frames.size()], &out);
-    labelled += out.measured();
-    ++frame;
-  }
-  state.counters["labels/frame"] = double(labelled) / state.iterations();
+  TrackFrames(state, frames, &tracker);
 }
 BENCHMARK(BM_TrackReducedSet)->Arg(0)->Arg(191)->Unit(benchmark::kMicrosecond);
 
