@@ -361,7 +361,7 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
 
 std::string FitOptions::Check() const {
   std::string p = check::First(
-      {check::Range("holdout", holdout, 0, 0.9),
+      {check::Range("degree", degree, 1, kMaxDegree), check::Range("holdout", holdout, 0, 0.9),
        check::Range("min_frames_per_coefficient", min_frames_per_coefficient, 1, 1000000)});
   if (p.empty() && !std::is_sorted(segment_starts.begin(), segment_starts.end()))
     p = "segment_starts must be ascending";
@@ -443,8 +443,9 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
     seg_lo.push_back(n_usable);
   }
   const size_t n_fit = n_usable - n_hold;
+  const int n_coefficients = kNumCoefficients + NumPolynomialTerms(options.degree);
   const size_t n_needed =
-      static_cast<size_t>(options.min_frames_per_coefficient) * kNumCoefficients;
+      static_cast<size_t>(options.min_frames_per_coefficient) * static_cast<size_t>(n_coefficients);
   std::string skipped_detail = MissingSummary(missing);
   if (degenerate > 0) {
     skipped_detail += (skipped_detail.empty() ? "" : "; ") + std::to_string(degenerate) +
@@ -465,7 +466,7 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
       if (n_hold > 0) os << ", " << n_fit << " after holding out " << Percent(options.holdout);
     }
     os << "; the fit needs at least " << n_needed << " (" << options.min_frames_per_coefficient
-       << " per coefficient, " << kNumCoefficients << " coefficients)";
+       << " per coefficient, " << n_coefficients << " coefficients)";
     if (!skipped_detail.empty()) os << ". Missing: " << skipped_detail;
     throw InputError(os.str());
   }
@@ -570,8 +571,40 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
       for (int c = 0; c < 3; ++c) targets(static_cast<Eigen::Index>(i), OutputRow(c, s)) = p[c];
     }
   }
-  model.coefficients =
-      SolveLeastSquares(inputs, targets, &res.warnings, names, UsedInputs(options.angles));
+  model.degree = options.degree;
+  if (options.degree == 1) {
+    model.coefficients =
+        SolveLeastSquares(inputs, targets, &res.warnings, names, UsedInputs(options.angles));
+  } else {
+    // The used inputs, then the polynomial terms, then the constant.
+    const std::bitset<kNumInputs> used = UsedInputs(options.angles);
+    const std::vector<std::string> term_names = PolynomialTermNames(options.degree);
+    const int n_terms = static_cast<int>(term_names.size());
+    std::vector<int> cols;
+    std::vector<const char*> col_names;
+    for (int k = 0; k < kNumInputs; ++k) {
+      if (!used.test(k)) continue;
+      cols.push_back(k);
+      col_names.push_back(names[static_cast<size_t>(k)]);
+    }
+    for (const std::string& t : term_names) col_names.push_back(t.c_str());
+    const Eigen::Index n_cols = static_cast<Eigen::Index>(cols.size()) + n_terms;
+    Eigen::MatrixXd x(static_cast<Eigen::Index>(n_fit), n_cols);
+    PolynomialVector terms;
+    for (size_t i = 0; i < n_fit; ++i) {
+      const Eigen::Index row = static_cast<Eigen::Index>(i);
+      for (size_t c = 0; c < cols.size(); ++c)
+        x(row, static_cast<Eigen::Index>(c)) = inputs(row, cols[c]);
+      PolynomialTerms(options.degree, wrapped[fit_rows[i]], &terms);
+      x.block(row, static_cast<Eigen::Index>(cols.size()), 1, n_terms) = terms.transpose();
+    }
+    const Eigen::MatrixXd b = SolveColumns(x, targets, &res.warnings, col_names);
+    model.coefficients.setZero();
+    for (size_t c = 0; c < cols.size(); ++c)
+      model.coefficients.col(cols[c]) = b.row(static_cast<Eigen::Index>(c)).transpose();
+    model.coefficients.col(kNumInputs) = b.row(b.rows() - 1).transpose();
+    model.polynomial = b.middleRows(static_cast<Eigen::Index>(cols.size()), n_terms).transpose();
+  }
 
   // 6. Scores on the fitted and held-out frames.
   res.fitted = Evaluate(model, Subset(frames, res.fit_frames));
@@ -581,6 +614,7 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
   std::ostringstream desc;
   desc << "least-squares fit of " << n_fit << " frames, " << ModelFrameName(options.frame)
        << " frame, " << AngleConventionName(options.angles) << " inputs";
+  if (options.degree > 1) desc << ", degree " << options.degree;
   model.description = desc.str();
   YAML::Node info(YAML::NodeType::Map);
   info["method"] = "ordinary least squares, column-pivoting QR";

@@ -65,6 +65,9 @@ std::vector<size_t> FindSegments(const std::vector<MarkerFrame>& frames,
 struct FitOptions {
   ModelFrame frame = ModelFrame::kWorld;
   AngleConvention angles = AngleConvention::kAtan2;
+  // 1: the paper's linear model; 2..kMaxDegree adds the products of the fingertip positions up to
+  // that degree (RegressionModel::degree).
+  int degree = 1;
   // Fraction in [0, 0.9] of the usable frames kept out of the fit and evaluated separately: in each
   // segment (segment_starts), the LAST round(holdout · n) of its n usable frames in input (time)
   // order. A contiguous block at the end, not a random sample, because neighbouring frames of a
@@ -75,7 +78,8 @@ struct FitOptions {
   // First input index of each recorded segment, ascending (FindSegments); 0 is implied. Empty: the
   // frames are one segment.
   std::vector<size_t> segment_starts;
-  // The fit needs at least this many frames per coefficient (13 coefficients per coordinate).
+  // The fit needs at least this many frames per coefficient (13 coefficients per coordinate, and
+  // one more per polynomial term).
   int min_frames_per_coefficient = 3;
 
   std::string Check() const;  // names the first bad field, or "" (util/check.h)

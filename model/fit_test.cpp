@@ -683,5 +683,75 @@ TEST(Fit, ModelFrameStatsScoreTheFingerMovementAlone) {
   EXPECT_FALSE(world.model.fit_info.node()["fitted"]["model_frame"].IsDefined());
 }
 
+// A curved relation: J3 and J7 planted as a degree-3 model of the tip positions (hand frame, no
+// direction inputs). A degree-3 fit recovers every coefficient; a linear fit cannot follow it.
+TEST(Fit, DegreeThreeRecoversAPlantedCurvedRelation) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  RegressionModel planted;
+  planted.frame = ModelFrame::kHand;
+  planted.angle_convention = AngleConvention::kNone;
+  planted.degree = 3;
+  planted.coefficients = RandomCoefficients(rng);
+  for (int r = 0; r < kNumOutputs; ++r)
+    for (int k : {3, 4, 5, 9, 10, 11}) planted.coefficients(r, k) = 0.0;  // no direction inputs
+  planted.polynomial.setZero(kNumOutputs, NumPolynomialTerms(3));
+  for (int r = 0; r < kNumOutputs; ++r)
+    for (int k = 0; k < planted.polynomial.cols(); ++k) planted.polynomial(r, k) = 5 * u(rng);
+  std::vector<LabelledMarkers> frames;
+  for (int i = 0; i < 400; ++i) {
+    LabelledMarkers m = RandomTips(rng);
+    m.Set(kJ6, {0, 0, 0});
+    m.Set(kJ4, {80, 0, 0});
+    m.Set(kJ5, {20, 30, 0});
+    const OutputVector y = planted.Predict(InputsOf(m, planted.feature_options()));
+    for (int joint : {2, 3, 7, 8}) {
+      const int s = OutputSlot(joint);
+      m.Set(joint - 1, Eigen::Vector3d(y[OutputRow(0, s)], y[OutputRow(1, s)], y[OutputRow(2, s)]));
+    }
+    frames.push_back(m);
+  }
+  FitOptions options;
+  options.frame = ModelFrame::kHand;
+  options.angles = AngleConvention::kNone;
+  options.degree = 3;
+  const FitResult res = Fit(frames, options);
+  EXPECT_EQ(res.model.degree, 3);
+  ExpectPlantedRowsRecovered(planted.coefficients, res.model.coefficients, {2, 3, 7, 8}, 1e-6);
+  ASSERT_EQ(res.model.polynomial.cols(), planted.polynomial.cols());
+  for (int joint : {2, 3, 7, 8})
+    for (int c = 0; c < 3; ++c) {
+      const int r = OutputRow(c, OutputSlot(joint));
+      EXPECT_NEAR((res.model.polynomial.row(r) - planted.polynomial.row(r)).cwiseAbs().maxCoeff(),
+                  0.0, 1e-6)
+          << CoordName(c) << joint;
+    }
+  EXPECT_LT(res.fitted.model_stats[OutputRow(1, OutputSlot(3))].rmse_mm, 1e-6);
+  // Saved and read back, the model gives the same estimates.
+  const RegressionModel back =
+      RegressionModel::FromYaml(YamlNode::LoadString(res.model.ToYamlString(), "c.yaml"));
+  const JointEstimate a = res.model.Apply(frames[7]), b = back.Apply(frames[7]);
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_EQ(a.joint(3), b.joint(3));
+  EXPECT_NEAR((a.joint(7) - frames[7].pos[kJ7]).norm(), 0.0, 1e-6);
+
+  // The linear fit of the same frames misses the curve by far.
+  options.degree = 1;
+  const FitResult linear = Fit(frames, options);
+  EXPECT_GT(linear.fitted.model_stats[OutputRow(1, OutputSlot(3))].rmse_mm, 1.0);
+
+  // Each of the 45 coefficients of degree 3 needs its frames.
+  std::vector<LabelledMarkers> few(frames.begin(), frames.begin() + 100);
+  options.degree = 3;
+  EXPECT_NE(
+      ErrorOf([&] { Fit(few, options); }).find("at least 135 (3 per coefficient, 45 coefficients)"),
+      std::string::npos)
+      << ErrorOf([&] { Fit(few, options); });
+  options.degree = 5;
+  EXPECT_NE(ErrorOf([&] { Fit(frames, options); }).find("degree must be in [1, 4] (is 5)"),
+            std::string::npos)
+      << ErrorOf([&] { Fit(frames, options); });
+}
+
 }  // namespace
 }  // namespace yubi

@@ -182,9 +182,12 @@ TEST(LiveModel, FullSetOnAHeldOutSeed) {
 
 // With only J1, J4, J5, J6, J9 worn (the subject's reduced set, with its fingertips' workspaces)
 // the model's fallback gives J2, J3, J7, J8 in every frame the five are labelled (nearly nine in
-// ten: the rest is occlusion). The flexion of the joints next to the tips (index PIP and DIP, thumb
-// MP and IP) then comes from two modelled joints a short segment apart, and is far less exact than
-// with the full set.
+// ten: the rest is occlusion). The fallback is of degree 3: the index's links follow from its
+// tip's place along a curve. The thumb's MP and IP do not follow from its tip: the simulated thumb
+// turns four joints (CM flexion and abduction, MP, IP) independently for the tip's three
+// coordinates. In the subject's range-of-motion capture, two moments more than 2 s apart with the
+// thumb tip in the same 3 mm cube of the hand frame differ by 5.3 deg (MP) and 9.2 deg (IP) RMS:
+// no estimate from these markers can do better than about that, and these bounds say so.
 TEST(LiveModel, ReducedSetOnAHeldOutSeed) {
   const RegressionModel model = RegressionModel::Load(Configs() + "/subjects/default.model.yaml");
   const MarkerSet set = MarkerSet::Load(Configs() + "/subjects/default.reduced.yaml");
@@ -196,7 +199,7 @@ TEST(LiveModel, ReducedSetOnAHeldOutSeed) {
     EXPECT_GT(f.model_n[i], 6000) << "J" << kModelled[i];
     EXPECT_LE(f.model_rmse[i], 4.0) << "J" << kModelled[i];
   }
-  const double bound_deg[kNumFlexions] = {3, 5, 5, 3, 8, 13};  // index MP PIP DIP, thumb CM MP IP
+  const double bound_deg[kNumFlexions] = {3, 3, 3, 3, 7, 13};  // index MP PIP DIP, thumb CM MP IP
   for (int i = 0; i < kNumFlexions; ++i)
     EXPECT_LE(f.flexion_rmse[static_cast<size_t>(i)], bound_deg[i]) << FlexionName(i);
 }

@@ -70,7 +70,62 @@ void EmitDoubles(YAML::Emitter& out, const double* v, int n) {
   out << YAML::EndSeq;
 }
 
+// Calls f(base, n, idx) for every polynomial term in order: base 0 (index tip, inputs 0..2) or 6
+// (thumb tip, 6..8), n = the term's degree, idx[0..n) its coordinates 0..2, non-decreasing.
+template <class F>
+void ForEachTerm(int degree, F&& f) {
+  for (int base : {0, 6}) {
+    for (int n = 2; n <= degree; ++n) {
+      std::array<int, kMaxDegree> idx{};
+      while (true) {
+        f(base, n, idx);
+        // The next non-decreasing index sequence of length n over {0, 1, 2}.
+        int k = n - 1;
+        while (k >= 0 && idx[static_cast<size_t>(k)] == 2) --k;
+        if (k < 0) break;
+        const int v = ++idx[static_cast<size_t>(k)];
+        for (int j = k + 1; j < n; ++j) idx[static_cast<size_t>(j)] = v;
+      }
+    }
+  }
+}
+
 }  // namespace
+
+int NumPolynomialTerms(int degree) {
+  int n = 0;  // per fingertip: (k + 1)(k + 2) / 2 products of degree k
+  for (int k = 2; k <= degree; ++k) n += (k + 1) * (k + 2) / 2;
+  return 2 * n;
+}
+
+std::vector<std::string> PolynomialTermNames(int degree) {
+  std::vector<std::string> names;
+  ForEachTerm(degree, [&](int base, int n, const std::array<int, kMaxDegree>& idx) {
+    const char finger = base == 0 ? '1' : '9';
+    std::string name;
+    for (int i = 0; i < n;) {
+      int j = i;
+      while (j < n && idx[static_cast<size_t>(j)] == idx[static_cast<size_t>(i)]) ++j;
+      if (!name.empty()) name += '*';
+      name += static_cast<char>('x' + idx[static_cast<size_t>(i)]);
+      name += finger;
+      if (j - i > 1) name += "^" + std::to_string(j - i);
+      i = j;
+    }
+    names.push_back(name);
+  });
+  return names;
+}
+
+void PolynomialTerms(int degree, const InputVector& inputs, PolynomialVector* out) {
+  out->resize(NumPolynomialTerms(degree));
+  int t = 0;
+  ForEachTerm(degree, [&](int base, int n, const std::array<int, kMaxDegree>& idx) {
+    double v = 1.0;
+    for (int i = 0; i < n; ++i) v *= inputs[base + idx[static_cast<size_t>(i)]] * 0.01;
+    (*out)[t++] = v;
+  });
+}
 
 int OutputSlot(int joint_number) {
   for (int s = 0; s < kNumOutputJoints; ++s)
@@ -121,10 +176,10 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node, bool nested) {
   node.RequireMap();
   if (nested) {
     node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
-                    "angle_center_deg", "coefficients", "fit"});
+                    "angle_center_deg", "coefficients", "degree", "polynomial", "fit"});
   } else {
     node.CheckKeys({"format", "description", "frame", "angle_convention", "inputs",
-                    "angle_center_deg", "coefficients", "fit", "fallback"});
+                    "angle_center_deg", "coefficients", "degree", "polynomial", "fit", "fallback"});
   }
   if (!nested || node.Has("format")) {
     const std::string format = node["format"].AsString();
@@ -186,6 +241,41 @@ RegressionModel RegressionModel::FromYaml(const YamlNode& node, bool nested) {
     }
   }
 
+  if (node.Has("degree")) m.degree = static_cast<int>(node["degree"].AsInt(1, kMaxDegree));
+  if (m.degree == 1 && node.Has("polynomial"))
+    node["polynomial"].Fail("a model of degree 1 has no polynomial terms (set degree: 2 to " +
+                            std::to_string(kMaxDegree) + ", or remove polynomial)");
+  if (m.degree > 1) {
+    if (!node.Has("polynomial"))
+      node.Fail("a model of degree " + std::to_string(m.degree) +
+                " needs its polynomial: section (the terms' coefficients)");
+    const YamlNode poly = node["polynomial"];
+    poly.CheckKeys({"terms", "a", "b", "c"});
+    const std::vector<std::string> names = PolynomialTermNames(m.degree);
+    const int n_terms = static_cast<int>(names.size());
+    if (poly.Has("terms")) {
+      const YamlNode terms = poly["terms"];
+      terms.RequireSequence(static_cast<size_t>(n_terms));
+      for (int i = 0; i < n_terms; ++i) {
+        if (terms[static_cast<size_t>(i)].AsString() != names[static_cast<size_t>(i)])
+          terms[static_cast<size_t>(i)].Fail("expected '" + names[static_cast<size_t>(i)] +
+                                             "' (term " + std::to_string(i + 1) + " of a degree-" +
+                                             std::to_string(m.degree) + " model)");
+      }
+    }
+    m.polynomial.setZero(kNumOutputs, n_terms);
+    for (int c = 0; c < 3; ++c) {
+      const YamlNode table = poly[kCoordKeys[c]];
+      table.CheckKeys({"2", "3", "4", "5", "7", "8"});
+      for (int s = 0; s < kNumOutputJoints; ++s) {
+        const YamlNode row = table[std::to_string(kOutputJoints[s])];
+        row.RequireSequence(static_cast<size_t>(n_terms));  // one per term
+        for (int i = 0; i < n_terms; ++i)
+          m.polynomial(OutputRow(c, s), i) = FiniteDouble(row[static_cast<size_t>(i)]);
+      }
+    }
+  }
+
   if (node.Has("fit")) {
     node["fit"].RequireMap();
     m.fit_info = YamlTree(node["fit"].raw());
@@ -219,8 +309,11 @@ std::string RegressionModel::ToYamlString() const {
   Emit(out, false);
   if (!out.good()) throw std::runtime_error("model YAML: " + out.GetLastError());
   return "# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with "
-         "c)\n" +
-         std::string(out.c_str()) + "\n";
+         "c)" +
+         std::string(degree > 1 ? " + sum_t polynomial.a[i][t] * term_t (terms: products of the "
+                                  "tip positions / 100 mm)"
+                                : "") +
+         "\n" + std::string(out.c_str()) + "\n";
 }
 
 void RegressionModel::Emit(YAML::Emitter& out, bool nested) const {
@@ -251,6 +344,26 @@ void RegressionModel::Emit(YAML::Emitter& out, bool nested) const {
     out << YAML::EndMap;
   }
   out << YAML::EndMap;
+  if (degree > 1) {
+    out << YAML::Key << "degree" << YAML::Value << degree;
+    out << YAML::Key << "polynomial" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "terms" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const std::string& name : PolynomialTermNames(degree)) out << name;
+    out << YAML::EndSeq;
+    const int n_terms = static_cast<int>(polynomial.cols());
+    std::vector<double> k(static_cast<size_t>(n_terms));
+    for (int c = 0; c < 3; ++c) {
+      out << YAML::Key << kCoordKeys[c] << YAML::Value << YAML::BeginMap;
+      for (int s = 0; s < kNumOutputJoints; ++s) {
+        for (int i = 0; i < n_terms; ++i)
+          k[static_cast<size_t>(i)] = polynomial(OutputRow(c, s), i);
+        out << YAML::Key << kOutputJoints[s] << YAML::Value;
+        EmitDoubles(out, k.data(), n_terms);
+      }
+      out << YAML::EndMap;
+    }
+    out << YAML::EndMap;
+  }
   if (!fit_info.empty()) out << YAML::Key << "fit" << YAML::Value << fit_info.node();
   if (fallback && !nested) {
     out << YAML::Key << "fallback" << YAML::Value;

@@ -7,6 +7,7 @@
 #include <bitset>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "model/features.h"
 #include "tracking/markers_csv.h"
@@ -32,6 +33,26 @@ using CoefficientMatrix = Eigen::Matrix<double, kNumOutputs, kNumCoefficients>;
 using OutputVector = Eigen::Matrix<double, kNumOutputs, 1>;
 
 constexpr int OutputRow(int coord, int slot) { return coord * kNumOutputJoints + slot; }
+
+// A model of degree d > 1 adds to the linear map the products of 2 to d of each fingertip's own
+// position coordinates in the model frame (index x1, y1, z1; thumb x9, y9, z9), in units of 100 mm
+// so that every term is of order 1: u = x / 100. A finger's joints are a curved function of its
+// tip's place (the finger's links turn as it flexes), which a linear map can follow only near one
+// pose. For each fingertip in turn (index, then thumb) and each degree 2..d, every product of that
+// many of its three coordinates, without repeats, in order: x1^2, x1*y1, x1*z1, y1^2, y1*z1, z1^2,
+// x1^3, x1^2*y1, ... Degree 1 is the paper's model.
+inline constexpr int kMaxDegree = 4;
+// 0 for degree 1; 12, 32 and 62 for degrees 2, 3 and 4.
+int NumPolynomialTerms(int degree);
+inline constexpr int kMaxPolynomialTerms = 62;
+// Fixed capacity, so that the real-time path does not allocate.
+using PolynomialVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxPolynomialTerms, 1>;
+using PolynomialMatrix =
+    Eigen::Matrix<double, kNumOutputs, Eigen::Dynamic, 0, kNumOutputs, kMaxPolynomialTerms>;
+// The terms' names in order ("x1^2", "x1*y1", ..., "z9^4").
+std::vector<std::string> PolynomialTermNames(int degree);
+// The terms of `inputs` (positions at input places 0..2 and 6..8); out gets NumPolynomialTerms.
+void PolynomialTerms(int degree, const InputVector& inputs, PolynomialVector* out);
 // The slot 0..5 of joint number 2, 3, 4, 5, 7 or 8; -1 for other numbers.
 int OutputSlot(int joint_number);
 // Names used in tables (as in the paper's table 2 CSV): index_dip, index_pip, index_mp, thumb_cm,
@@ -99,6 +120,12 @@ class YamlTree {
 //     a: {2: [k1, ..., k13], 3: [...], 4: [...], 5: [...], 7: [...], 8: [...]}   # x
 //     b: {...}                                                                    # y
 //     c: {...}                                                                    # z
+//   degree: 3                               # optional, 1 (the paper's linear model) to 4
+//   polynomial:                             # degree > 1 only: the higher terms' coefficients
+//     terms: [x1^2, x1*y1, ...]             # optional; checked (PolynomialTermNames)
+//     a: {2: [one per term], ...}           # as coefficients: x
+//     b: {...}                              # y
+//     c: {...}                              # z
 //   fit: {...}                              # optional: how it was fitted (free-form map)
 //   fallback: {frame: hand, angle_convention: none, coefficients: {...}}   # optional, see below
 // `fallback` is a second model of the same layout (its `format` may be left out, it has no
@@ -115,6 +142,10 @@ class RegressionModel {
   ModelFrame frame = ModelFrame::kWorld;
   AngleConvention angle_convention = AngleConvention::kAtan2;
   CoefficientMatrix coefficients = CoefficientMatrix::Zero();
+  // 1: the paper's linear model. 2..kMaxDegree: `polynomial` (kNumOutputs × NumPolynomialTerms)
+  // multiplies the terms of the fingertip positions (PolynomialTerms) and adds to the linear map.
+  int degree = 1;
+  PolynomialMatrix polynomial;
   // Each angle input (txy1, txz1, tyz1, txy9, txz9, tyz9) is wrapped into (c − 180, c + 180] before
   // use. All 0 (the paper's model) means the plain atan2 range; a fit sets c to the circular mean
   // of its data, so a motion around ±180° stays continuous without any per-session state. Unused
@@ -144,10 +175,16 @@ class RegressionModel {
   void Apply(const LabelledMarkers& markers, JointEstimate* out) const;
   JointEstimate Apply(const LabelledMarkers& markers) const;
 
-  // The linear map alone: model-frame outputs (row order of CoefficientMatrix) from model-frame
-  // inputs, taken as given (no wrapping).
+  // The map alone: model-frame outputs (row order of CoefficientMatrix) from model-frame inputs,
+  // taken as given (no wrapping); the linear part and, for degree > 1, the polynomial terms.
   OutputVector Predict(const InputVector& inputs) const {
-    return coefficients.leftCols<kNumInputs>() * inputs + coefficients.col(kNumInputs);
+    OutputVector y = coefficients.leftCols<kNumInputs>() * inputs + coefficients.col(kNumInputs);
+    if (degree > 1) {
+      PolynomialVector terms;
+      PolynomialTerms(degree, inputs, &terms);
+      y.noalias() += polynomial * terms;
+    }
+    return y;
   }
 
   FeatureOptions feature_options() const { return FeatureOptions{frame, angle_convention}; }

@@ -43,5 +43,23 @@ BENCHMARK(BM_ModelApplyWorld);
 void BM_ModelApplyHand(benchmark::State& state) { ApplyInFrame(state, ModelFrame::kHand); }
 BENCHMARK(BM_ModelApplyHand);
 
+// The demo subject's model on the reduced marker set (J1, J4, J5, J6, J9): the main model lacks
+// J2 and J8, so its degree-3 fallback gives the joints.
+void BM_ModelApplyReducedSet(benchmark::State& state) {
+  const RegressionModel model =
+      RegressionModel::Load(std::string(YUBI_SOURCE_DIR) + "/configs/subjects/default.model.yaml");
+  LabelledMarkers m = SampleHand();
+  for (int j : {1, 2, 6, 7}) m.valid.reset(static_cast<size_t>(j));  // J2, J3, J7, J8 not worn
+  JointEstimate est;
+  for (auto _ : state) {
+    model.Apply(m, &est);
+    benchmark::DoNotOptimize(est);
+    m.pos[0].x() += 1e-6;
+  }
+  if (!est.ok || !est.fallback) state.SkipWithError("the fallback did not give the estimate");
+  state.counters["degree"] = model.fallback ? model.fallback->degree : 0;
+}
+BENCHMARK(BM_ModelApplyReducedSet);
+
 }  // namespace
 }  // namespace yubi

@@ -396,5 +396,127 @@ TEST(RegressionModel, BadFilesNameFileLineAndKey) {
   EXPECT_NE(missing_file.find("/nonexistent/model.yaml: no such file"), std::string::npos);
 }
 
+// The polynomial terms: their count, names and values, by hand.
+TEST(RegressionModel, PolynomialTermsAreTheTipPositionProducts) {
+  EXPECT_EQ(NumPolynomialTerms(1), 0);
+  EXPECT_EQ(NumPolynomialTerms(2), 12);
+  EXPECT_EQ(NumPolynomialTerms(3), 32);
+  EXPECT_EQ(NumPolynomialTerms(4), 62);
+  EXPECT_EQ(NumPolynomialTerms(kMaxDegree), kMaxPolynomialTerms);
+  const std::vector<std::string> names = PolynomialTermNames(3);
+  ASSERT_EQ(names.size(), 32u);
+  const std::vector<std::string> index_terms = {
+      "x1^2",    "x1*y1",   "x1*z1",    "y1^2",    "y1*z1", "z1^2",    "x1^3",    "x1^2*y1",
+      "x1^2*z1", "x1*y1^2", "x1*y1*z1", "x1*z1^2", "y1^3",  "y1^2*z1", "y1*z1^2", "z1^3"};
+  for (size_t i = 0; i < index_terms.size(); ++i) EXPECT_EQ(names[i], index_terms[i]) << i;
+  EXPECT_EQ(names[16], "x9^2");
+  EXPECT_EQ(names[31], "z9^3");
+  EXPECT_EQ(PolynomialTermNames(4)[30], "z1^4");
+
+  InputVector in = InputVector::Zero();
+  in.segment<3>(0) = Eigen::Vector3d(100, 200, -50);  // u = 1, 2, -0.5
+  in.segment<3>(6) = Eigen::Vector3d(-300, 10, 40);   // u = -3, 0.1, 0.4
+  in.segment<3>(3) = Eigen::Vector3d(7, 8, 9);        // directions: not in the terms
+  PolynomialVector t;
+  PolynomialTerms(3, in, &t);
+  ASSERT_EQ(t.size(), 32);
+  EXPECT_DOUBLE_EQ(t[0], 1.0);       // x1^2
+  EXPECT_DOUBLE_EQ(t[1], 2.0);       // x1*y1
+  EXPECT_DOUBLE_EQ(t[5], 0.25);      // z1^2
+  EXPECT_DOUBLE_EQ(t[10], -1.0);     // x1*y1*z1
+  EXPECT_DOUBLE_EQ(t[15], -0.125);   // z1^3
+  EXPECT_DOUBLE_EQ(t[16], 9.0);      // x9^2
+  EXPECT_DOUBLE_EQ(t[22], -27.0);    // x9^3
+  EXPECT_NEAR(t[31], 0.064, 1e-15);  // z9^3
+
+  // Predict adds them: one coefficient on x1*y1*z1 for J3's y.
+  RegressionModel m;
+  m.degree = 3;
+  m.polynomial.setZero(kNumOutputs, 32);
+  m.polynomial(OutputRow(1, OutputSlot(3)), 10) = 4.0;
+  m.at('y', 3, 13) = 1.5;
+  const OutputVector y = m.Predict(in);
+  EXPECT_DOUBLE_EQ(y[OutputRow(1, OutputSlot(3))], 1.5 - 4.0);
+  EXPECT_DOUBLE_EQ(y[OutputRow(0, OutputSlot(3))], 0.0);
+}
+
+TEST(RegressionModel, PolynomialModelSaveLoadRoundTripIsExact) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0, 10);
+  RegressionModel m;
+  m.frame = ModelFrame::kHand;
+  m.angle_convention = AngleConvention::kBaseUnitVector;
+  m.degree = 3;
+  m.polynomial.setZero(kNumOutputs, NumPolynomialTerms(3));
+  for (int r = 0; r < kNumOutputs; ++r) {
+    for (int k = 0; k < kNumCoefficients; ++k) m.coefficients(r, k) = n(rng);
+    for (int k = 0; k < m.polynomial.cols(); ++k) m.polynomial(r, k) = n(rng);
+  }
+  auto fallback = std::make_shared<RegressionModel>(m);
+  RegressionModel main;
+  main.frame = ModelFrame::kHand;
+  main.angle_convention = AngleConvention::kUnitVector;
+  main.fallback = fallback;
+  const RegressionModel back =
+      RegressionModel::FromYaml(YamlNode::LoadString(main.ToYamlString(), "p.yaml"));
+  EXPECT_EQ(back.degree, 1);
+  ASSERT_TRUE(back.fallback);
+  EXPECT_EQ(back.fallback->degree, 3);
+  EXPECT_EQ((back.fallback->coefficients - m.coefficients).cwiseAbs().maxCoeff(), 0.0);
+  ASSERT_EQ(back.fallback->polynomial.cols(), m.polynomial.cols());
+  EXPECT_EQ((back.fallback->polynomial - m.polynomial).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(RegressionModel, BadPolynomialSectionsAreNamed) {
+  // A degree-2 model: 12 terms a row.
+  std::string row = "[";
+  for (int i = 0; i < 12; ++i) row += (i ? ", " : "") + std::to_string(i + 1);
+  row += "]";
+  std::string poly = "degree: 2\npolynomial:\n";
+  for (const char* c : {"a", "b", "c"}) {
+    poly += std::string("  ") + c + ":\n";
+    for (int j : kOutputJoints) poly += "    " + std::to_string(j) + ": " + row + "\n";
+  }
+  const std::string good = ModelText() + poly;
+  EXPECT_EQ(LoadError(good), "");
+  const RegressionModel m = RegressionModel::FromYaml(YamlNode::LoadString(good, "m.yaml"));
+  EXPECT_EQ(m.degree, 2);
+  EXPECT_EQ(m.polynomial(OutputRow(2, OutputSlot(8)), 11), 12.0);
+
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) t.replace(at, from.size(), to);
+    return t;
+  };
+  struct Case {
+    std::string text, expect;
+  } cases[] = {
+      {ModelText() + "degree: 5\n", "degree: value 5 out of range [1, 4]"},
+      {ModelText() + "degree: 3\n", "a model of degree 3 needs its polynomial: section"},
+      {ModelText() + "degree: 1\npolynomial: {}\n",
+       "polynomial: a model of degree 1 has no "
+       "polynomial terms"},
+      {ModelText() + poly.substr(poly.find("polynomial:")),
+       "polynomial: a model of degree 1 has no polynomial terms"},
+      {replaced("degree: 2", "degree: 3"), "polynomial.a.2: expected a list of 32 values, got 12"},
+      {replaced("    7: " + row, "    7: [1]"), "polynomial.a.7: expected a list of 12 values"},
+      {replaced("  b:\n    2: " + row, "  b:\n    2: [1, 2, .nan, 4, 5, 6, 7, 8, 9, 10, 11, 12]"),
+       "polynomial.b.2[2]: expected a finite number, got '.nan'"},
+      {replaced("polynomial:\n",
+                "polynomial:\n  terms: [x1^2, x1*y1, x1*z1, y1^2, y1*z1, z1^2, "
+                "x9^2, x9*y9, x9*z9, y9^2, z9^2, y9*z9]\n"),
+       "polynomial.terms[10]: expected 'y9*z9' (term 11 of a degree-2 model)"},
+      {replaced("polynomial:\n", "polynomial:\n  terms: [x1^2]\n"),
+       "polynomial.terms: expected a list of 12 values, got 1"},
+      {replaced("polynomial:\n", "polynomial:\n  d: 1\n"), "polynomial.d: unknown key"},
+  };
+  for (const Case& c : cases) {
+    const std::string err = LoadError(c.text);
+    EXPECT_NE(err.find(c.expect), std::string::npos) << "want: " << c.expect << "\ngot:  " << err;
+  }
+}
+
 }  // namespace
 }  // namespace yubi

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "util/check.h"
@@ -17,6 +18,48 @@ std::string Fixed(double v, int digits) {
   return buf;
 }
 
+// Flexion RMSE of `model` over frames[index]: J2, J3, J7, J8 from the model, the rest measured.
+std::array<double, kNumFlexions> FlexionRmse(const RegressionModel& model,
+                                             const std::vector<LabelledMarkers>& frames,
+                                             const std::vector<size_t>& index) {
+  std::array<double, kNumFlexions> sq{};
+  std::array<int64_t, kNumFlexions> n{};
+  JointEstimate est;
+  for (size_t i : index) {
+    const LabelledMarkers& m = frames[i];
+    model.Apply(m, &est);
+    if (!est.ok) continue;
+    LabelledMarkers e = m;
+    for (int joint : {2, 3, 7, 8}) e.Set(joint - 1, est.joint(joint));
+    for (int f = 0; f < kNumFlexions; ++f) {
+      const double d = FlexionDeg(e, f) - FlexionDeg(m, f);
+      if (!std::isfinite(d)) continue;
+      sq[static_cast<size_t>(f)] += d * d;
+      ++n[static_cast<size_t>(f)];
+    }
+  }
+  std::array<double, kNumFlexions> out;
+  for (size_t f = 0; f < out.size(); ++f)
+    out[f] = n[f] > 0 ? std::sqrt(sq[f] / static_cast<double>(n[f]))
+                      : std::numeric_limits<double>::quiet_NaN();
+  return out;
+}
+
+// RMS over the model-frame coordinates of J2, J3, J7, J8 (the joints that test a model).
+double HeldOutJointRms(const Evaluation& e) {
+  double sq = 0;
+  int n = 0;
+  for (int joint : {2, 3, 7, 8}) {
+    for (int c = 0; c < 3; ++c) {
+      const double r = e.model_stats[OutputRow(c, OutputSlot(joint))].rmse_mm;
+      if (!std::isfinite(r)) continue;
+      sq += r * r;
+      ++n;
+    }
+  }
+  return n > 0 ? std::sqrt(sq / n) : std::numeric_limits<double>::infinity();
+}
+
 }  // namespace
 
 std::string SubjectModelOptions::Check() const {
@@ -24,7 +67,9 @@ std::string SubjectModelOptions::Check() const {
       {check::Range("holdout", holdout, 0, 0.9), check::Range("min_seconds", min_seconds, 0, 86400),
        check::Range("min_tip_motion_mm", min_tip_motion_mm, 0, 1000),
        check::Range("exercised_mm", exercised_mm, 0, 1000),
-       check::Range("good_rmse_mm", good_rmse_mm, 0, 1000), check::Range("good_r", good_r, 0, 1)});
+       check::Range("good_rmse_mm", good_rmse_mm, 0, 1000), check::Range("good_r", good_r, 0, 1),
+       check::Range("degree", degree, 1, kMaxDegree),
+       check::Range("fallback_degree", fallback_degree, 0, kMaxDegree)});
   if (p.empty() && !std::is_sorted(segment_starts.begin(), segment_starts.end()))
     p = "segment_starts must be ascending";
   return p;
@@ -100,6 +145,7 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   FitOptions fit_options;
   fit_options.frame = options.frame;
   fit_options.angles = options.angles;
+  fit_options.degree = options.degree;
   fit_options.holdout = options.holdout;
   fit_options.segment_starts = options.segment_starts;
   res.fit = Fit(labelled, fit_options);
@@ -108,7 +154,22 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
       options.angles != options.fallback_angles) {
     FitOptions fb = fit_options;
     fb.angles = options.fallback_angles;
-    res.fallback_fit = Fit(labelled, fb);
+    if (options.fallback_degree > 0 || options.holdout <= 0.0) {
+      fb.degree = std::max(1, options.fallback_degree);
+      res.fallback_fit = Fit(labelled, fb);
+    } else {
+      double best = std::numeric_limits<double>::infinity();
+      for (int d = 1; d <= 3; ++d) {
+        fb.degree = d;
+        FitResult f = Fit(labelled, fb);
+        const double rms = HeldOutJointRms(f.held_out);
+        res.fallback_degree_rmse_mm.push_back(rms);
+        if (rms < best) {
+          best = rms;
+          res.fallback_fit = std::move(f);
+        }
+      }
+    }
     RegressionModel f = res.fallback_fit.model;
     f.fit_info = YamlTree();  // the main model's fit section tells how both were made
     f.description = std::string(options.fallback_angles == AngleConvention::kNone
@@ -119,6 +180,14 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   }
 
   const Evaluation& ho = res.fit.held_out.frames > 0 ? res.fit.held_out : res.fit.fitted;
+  const std::vector<size_t>& scored =
+      res.fit.held_out.frames > 0 ? res.fit.holdout_frames : res.fit.fit_frames;
+  RegressionModel main_alone = res.fit.model;
+  main_alone.fallback.reset();
+  res.flexion_rmse_deg = FlexionRmse(main_alone, labelled, scored);
+  res.fallback_flexion_rmse_deg.fill(std::numeric_limits<double>::quiet_NaN());
+  if (res.fit.model.fallback)
+    res.fallback_flexion_rmse_deg = FlexionRmse(*res.fit.model.fallback, labelled, scored);
   const std::bitset<kNumOutputs> defines = FrameDefinedOutputs(options.frame);
   res.good = true;
   for (int s = 0; s < kNumOutputJoints; ++s) {

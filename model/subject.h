@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "model/fit.h"
+#include "model/joints.h"
 #include "model/model.h"
 #include "tracking/markers_csv.h"
 
@@ -38,6 +39,14 @@ struct SubjectModelOptions {
   // on the hand (J4→J1, J5→J9), which a frame without J2 or J8 still has, as has the reduced
   // marker set; kNone: positions only.
   AngleConvention fallback_angles = AngleConvention::kBaseUnitVector;
+  // The models' degrees (RegressionModel::degree). The main model has the distal directions, which
+  // place the finger's links almost linearly: the paper's linear model. The fallback has only the
+  // fingertips' places, from which the links follow along a curve, which a higher degree follows
+  // better where the capture went but extrapolates worse beyond it. 0 (the default): the degree 1
+  // to 3 whose fallback does best on the held-out frames (the RMS over J2, J3, J7, J8 in the model
+  // frame); 1 without held-out frames.
+  int degree = 1;
+  int fallback_degree = 0;
 
   std::string Check() const;  // names the first bad field, or "" (util/check.h)
 };
@@ -52,12 +61,21 @@ struct SubjectCoordinate {
 };
 
 struct SubjectModelResult {
-  FitResult fit;             // the main model (with fit.model.fallback set when fitted)
-  FitResult fallback_fit;    // the fallback; frames_total 0 when not fitted
-  double seconds = 0;        // span of the usable frames
-  double tip_motion_mm = 0;  // RMS motion of J1 and J9 in the model frame
+  FitResult fit;           // the main model (with fit.model.fallback set when fitted)
+  FitResult fallback_fit;  // the fallback; frames_total 0 when not fitted
+  // With fallback_degree 0: the held-out RMS (mm, J2 J3 J7 J8, model frame) of the fallback fitted
+  // at degree 1, 2 and 3, the one chosen being fallback_fit; empty otherwise.
+  std::vector<double> fallback_degree_rmse_mm;
+  double seconds = 0;                                 // span of the usable frames
+  double tip_motion_mm = 0;                           // RMS motion of J1 and J9 in the model frame
   std::array<SubjectCoordinate, kNumOutputs> coords;  // table 2 order: joint, then x, y, z
-  bool good = false;                                  // every exercised coordinate meets the bounds
+  // Flexion RMSE (deg, model/joints.h; index MP, PIP, DIP, thumb CM, MP, IP) on the held-out
+  // frames with J2, J3, J7, J8 from the model and the rest measured, against the measured angles:
+  // the main model's, and the fallback's alone (what the reduced marker set streams); NaN without
+  // a fallback.
+  std::array<double, kNumFlexions> flexion_rmse_deg{};
+  std::array<double, kNumFlexions> fallback_flexion_rmse_deg{};
+  bool good = false;                  // every exercised coordinate meets the bounds
   std::vector<std::string> warnings;  // for the user: unexercised coordinates, weak figures, fit's
   std::string verdict;                // one line
 };

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "sim/hand.h"
@@ -94,6 +97,63 @@ TEST(SubjectModel, ASimulatedSubjectsJointsFollowOnHeldOutFrames) {
   EXPECT_EQ(back.fallback->angle_convention, AngleConvention::kBaseUnitVector);
   EXPECT_EQ(back.coefficients, r.fit.model.coefficients);
   EXPECT_EQ(back.fallback->coefficients, r.fit.model.fallback->coefficients);
+  EXPECT_EQ(back.fallback->degree, r.fit.model.fallback->degree);
+  EXPECT_EQ(back.fallback->polynomial, r.fit.model.fallback->polynomial);
+  // Its degree was the one of 1 to 3 that did best on the held-out frames.
+  ASSERT_EQ(r.fallback_degree_rmse_mm.size(), 3u);
+  const auto best =
+      std::min_element(r.fallback_degree_rmse_mm.begin(), r.fallback_degree_rmse_mm.end());
+  EXPECT_EQ(r.fit.model.fallback->degree, 1 + (best - r.fallback_degree_rmse_mm.begin()));
+  std::printf("fallback held-out RMS by degree: %.2f %.2f %.2f mm, degree %d chosen\n",
+              r.fallback_degree_rmse_mm[0], r.fallback_degree_rmse_mm[1],
+              r.fallback_degree_rmse_mm[2], r.fit.model.fallback->degree);
+}
+
+// The fallback's degree 3 follows the index's curve from its tip: on a capture it never saw, its
+// index flexion (J2, J3 from the fallback alone, as the reduced set streams) is closer to the truth
+// than a linear fallback's; and the held-out flexion figures say what a session would see.
+TEST(SubjectModel, ADegreeThreeFallbackFollowsTheIndexFlexionBetter) {
+  const std::vector<MarkerFrame> rom = RangeOfMotion(7200, 1);
+  SubjectModelOptions linear_options, cubic_options;
+  linear_options.fallback_degree = 1;
+  cubic_options.fallback_degree = 3;
+  const SubjectModelResult cubic = FitSubjectModel(rom, cubic_options);
+  const SubjectModelResult linear = FitSubjectModel(rom, linear_options);
+  ASSERT_TRUE(cubic.fit.model.fallback && linear.fit.model.fallback);
+  EXPECT_EQ(cubic.fit.model.fallback->degree, 3);
+  EXPECT_EQ(linear.fit.model.fallback->degree, 1);
+  auto index_flexion_rmse = [](const RegressionModel& model, const std::vector<MarkerFrame>& fs) {
+    double sq = 0;
+    int n = 0;
+    for (const MarkerFrame& f : fs) {
+      const LabelledMarkers truth = ToLabelled(f);
+      LabelledMarkers reduced = truth;
+      for (int j : {1, 2, 6, 7}) reduced.valid.reset(static_cast<size_t>(j));  // J2 J3 J7 J8
+      const JointEstimate e = model.Apply(reduced);
+      if (!e.ok) continue;
+      LabelledMarkers est = truth;
+      for (int joint : {2, 3, 7, 8}) est.Set(joint - 1, e.joint(joint));
+      for (int i : {0, 1, 2}) {  // index MP, PIP, DIP
+        const double d = FlexionDeg(est, i) - FlexionDeg(truth, i);
+        sq += d * d;
+        ++n;
+      }
+    }
+    return n > 0 ? std::sqrt(sq / n) : 1e9;
+  };
+  const std::vector<MarkerFrame> unseen = RangeOfMotion(1200, 2);
+  const double c = index_flexion_rmse(cubic.fit.model, unseen);
+  const double l = index_flexion_rmse(linear.fit.model, unseen);
+  std::printf("unseen capture, index flexion from the fallback: degree 3 %.2f deg, linear %.2f\n",
+              c, l);
+  EXPECT_LT(c, 0.9 * l);
+  for (int i = 0; i < kNumFlexions; ++i) {
+    EXPECT_TRUE(std::isfinite(cubic.flexion_rmse_deg[static_cast<size_t>(i)])) << i;
+    EXPECT_TRUE(std::isfinite(cubic.fallback_flexion_rmse_deg[static_cast<size_t>(i)])) << i;
+  }
+  // The main model has the distal directions: its index PIP is closer than the fallback's.
+  EXPECT_LT(cubic.flexion_rmse_deg[1], cubic.fallback_flexion_rmse_deg[1]);
+  EXPECT_LT(cubic.fallback_flexion_rmse_deg[1], linear.fallback_flexion_rmse_deg[1]);
 }
 
 TEST(SubjectModel, ACaptureTooShortOrTooStillIsRefused) {

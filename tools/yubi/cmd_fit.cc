@@ -23,6 +23,7 @@ struct FitArgs {
   std::string out;
   std::string frame = "world";
   std::string angles = "atan2";
+  int degree = 1;
   double holdout = 0.0;
   double segment_gap = 10.0;
   bool json = false;
@@ -121,6 +122,7 @@ void RunFit(const FitArgs& args) {
     throw InputError("--segment-gap: expected a number of frame periods >= 0, got " +
                      ShortestDouble(args.segment_gap));
   options.holdout = args.holdout;
+  options.degree = args.degree;
 
   const std::vector<MarkerFrame> frames = ReadMarkersFile(args.markers);
   std::vector<LabelledMarkers> labelled;
@@ -183,6 +185,8 @@ void RunFit(const FitArgs& args) {
         {"segments", segments},
         {"angle_center_deg", centers},
         {"coefficients", CoefficientsJson(model)},
+        {"degree", model.degree},
+        {"polynomial_terms", PolynomialTermNames(model.degree)},
         {"fitted", EvaluationToJson(res.fitted)},
         {"held_out",
          res.holdout_frames.empty() ? nlohmann::json() : EvaluationToJson(res.held_out)},
@@ -221,6 +225,9 @@ void RunFit(const FitArgs& args) {
   }
   std::printf("\n# table 1: partial regression coefficients (x uses a, y b, z c)\n");
   PrintCoefficients(model);
+  if (model.degree > 1)
+    std::printf("# and %d polynomial terms of degree 2 to %d (in %s)\n",
+                NumPolynomialTerms(model.degree), model.degree, args.out.c_str());
   PrintEvaluation(res.fitted, "fitted");
   if (!res.holdout_frames.empty()) PrintEvaluation(res.held_out, "held-out");
 }
@@ -253,6 +260,12 @@ void AddFitCommand(CLI::App& app) {
                   "fingertip direction inputs: atan2 (the paper's plane angles) | atan2_swapped | "
                   "unit_vector (the unit distal direction's dx, dy, dz: no cut, no singularity) | "
                   "none (the tip positions alone, for a marker set without J2 and J8)")
+      ->capture_default_str();
+  cmd->add_option("--degree", args->degree,
+                  "1: the paper's linear model; 2 to 4: also the products of each fingertip's "
+                  "position coordinates up to that degree (a curved map, for the tip positions "
+                  "without the distal directions)")
+      ->check(CLI::Range(1, kMaxDegree))
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "print one JSON object instead of the tables");
   cmd->callback([args] { RunFit(*args); });

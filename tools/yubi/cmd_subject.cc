@@ -35,6 +35,8 @@ struct SubjectArgs {
   bool from_blobs = false;
   bool from_regions = false;
   bool no_fallback = false;
+  int degree = 1;
+  int fallback_degree = 0;
   bool allow_incomplete = false;
 };
 
@@ -72,6 +74,45 @@ void PrintTable2(const SubjectModelResult& r) {
     std::printf("%.3f,%.3f,%.3f,%.2f,%s\n", c.held_out.r, c.held_out.r2, c.held_out.rmse_mm,
                 c.sd_mm, c.exercised ? "" : "hardly exercised");
   }
+  const bool fallback = r.fit.model.fallback != nullptr && r.fallback_fit.held_out.frames > 0;
+  if (fallback) {
+    // What the reduced marker set streams: the fallback alone, on the same held-out frames.
+    const Evaluation& fb = r.fallback_fit.held_out;
+    if (!r.fallback_degree_rmse_mm.empty()) {
+      std::printf(
+          "\n# the fallback's degree, chosen on the held-out frames: RMS (mm) of J2, J3, "
+          "J7, J8 at degree");
+      for (size_t d = 0; d < r.fallback_degree_rmse_mm.size(); ++d)
+        std::printf("%s %zu: %.3f", d ? "," : "", d + 1, r.fallback_degree_rmse_mm[d]);
+      std::printf("\n");
+    }
+    std::printf(
+        "\n# the fallback (the reduced set's model, degree %d), held-out frames (%lld), %s "
+        "frame: RMSE (mm)\njoint,name,x,y,z\n",
+        r.fit.model.fallback->degree, static_cast<long long>(fb.frames),
+        ModelFrameName(r.fit.model.frame));
+    for (int s = 0; s < kNumOutputJoints; ++s) {
+      std::printf("%d,%s", kOutputJoints[s], OutputJointName(s));
+      for (int c = 0; c < 3; ++c) {
+        const int row = OutputRow(c, s);
+        if (fb.defines_frame.test(row)) {
+          std::printf(",");
+        } else {
+          std::printf(",%.3f", fb.model_stats[row].rmse_mm);
+        }
+      }
+      std::printf("\n");
+    }
+  }
+  std::printf("\n# flexion RMSE (deg), held-out frames, J2 J3 J7 J8 from the model\nmodel");
+  for (int f = 0; f < kNumFlexions; ++f) std::printf(",%s", FlexionName(f));
+  std::printf("\nmain");
+  for (double v : r.flexion_rmse_deg) std::printf(",%.2f", v);
+  if (fallback) {
+    std::printf("\nfallback");
+    for (double v : r.fallback_flexion_rmse_deg) std::printf(",%.2f", v);
+  }
+  std::printf("\n");
 }
 
 void RunSubject(const SubjectArgs& a) {
@@ -89,6 +130,8 @@ void RunSubject(const SubjectArgs& a) {
                      ShortestDouble(a.holdout));
   so.holdout = a.holdout;
   so.fallback = !a.no_fallback;
+  so.degree = a.degree;
+  so.fallback_degree = a.fallback_degree;
 
   const Config config = Config::Load(a.config);
   const std::string set_path = a.marker_set.empty() ? config.marker_set_path : a.marker_set;
@@ -290,6 +333,15 @@ void AddCalibrateSubjectCommand(CLI::App* calibrate) {
       ->capture_default_str();
   cmd->add_option("--holdout", args->holdout,
                   "Fraction of each segment's last frames kept out of the fit and scored")
+      ->capture_default_str();
+  cmd->add_option("--degree", args->degree,
+                  "The main model's degree: 1, the paper's linear model, to 4 (yubi fit --degree)")
+      ->check(CLI::Range(1, kMaxDegree))
+      ->capture_default_str();
+  cmd->add_option("--fallback-degree", args->fallback_degree,
+                  "The fallback's degree, 1 to 4: its fingertip positions place the finger's links "
+                  "along a curve; 0: the degree 1 to 3 that does best on the held-out frames")
+      ->check(CLI::Range(0, kMaxDegree))
       ->capture_default_str();
   cmd->add_flag("--no-fallback", args->no_fallback,
                 "Do not fit the fallback (fingertip positions and directions from the hand, used "
