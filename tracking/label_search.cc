@@ -91,7 +91,8 @@ void LabelSearch::Run(int tag) {
           const int* fr = workspaces->get(w).frame;
           if (fixed[fr[0]] >= 0 && fixed[fr[1]] >= 0 && fixed[fr[2]] >= 0)
             ok = workspaces->Inside(w, pts[r.point], pts[fixed[fr[0]]], pts[fixed[fr[1]]],
-                                    pts[fixed[fr[2]]], 0.0, &evals_);
+                                    pts[fixed[fr[2]]],
+                                    workspace_extra_radii * workspaces->get(w).radius_mm, &evals_);
         }
       }
       if (ok) c.push_back({r.point, cost, r.predicted});
@@ -281,8 +282,21 @@ inline void LabelSearch::Dfs(size_t depth, double cost, int missing) {
       if (exhausted_) return;
     }
   }
-  if (missing < max_missing && cost + miss[l] + rest < Bound() && Connected(depth))
+  if (missing < max_missing && cost + miss[l] + rest < Bound() && Connected(depth) &&
+      FramesKept(depth))
     Dfs(depth + 1, cost + miss[l], missing + 1);
+}
+
+// Whether leaving out the label at `depth` keeps every placed end's frame whole (always true
+// unless ends_need_frames).
+inline bool LabelSearch::FramesKept(size_t depth) const {
+  if (!ends_need_frames) return true;
+  const int l = order_[depth];
+  for (int w : ws_checks_[depth]) {
+    const MarkerSet::Workspace& ws = workspaces->get(w);
+    if (ws.marker != l && assign_[ws.marker] >= 0) return false;
+  }
+  return true;
 }
 
 inline void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost, int missing,
@@ -304,12 +318,14 @@ inline void LabelSearch::Try(size_t depth, const LabelCandidate& c, double cost,
   if (cost + inc + rest >= Bound()) return;
   for (int w : ws_checks_[depth]) {
     const MarkerSet::Workspace& ws = workspaces->get(w);
-    if (!Placed(ws.marker, l) || !Placed(ws.frame[0], l) || !Placed(ws.frame[1], l) ||
-        !Placed(ws.frame[2], l))
-      continue;  // one of them left out
+    if (!Placed(ws.marker, l)) continue;  // the end left out
+    if (!Placed(ws.frame[0], l) || !Placed(ws.frame[1], l) || !Placed(ws.frame[2], l)) {
+      if (ends_need_frames) return;
+      continue;  // a frame marker left out: nothing to judge the end by
+    }
     if (!workspaces->Inside(w, Pos(ws.marker, l, c.point), Pos(ws.frame[0], l, c.point),
-                            Pos(ws.frame[1], l, c.point), Pos(ws.frame[2], l, c.point), 0.0,
-                            &evals_))
+                            Pos(ws.frame[1], l, c.point), Pos(ws.frame[2], l, c.point),
+                            workspace_extra_radii * ws.radius_mm, &evals_))
       return;
   }
   assign_[l] = c.point;

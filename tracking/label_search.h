@@ -54,6 +54,12 @@ class LabelSearch {
   // fixed is not judged here). Each check counts the cubes and points it looks at against the
   // budget.
   const Workspaces* workspaces = nullptr;
+  // With workspaces: a free end may be placed only with every marker of its workspace's frame (the
+  // first labelling). Otherwise a rival that leaves a frame marker out may put the end anywhere the
+  // lengths allow, where no workspace can judge it, and dispute the frame it left out.
+  bool ends_need_frames = false;
+  // How far beyond its workspace, in the workspace's radii, the search may place a free end.
+  double workspace_extra_radii = 0;
 
   // `shells`: index the points by distance (worth it for a search over all points of a crowded
   // frame, not for one limited by prediction gates).
@@ -101,6 +107,7 @@ class LabelSearch {
   const Eigen::Vector3d& Pos(int m, int l, int p) const { return (*pts_)[m == l ? p : assign_[m]]; }
   bool Placed(int m, int l) const { return m == l || assign_[m] >= 0; }
   bool Connected(size_t depth) const;
+  bool FramesKept(size_t depth) const;
   bool AllFixedBut(const MarkerGraph::Angle& an, int l) const {
     for (int m : {an.at, an.a, an.b})
       if (m != l && fixed[m] < 0) return false;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "tracking/assignment.h"
@@ -20,8 +22,11 @@ namespace {
 
 bool Finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 
-// How far beyond its workspace, in radii, a free end that follows its own track keeps its label.
+// How far beyond its workspace, in radii, a free end that follows its own track keeps its label,
+// and a free end found again (after it was hidden) may be: a capture shows only part of where a
+// fingertip can go. The first labelling keeps to the workspaces.
 constexpr double kFollowedWorkspaceRadii = 2.0;
+constexpr double kReacquiredWorkspaceRadii = 0.5;
 
 // The longest a segment can be: how far from the hand an unlabelled point may be disputed.
 double LongestReach(const MarkerSet& set, const MarkerTrackerOptions& o) {
@@ -103,6 +108,7 @@ struct MarkerTracker::Impl {
     std::vector<int> rows, cols, col_of_point, row_col;
     std::vector<double> cost;
     std::vector<int> chosen;
+    std::vector<char> kept;      // [label] a held label followed into this frame
     std::vector<int> bad, good;  // [label] failed / passed length and angle checks
     std::vector<Eigen::Vector3d> end_near;
   } tmp;
@@ -405,7 +411,8 @@ struct MarkerTracker::Impl {
       if ((*repair)[fr[0]] || (*repair)[fr[1]] || (*repair)[fr[2]]) continue;
       bool inside = true;
       const double extra =
-          fs.continuous[l] ? kFollowedWorkspaceRadii * workspaces.get(w).radius_mm : 0.0;
+          (fs.continuous[l] ? kFollowedWorkspaceRadii : kReacquiredWorkspaceRadii) *
+          workspaces.get(w).radius_mm;
       if (WorkspaceJudges(l, f.label_point[l], &inside, extra) && !inside) (*repair)[l] = 1;
     }
     // A free end on a point between two unlabelled points (the marker set's end clearance) is in
@@ -475,6 +482,8 @@ struct MarkerTracker::Impl {
     const int k = g.k;
     const int n = static_cast<int>(f.pts.size());
     search.Begin(&f.pts, o.search.ambiguity_margin, o.search.budget);
+    search.ends_need_frames = false;
+    search.workspace_extra_radii = kReacquiredWorkspaceRadii;
     search.free_labels.clear();
     for (int l = 0; l < k; ++l) {
       search.fixed[l] = f.label_point[l];
@@ -588,18 +597,46 @@ struct MarkerTracker::Impl {
       std::fill(ses.pending.begin(), ses.pending.end(), 0);
       return;
     }
+    // Labels held back together were found by one search, as one solution: each was judged with
+    // the others in place (naming two labels beats leaving one out). If one of them was not
+    // followed (a reflection), the others stand on nothing and are taken back too: otherwise a
+    // fingertip hidden for long could keep the other fingertip's marker, which it took while a
+    // reflection beside that marker held the other's label for one frame.
+    bool all_kept = true;
+    tmp.kept.assign(k, 0);
+    for (int l = 0; l < k; ++l) {
+      if (!ses.pending[l]) continue;
+      tmp.kept[l] = f.label_point[l] >= 0 && fs.continuous[l] &&
+                    EndHoldsItsLength(l, f.label_point[l], /*searched=*/false);
+      all_kept = all_kept && tmp.kept[l];
+    }
     for (int l = 0; l < k; ++l) {
       if (!ses.pending[l]) continue;
       ses.pending[l] = 0;
-      if (f.label_point[l] >= 0 && fs.continuous[l] &&
-          EndHoldsItsLength(l, f.label_point[l], /*searched=*/false)) {
+      if (all_kept) {
         ++ses.stats.reacquisitions;
         continue;
       }
-      f.Unassign(l);
+      if (f.label_point[l] >= 0) f.Unassign(l);
       fs.continuous[l] = 0;
       ses.tracks[l] = ses.backup[l];
     }
+  }
+
+  // With workspaces: whether every workspace's frame is named beyond dispute and only free ends
+  // (fingertips) are in doubt. The back of the hand is then certain, and a fingertip hidden at the
+  // start (or standing where either tip could be) is left to the tracking search, which places
+  // each tip in its workspace of the frame already named. Without this, a session that starts
+  // with one fingertip hidden and the other where either could be would name nothing at all.
+  bool OnlyFingertipsInDoubt() const {
+    if (workspaces.empty()) return false;
+    auto certain = [&](int l) { return search.best_point(l) >= 0 && !search.ambiguous(l); };
+    for (int w = 0; w < workspaces.size(); ++w)
+      for (int m : workspaces.get(w).frame)
+        if (!certain(m)) return false;
+    for (int l = 0; l < g.k; ++l)
+      if (!certain(l) && workspaces.Of(l) < 0) return false;
+    return true;
   }
 
   // Step 4: the whole hand from scratch.
@@ -607,6 +644,8 @@ struct MarkerTracker::Impl {
     const int k = g.k;
     const int n = static_cast<int>(f.pts.size());
     search.Begin(&f.pts, o.search.ambiguity_margin, o.search.budget, /*shells=*/true);
+    search.ends_need_frames = true;
+    search.workspace_extra_radii = 0;
     search.free_labels.clear();
     for (int l = 0; l < k; ++l) {
       search.fixed[l] = -1;
@@ -644,7 +683,7 @@ struct MarkerTracker::Impl {
     for (int l = 0; l < k; ++l) accepted += search.best_point(l) >= 0 && !search.ambiguous(l);
     // The labels every rival agrees on are enough to start from; the others are found by the
     // tracking search (step 3), where the labels already named constrain them.
-    if (accepted < std::min(o.search.init_min_labels, k)) return;
+    if (accepted < std::min(o.search.init_min_labels, k) && !OnlyFingertipsInDoubt()) return;
     Reset();
     std::fill(f.held.begin(), f.held.end(), 0);
     ses.init_labels = 0;

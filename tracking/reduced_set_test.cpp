@@ -159,7 +159,7 @@ TEST_P(ReducedSet, LabelsTheFiveMarkersWorn) {
   EXPECT_GT(e.strays_reconstructed, 0);
   const MarkerEvaluation w = Track(s, SubjectReduced(), &tip_swaps);
   Report("(subject's)", c.motion, c.seed, w, tip_swaps);
-  EXPECT_GE(w.label_accuracy(), c.motion == MotionKind::kFree ? 0.99 : 0.999);
+  EXPECT_GE(w.label_accuracy(), c.motion == MotionKind::kFree ? 0.998 : 0.999);
   EXPECT_EQ(w.labelled_wrong, 0);
   EXPECT_EQ(w.strays_labelled, 0);
   EXPECT_EQ(tip_swaps, 0);
@@ -206,6 +206,40 @@ TEST(ReducedSet, TheFingerJointsMarkersDoNotHideTheFingertips) {
   EXPECT_EQ(subject.labelled_wrong, 0);
   EXPECT_EQ(subject.strays_labelled, 0);
   EXPECT_EQ(swaps, 0);
+}
+
+// Free motion, seed 3, starts with the index tip hidden for 43 frames and the thumb tip where
+// either tip could be (inside both workspaces). The back of the hand is certain from the first
+// frame and is named at once (the first labelling keeps each fingertip to its workspace of a
+// whole frame, so no rival can dispute a frame marker by leaving it out); the thumb tip waits
+// until the index tip settles which is which, and no label is wrong meanwhile.
+TEST(ReducedSet, TheBackOfTheHandIsNamedWhileAFingertipIsInDoubt) {
+  const Sequence s = MakeSequence(MotionKind::kFree, 3, 60, /*others_seen=*/false);
+  const MarkerSet set = SubjectReduced();
+  MarkerTracker tracker(set);
+  LabelledFrame out;
+  int hidden_tip_frames = 0;
+  for (size_t f = 0; f < s.points.size(); ++f) {
+    tracker.Update(static_cast<int64_t>(f), s.points[f], &out);
+    bool j1_seen = false;
+    for (const TruthRow& t : s.truth[f])
+      if (t.label == "J1" && t.visible_cameras.size() >= 2) j1_seen = true;
+    for (int l = 0; l < set.size(); ++l) {
+      const LabelledMarker& m = out.markers[static_cast<size_t>(l)];
+      if (m.state != MarkerState::kMeasured) continue;
+      for (const TruthRow& t : s.truth[f]) {
+        if ((t.position - m.position).norm() < 1.0) {
+          EXPECT_EQ(t.label, set.label(l)) << "frame " << f;
+        }
+      }
+    }
+    if (j1_seen || f == 0) continue;  // frame 0: the first labelling is confirmed by frame 1
+    ++hidden_tip_frames;
+    for (const char* label : {"J4", "J5", "J6"})
+      EXPECT_EQ(out.markers[static_cast<size_t>(set.Find(label))].state, MarkerState::kMeasured)
+          << label << " frame " << f;
+  }
+  EXPECT_GE(hidden_tip_frames, 40);  // the case this test is about
 }
 
 }  // namespace
