@@ -154,14 +154,26 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
       options.angles != options.fallback_angles) {
     FitOptions fb = fit_options;
     fb.angles = options.fallback_angles;
-    if (options.fallback_degree > 0 || options.holdout <= 0.0) {
-      fb.degree = std::max(1, options.fallback_degree);
+    if (options.fallback_degree > 0) {
+      fb.degree = options.fallback_degree;
       res.fallback_fit = Fit(labelled, fb);
     } else {
-      double best = std::numeric_limits<double>::infinity();
-      for (int d = 1; d <= 3; ++d) {
+      // Degree 1 first: it needs the fewest frames, and stays without held-out frames to judge
+      // by. A higher degree the capture cannot support (too few frames, or a rank-deficient
+      // design) is skipped.
+      fb.degree = 1;
+      res.fallback_fit = Fit(labelled, fb);
+      double best = HeldOutJointRms(res.fallback_fit.held_out);
+      res.fallback_degree_rmse_mm.push_back(best);
+      for (int d = 2; d <= 3 && res.fallback_fit.held_out.frames > 0; ++d) {
         fb.degree = d;
-        FitResult f = Fit(labelled, fb);
+        FitResult f;
+        try {
+          f = Fit(labelled, fb);
+        } catch (const InputError&) {
+          res.fallback_degree_rmse_mm.push_back(std::numeric_limits<double>::quiet_NaN());
+          continue;
+        }
         const double rms = HeldOutJointRms(f.held_out);
         res.fallback_degree_rmse_mm.push_back(rms);
         if (rms < best) {

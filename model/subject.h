@@ -44,7 +44,8 @@ struct SubjectModelOptions {
   // fingertips' places, from which the links follow along a curve, which a higher degree follows
   // better where the capture went but extrapolates worse beyond it. 0 (the default): the degree 1
   // to 3 whose fallback does best on the held-out frames (the RMS over J2, J3, J7, J8 in the model
-  // frame); 1 without held-out frames.
+  // frame); 1 without held-out frames. Chosen on the held-out frames, its held-out figures are a
+  // little optimistic.
   int degree = 1;
   int fallback_degree = 0;
 
@@ -64,7 +65,8 @@ struct SubjectModelResult {
   FitResult fit;           // the main model (with fit.model.fallback set when fitted)
   FitResult fallback_fit;  // the fallback; frames_total 0 when not fitted
   // With fallback_degree 0: the held-out RMS (mm, J2 J3 J7 J8, model frame) of the fallback fitted
-  // at degree 1, 2 and 3, the one chosen being fallback_fit; empty otherwise.
+  // at degree 1, 2 and 3 (NaN: the capture could not support it; only degree 1 without held-out
+  // frames), the one chosen being fallback_fit; empty otherwise.
   std::vector<double> fallback_degree_rmse_mm;
   double seconds = 0;                                 // span of the usable frames
   double tip_motion_mm = 0;                           // RMS motion of J1 and J9 in the model frame

@@ -156,6 +156,32 @@ TEST(SubjectModel, ADegreeThreeFallbackFollowsTheIndexFlexionBetter) {
   EXPECT_LT(cubic.fallback_flexion_rmse_deg[1], linear.fallback_flexion_rmse_deg[1]);
 }
 
+// A short capture (3.3 s at 30 Hz: 70 frames fitted) supports a linear fallback but not the 75 and
+// 135 frames of degrees 2 and 3: those are skipped, not fatal. Without held-out frames the
+// fallback is linear.
+TEST(SubjectModel, AFallbackDegreeTheCaptureCannotSupportIsSkipped) {
+  const std::vector<MarkerFrame> every = RangeOfMotion(400, 4);
+  std::vector<MarkerFrame> sparse;
+  for (size_t i = 0; i < every.size(); i += 4) sparse.push_back(every[i]);
+  const SubjectModelResult r = FitSubjectModel(sparse);
+  ASSERT_TRUE(r.fit.model.fallback);
+  EXPECT_EQ(r.fit.model.fallback->degree, 1);
+  ASSERT_EQ(r.fallback_degree_rmse_mm.size(), 3u);
+  EXPECT_TRUE(std::isfinite(r.fallback_degree_rmse_mm[0]));
+  EXPECT_TRUE(std::isnan(r.fallback_degree_rmse_mm[1]));
+  EXPECT_TRUE(std::isnan(r.fallback_degree_rmse_mm[2]));
+  EXPECT_EQ(r.fit.model.fallback->coefficients, r.fallback_fit.model.coefficients);
+
+  SubjectModelOptions none_held;
+  none_held.holdout = 0.001;  // rounds to no frame held out
+  const SubjectModelResult n = FitSubjectModel(sparse, none_held);
+  EXPECT_EQ(n.fit.held_out.frames, 0);
+  ASSERT_TRUE(n.fit.model.fallback);
+  EXPECT_EQ(n.fit.model.fallback->degree, 1);
+  EXPECT_EQ(n.fallback_degree_rmse_mm.size(), 1u);
+  EXPECT_GT(n.fit.model.fallback->coefficients.cwiseAbs().maxCoeff(), 0.0);  // a fitted model
+}
+
 TEST(SubjectModel, ACaptureTooShortOrTooStillIsRefused) {
   EXPECT_NE(ErrorOf([] { FitSubjectModel(RangeOfMotion(240, 3)); }).find("too short"),
             std::string::npos);

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
-#include <cstdlib>
 #include <vector>
 
 #include "tracking/assignment.h"
@@ -27,6 +25,10 @@ bool Finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 // fingertip can go. The first labelling keeps to the workspaces.
 constexpr double kFollowedWorkspaceRadii = 2.0;
 constexpr double kReacquiredWorkspaceRadii = 0.5;
+
+// LabellingFrame::held: 1 held back by the matching of tracks, kHeldBySearch by the search
+// (Confirm).
+constexpr char kHeldBySearch = 2;
 
 // The longest a segment can be: how far from the hand an unlabelled point may be disputed.
 double LongestReach(const MarkerSet& set, const MarkerTrackerOptions& o) {
@@ -571,7 +573,7 @@ struct MarkerTracker::Impl {
       // Put back where it was (a neighbour of a swap that was not part of it): nothing new.
       if (repair[l] && fs.before_repair[l] == p) continue;
       // A point its kept distances decided for has been followed for frames: no reflection of one.
-      if (tight(l) < 2 && !fs.decided[l]) f.held[l] = 1;
+      if (tight(l) < 2 && !fs.decided[l]) f.held[l] = kHeldBySearch;
     }
     for (int l : search.free_labels) {
       if (tmp.chosen[l] < 0) continue;
@@ -597,23 +599,25 @@ struct MarkerTracker::Impl {
       std::fill(ses.pending.begin(), ses.pending.end(), 0);
       return;
     }
-    // Labels held back together were found by one search, as one solution: each was judged with
-    // the others in place (naming two labels beats leaving one out). If one of them was not
-    // followed (a reflection), the others stand on nothing and are taken back too: otherwise a
-    // fingertip hidden for long could keep the other fingertip's marker, which it took while a
-    // reflection beside that marker held the other's label for one frame.
-    bool all_kept = true;
+    // Labels the search held back (kHeldBySearch) were found together, as one solution: each was
+    // judged with the others in place (naming two labels beats leaving one out). If one of them
+    // was not followed (a reflection), the others stand on nothing and are taken back too:
+    // otherwise a fingertip hidden for long could keep the other fingertip's marker, which it took
+    // while a reflection beside that marker held the other's label for one frame. Labels held back
+    // by the matching of tracks stand on their own.
+    bool search_kept = true;
     tmp.kept.assign(k, 0);
     for (int l = 0; l < k; ++l) {
       if (!ses.pending[l]) continue;
       tmp.kept[l] = f.label_point[l] >= 0 && fs.continuous[l] &&
                     EndHoldsItsLength(l, f.label_point[l], /*searched=*/false);
-      all_kept = all_kept && tmp.kept[l];
+      if (ses.pending[l] == kHeldBySearch) search_kept = search_kept && tmp.kept[l];
     }
     for (int l = 0; l < k; ++l) {
       if (!ses.pending[l]) continue;
+      const bool kept = tmp.kept[l] && (ses.pending[l] != kHeldBySearch || search_kept);
       ses.pending[l] = 0;
-      if (all_kept) {
+      if (kept) {
         ++ses.stats.reacquisitions;
         continue;
       }

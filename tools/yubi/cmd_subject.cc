@@ -1,5 +1,6 @@
 // yubi calibrate subject: one person's segment lengths and regression model from a range-of-motion
 // capture of the full nine-marker set.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -82,8 +83,13 @@ void PrintTable2(const SubjectModelResult& r) {
       std::printf(
           "\n# the fallback's degree, chosen on the held-out frames: RMS (mm) of J2, J3, "
           "J7, J8 at degree");
-      for (size_t d = 0; d < r.fallback_degree_rmse_mm.size(); ++d)
-        std::printf("%s %zu: %.3f", d ? "," : "", d + 1, r.fallback_degree_rmse_mm[d]);
+      for (size_t d = 0; d < r.fallback_degree_rmse_mm.size(); ++d) {
+        if (std::isnan(r.fallback_degree_rmse_mm[d])) {
+          std::printf("%s %zu: too few frames", d ? "," : "", d + 1);
+        } else {
+          std::printf("%s %zu: %.3f", d ? "," : "", d + 1, r.fallback_degree_rmse_mm[d]);
+        }
+      }
       std::printf("\n");
     }
     std::printf(
@@ -104,7 +110,8 @@ void PrintTable2(const SubjectModelResult& r) {
       std::printf("\n");
     }
   }
-  std::printf("\n# flexion RMSE (deg), held-out frames, J2 J3 J7 J8 from the model\nmodel");
+  std::printf("\n# flexion RMSE (deg), %s frames, J2 J3 J7 J8 from the model\nmodel",
+              r.fit.held_out.frames > 0 ? "held-out" : "fitted");
   for (int f = 0; f < kNumFlexions; ++f) std::printf(",%s", FlexionName(f));
   std::printf("\nmain");
   for (double v : r.flexion_rmse_deg) std::printf(",%.2f", v);
