@@ -10,7 +10,7 @@ yubi_add_test(NAME tests/regions_cli_test SRCS regions_cli_test.cpp LINK_LIBS yu
 yubi_add_test(NAME tests/detect_cli_test SRCS detect_cli_test.cpp LINK_LIBS yubi_util)
 yubi_add_test(NAME tests/convert_cli_test SRCS convert_cli_test.cpp LINK_LIBS yubi_util)
 yubi_add_test(NAME tests/label_cli_test SRCS label_cli_test.cpp LINK_LIBS yubi_util)
-yubi_add_test(NAME tests/subject_cli_test SRCS subject_cli_test.cpp LINK_LIBS yubi_tracking)
+yubi_add_test(NAME tests/subject_cli_test SRCS subject_cli_test.cpp LINK_LIBS yubi_model yubi_tracking)
 # GigE Vision over loopback: only ever inside a private network namespace of its own.
 if(YUBI_BUILD_TESTS)
   add_executable(test_tests_gige_serve_test gige_serve_test.cpp)

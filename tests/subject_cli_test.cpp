@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string>
 
+#include "model/model.h"
 #include "tests/cli_util.h"
 #include "tracking/marker_set.h"
 
@@ -76,6 +77,25 @@ TEST_F(SubjectCli, OneCaptureGivesTheSubjectsReducedSet) {
   }
   EXPECT_TRUE(fs::exists(P("s21.yaml")));
   EXPECT_TRUE(fs::exists(P("s21.model.yaml")));
+  // The fallback (what the reduced set streams): its degree chosen on the held-out frames, its
+  // figures, and both models' flexion, as the model file has them.
+  const RegressionModel model = RegressionModel::Load(P("s21.model.yaml"));
+  ASSERT_TRUE(model.fallback);
+  EXPECT_NE(r.output.find("# the fallback's degree, chosen on the held-out frames: RMS (mm) of J2, "
+                          "J3, J7, J8 at degree 1: "),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("# the fallback (the reduced set's model, degree " +
+                          std::to_string(model.fallback->degree) + "), held-out frames"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("model,index_mp,index_pip,index_dip,thumb_cm,thumb_mp,thumb_ip\nmain,"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("\nfallback,"), std::string::npos) << r.output;
+  r = RunCommand(base + " --fallback-degree 5");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("--fallback-degree"), std::string::npos) << r.output;
 
   // Bad options: each refused, naming it; nothing half-written.
   r = RunCommand(base + " --reduced-out " + P("x.yaml"));
