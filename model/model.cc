@@ -311,8 +311,8 @@ std::string RegressionModel::ToYamlString() const {
   return "# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with "
          "c)" +
          std::string(degree > 1 || (fallback && fallback->degree > 1)
-                         ? " + sum_t polynomial.a[i][t] * term_t (terms: products of the "
-                           "tip positions / 100 mm)"
+                         ? " + sum_t p[i][t] * term_t where a model has a polynomial: "
+                           "section (terms: products of the tip positions / 100 mm)"
                          : "") +
          "\n" + std::string(out.c_str()) + "\n";
 }

@@ -194,6 +194,7 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   const Evaluation& ho = res.fit.held_out.frames > 0 ? res.fit.held_out : res.fit.fitted;
   const std::vector<size_t>& scored =
       res.fit.held_out.frames > 0 ? res.fit.holdout_frames : res.fit.fit_frames;
+  const std::string scored_what = res.fit.held_out.frames > 0 ? "held-out" : "fitted-frame";
   RegressionModel main_alone = res.fit.model;
   main_alone.fallback.reset();
   res.flexion_rmse_deg = FlexionRmse(main_alone, labelled, scored);
@@ -226,8 +227,8 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
                       (std::isnan(sc.held_out.r) || sc.held_out.r >= options.good_r);
       if (!ok) {
         res.good = false;
-        res.warnings.push_back(name + ": held-out R " + Fixed(sc.held_out.r, 3) + ", RMSE " +
-                               Fixed(sc.held_out.rmse_mm, 2) +
+        res.warnings.push_back(name + ": " + scored_what + " R " + Fixed(sc.held_out.r, 3) +
+                               ", RMSE " + Fixed(sc.held_out.rmse_mm, 2) +
                                " mm (bounds: R >= " + Fixed(options.good_r, 2) +
                                ", RMSE <= " + Fixed(options.good_rmse_mm, 1) + " mm)");
       }
@@ -237,7 +238,7 @@ SubjectModelResult FitSubjectModel(const std::vector<MarkerFrame>& frames,
   for (const SubjectCoordinate& sc : res.coords)
     if (!sc.defines_frame && sc.exercised) worst = std::max(worst, sc.held_out.rmse_mm);
   std::ostringstream v;
-  v << (res.good ? "good" : "check") << ": held-out RMSE at most " << Fixed(worst, 2)
+  v << (res.good ? "good" : "check") << ": " << scored_what << " RMSE at most " << Fixed(worst, 2)
     << " mm per exercised joint coordinate over " << ho.frames << " frames ("
     << Fixed(res.seconds, 1) << " s captured)";
   res.verdict = v.str();

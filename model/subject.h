@@ -65,8 +65,8 @@ struct SubjectModelResult {
   FitResult fit;           // the main model (with fit.model.fallback set when fitted)
   FitResult fallback_fit;  // the fallback; frames_total 0 when not fitted
   // With fallback_degree 0: the held-out RMS (mm, J2 J3 J7 J8, model frame) of the fallback fitted
-  // at degree 1, 2 and 3 (NaN: the capture could not support it; only degree 1 without held-out
-  // frames), the one chosen being fallback_fit; empty otherwise.
+  // at degree 1, 2 and 3 (NaN: the capture could not support it, its fit refused), the one chosen
+  // being fallback_fit; without held-out frames only degree 1, +inf; empty with a fixed degree.
   std::vector<double> fallback_degree_rmse_mm;
   double seconds = 0;                                 // span of the usable frames
   double tip_motion_mm = 0;                           // RMS motion of J1 and J9 in the model frame

@@ -1,4 +1,4 @@
-# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with c)
+# yubi regression model: x_i = sum_k a[i][k] * input_k + a[i][13] (y with b, z with c) + sum_t p[i][t] * term_t where a model has a polynomial: section (terms: products of the tip positions / 100 mm)
 format: yubi.model/1
 description: subject demo-default, fitted by yubi calibrate subject to a synthetic range of motion of configs/subjects/default.yaml (yubi synth --config configs/demo.yaml with --motion free --seconds 120 --seed 101, then --motion grasp --seconds 60 --seed 102, then --motion index-rotation --seconds 60 --seed 103, joined as three segments; the markers seen by two or more cameras, at their true positions; least-squares fit of 18561 frames, hand frame, unit_vector inputs)
 frame: hand

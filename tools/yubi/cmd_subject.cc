@@ -61,8 +61,9 @@ void RequireFullSet(const MarkerSet& set, const std::string& path) {
 void PrintTable2(const SubjectModelResult& r) {
   const Evaluation& ho = r.fit.held_out.frames > 0 ? r.fit.held_out : r.fit.fitted;
   std::printf(
-      "\n# table 2: held-out frames (%lld), %s frame: R, R2, RMSE (mm), SD of the "
+      "\n# table 2: %s frames (%lld), %s frame: R, R2, RMSE (mm), SD of the "
       "measured coordinate (mm)\n",
+      r.fit.held_out.frames > 0 ? "held-out" : "fitted (none held out)",
       static_cast<long long>(ho.frames), ModelFrameName(r.fit.model.frame));
   std::printf("joint,name,coord,R,R2,rmse_mm,sd_mm,note\n");
   for (const SubjectCoordinate& c : r.coords) {
@@ -85,7 +86,7 @@ void PrintTable2(const SubjectModelResult& r) {
           "J7, J8 at degree");
       for (size_t d = 0; d < r.fallback_degree_rmse_mm.size(); ++d) {
         if (std::isnan(r.fallback_degree_rmse_mm[d])) {
-          std::printf("%s %zu: too few frames", d ? "," : "", d + 1);
+          std::printf("%s %zu: not fitted (the capture cannot support it)", d ? "," : "", d + 1);
         } else {
           std::printf("%s %zu: %.3f", d ? "," : "", d + 1, r.fallback_degree_rmse_mm[d]);
         }
