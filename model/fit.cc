@@ -336,7 +336,10 @@ Eigen::MatrixXd SolveColumns(const Eigen::MatrixXd& inputs, const Eigen::MatrixX
 CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
                                     std::vector<std::string>* warnings,
                                     const std::array<const char*, kNumInputs>& names,
-                                    const std::bitset<kNumInputs>& used) {
+                                    const std::bitset<kNumInputs>& used,
+                                    const Eigen::MatrixXd& extra,
+                                    const std::vector<std::string>& extra_names,
+                                    Eigen::MatrixXd* extra_coefficients) {
   const Eigen::Index n = inputs.rows();
   if (inputs.cols() != kNumInputs || targets.cols() != kNumOutputs || targets.rows() != n)
     throw std::invalid_argument("SolveLeastSquares: inputs must be n x 12 and targets n x 18");
@@ -348,14 +351,23 @@ CoefficientMatrix SolveLeastSquares(const Eigen::MatrixXd& inputs, const Eigen::
     cols.push_back(k);
     col_names.push_back(names[static_cast<size_t>(k)]);
   }
-  Eigen::MatrixXd x(n, static_cast<Eigen::Index>(cols.size()));
+  // The extra columns (polynomial terms) follow them, then the constant.
+  const Eigen::Index n_extra = extra.cols();
+  if (n_extra > 0 &&
+      (extra.rows() != n || static_cast<Eigen::Index>(extra_names.size()) != n_extra))
+    throw std::invalid_argument("SolveLeastSquares: extra must be n x (its names)");
+  for (const std::string& name : extra_names) col_names.push_back(name.c_str());
+  const Eigen::Index n_used = static_cast<Eigen::Index>(cols.size());
+  Eigen::MatrixXd x(n, n_used + n_extra);
   for (size_t i = 0; i < cols.size(); ++i)
     x.col(static_cast<Eigen::Index>(i)) = inputs.col(cols[i]);
+  if (n_extra > 0) x.rightCols(n_extra) = extra;
   const Eigen::MatrixXd b = SolveColumns(x, targets, warnings, col_names);
   CoefficientMatrix out = CoefficientMatrix::Zero();
   for (size_t i = 0; i < cols.size(); ++i)
     out.col(cols[i]) = b.row(static_cast<Eigen::Index>(i)).transpose();
   out.col(kNumInputs) = b.row(b.rows() - 1).transpose();
+  if (extra_coefficients) *extra_coefficients = b.middleRows(n_used, n_extra).transpose();
   return out;
 }
 
@@ -572,39 +584,20 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
     }
   }
   model.degree = options.degree;
-  if (options.degree == 1) {
-    model.coefficients =
-        SolveLeastSquares(inputs, targets, &res.warnings, names, UsedInputs(options.angles));
-  } else {
-    // The used inputs, then the polynomial terms, then the constant.
-    const std::bitset<kNumInputs> used = UsedInputs(options.angles);
-    const std::vector<std::string> term_names = PolynomialTermNames(options.degree);
-    const int n_terms = static_cast<int>(term_names.size());
-    std::vector<int> cols;
-    std::vector<const char*> col_names;
-    for (int k = 0; k < kNumInputs; ++k) {
-      if (!used.test(k)) continue;
-      cols.push_back(k);
-      col_names.push_back(names[static_cast<size_t>(k)]);
-    }
-    for (const std::string& t : term_names) col_names.push_back(t.c_str());
-    const Eigen::Index n_cols = static_cast<Eigen::Index>(cols.size()) + n_terms;
-    Eigen::MatrixXd x(static_cast<Eigen::Index>(n_fit), n_cols);
-    PolynomialVector terms;
-    for (size_t i = 0; i < n_fit; ++i) {
-      const Eigen::Index row = static_cast<Eigen::Index>(i);
-      for (size_t c = 0; c < cols.size(); ++c)
-        x(row, static_cast<Eigen::Index>(c)) = inputs(row, cols[c]);
-      PolynomialTerms(options.degree, wrapped[fit_rows[i]], &terms);
-      x.block(row, static_cast<Eigen::Index>(cols.size()), 1, n_terms) = terms.transpose();
-    }
-    const Eigen::MatrixXd b = SolveColumns(x, targets, &res.warnings, col_names);
-    model.coefficients.setZero();
-    for (size_t c = 0; c < cols.size(); ++c)
-      model.coefficients.col(cols[c]) = b.row(static_cast<Eigen::Index>(c)).transpose();
-    model.coefficients.col(kNumInputs) = b.row(b.rows() - 1).transpose();
-    model.polynomial = b.middleRows(static_cast<Eigen::Index>(cols.size()), n_terms).transpose();
+  // The polynomial terms of the fitted frames (none at degree 1), solved with the inputs.
+  const int n_terms = NumPolynomialTerms(options.degree);
+  Eigen::MatrixXd terms(static_cast<Eigen::Index>(n_fit), n_terms);
+  PolynomialVector t;
+  for (size_t i = 0; i < n_fit && n_terms > 0; ++i) {
+    PolynomialTerms(options.degree, wrapped[fit_rows[i]], &t);
+    terms.row(static_cast<Eigen::Index>(i)) = t.transpose();
   }
+  model.degree = options.degree;
+  Eigen::MatrixXd polynomial;
+  model.coefficients =
+      SolveLeastSquares(inputs, targets, &res.warnings, names, UsedInputs(options.angles), terms,
+                        PolynomialTermNames(options.degree), &polynomial);
+  model.polynomial = polynomial;
 
   // 6. Scores on the fitted and held-out frames.
   res.fitted = Evaluate(model, Subset(frames, res.fit_frames));

@@ -131,11 +131,16 @@ FitResult Fit(const std::vector<LabelledMarkers>& frames, const FitOptions& opti
 // naming first the inputs that never change, then those that are linear combinations of others
 // (`names` are the inputs' names in messages); appends a warning for a nearly collinear one.
 // Inputs not in `used` stay out of the design and get coefficient 0 (angle_convention none).
+// `extra` (n × m, named `extra_names`): more columns solved with the inputs, the polynomial terms
+// of a model of degree > 1; their coefficients (18 × m) go to *extra_coefficients.
 CoefficientMatrix SolveLeastSquares(
     const Eigen::MatrixXd& inputs, const Eigen::MatrixXd& targets,
     std::vector<std::string>* warnings,
     const std::array<const char*, kNumInputs>& names = kInputNames,
-    const std::bitset<kNumInputs>& used = std::bitset<kNumInputs>().set());
+    const std::bitset<kNumInputs>& used = std::bitset<kNumInputs>().set(),
+    const Eigen::MatrixXd& extra = Eigen::MatrixXd(),
+    const std::vector<std::string>& extra_names = {},
+    Eigen::MatrixXd* extra_coefficients = nullptr);
 
 // Table 2 as JSON, in table 2's order (joint, then x, y, z); NaN becomes null:
 //   {"frames": n, "skipped": k, "frame": "hand",
